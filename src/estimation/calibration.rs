@@ -1,0 +1,1 @@
+//! Hall sensor calibration (eq. 1–2). Being written.

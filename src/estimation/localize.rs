@@ -1,0 +1,1 @@
+//! Contact localisation (§4). Being written.

@@ -1,0 +1,1 @@
+//! Surface tracing (§3). Being written.

@@ -1,0 +1,15 @@
+//! handd: the daemon of a compliant robot hand.
+//!
+//! # Layout
+//!
+//! The parts of DESIGN.md §2, one folder each:
+//!
+//! - [`estimation`] — the paper's mathematics, pure (no I/O, no clock, no
+//!   async, no logging): hand model, kinematics, calibration, surface tracing,
+//!   contact localisation, force.
+//!
+//! Units are SI everywhere (metres, radians, newtons, seconds, volts);
+//! rotations on the wire are `{x, y, z, w}` quaternions; joint deflections are
+//! rotation vectors in the joint's rest frame.
+
+pub mod estimation;
