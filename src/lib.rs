@@ -7,9 +7,13 @@
 //! - [`estimation`] — the paper's mathematics, pure (no I/O, no clock, no
 //!   async, no logging): hand model, kinematics, calibration, surface tracing,
 //!   contact localisation, force.
+//! - [`compute`] — the stateless `/v1/compute/*` requests and answers as
+//!   serde types over [`estimation`]; the HTTP API and the `handd compute`
+//!   command share them.
 //!
 //! Units are SI everywhere (metres, radians, newtons, seconds, volts);
 //! rotations on the wire are `{x, y, z, w}` quaternions; joint deflections are
 //! rotation vectors in the joint's rest frame.
 
+pub mod compute;
 pub mod estimation;

@@ -1,1 +1,158 @@
-fn main() {}
+//! The `handd` command: parses the command line, reads files, and calls the
+//! library. All the work is in `handd::*`; this file only does I/O.
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use handd::compute;
+use handd::estimation::model::HandModel;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "handd",
+    version,
+    about = "The daemon of a compliant robot hand: calibrated joint angles, surface tracing, \
+             contact localisation and contact forces from hall-effect joint sensors.",
+    long_about = None
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Print, convert or check a hand model.
+    Model {
+        #[command(subcommand)]
+        action: ModelAction,
+    },
+    /// Answer one stateless compute request (the JSON body of
+    /// `POST /v1/compute/<kind>`) read from FILE or standard input, and print
+    /// the JSON answer.
+    Compute {
+        kind: ComputeKind,
+        /// The request body; `-` or omitted reads standard input.
+        file: Option<PathBuf>,
+        /// The hand model used when the request carries none (JSON or TOML);
+        /// the built-in SDM-like model by default.
+        #[arg(long, env = "HANDD_MODEL")]
+        model: Option<PathBuf>,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum ModelAction {
+    /// Print the built-in default model (four SDM-like two-link fingers).
+    Default {
+        #[arg(long, value_enum, default_value_t = Format::Json)]
+        format: Format,
+    },
+    /// Validate a model file (JSON or TOML, by extension) and print it
+    /// normalised; fails with the offending field named.
+    Check {
+        file: PathBuf,
+        #[arg(long, value_enum, default_value_t = Format::Json)]
+        format: Format,
+    },
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Format {
+    Json,
+    Toml,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum ComputeKind {
+    Force,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("handd: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        None => {
+            use clap::CommandFactory;
+            Cli::command().print_help()?;
+            println!();
+            Ok(())
+        }
+        Some(Command::Model { action }) => match action {
+            ModelAction::Default { format } => print_model(&HandModel::default_sdm(), format),
+            ModelAction::Check { file, format } => print_model(&load_model(&file)?, format),
+        },
+        Some(Command::Compute { kind, file, model }) => {
+            let model = match model {
+                Some(p) => load_model(&p)?,
+                None => HandModel::default_sdm(),
+            };
+            let body = read_input(file.as_deref())?;
+            let answer = answer(kind, &body, &model)?;
+            println!("{}", serde_json::to_string_pretty(&answer)?);
+            Ok(())
+        }
+    }
+}
+
+fn answer(kind: ComputeKind, body: &str, model: &HandModel) -> Result<serde_json::Value> {
+    fn parse<T: serde::de::DeserializeOwned>(body: &str) -> Result<T> {
+        let de = &mut serde_json::Deserializer::from_str(body);
+        serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            anyhow::anyhow!("invalid request at {path}: {}", e.into_inner())
+        })
+    }
+    let value = match kind {
+        ComputeKind::Force => serde_json::to_value(compute::force(&parse(body)?, model)?)?,
+    };
+    Ok(value)
+}
+
+fn print_model(model: &HandModel, format: Format) -> Result<()> {
+    let text = match format {
+        Format::Json => serde_json::to_string_pretty(model)?,
+        Format::Toml => toml::to_string(model)?,
+    };
+    println!("{text}");
+    Ok(())
+}
+
+fn load_model(path: &Path) -> Result<HandModel> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let model = match path.extension().and_then(|e| e.to_str()) {
+        Some("toml") => HandModel::from_toml(&text),
+        Some("json") => HandModel::from_json(&text),
+        _ => bail!("{}: a model file must end in .json or .toml", path.display()),
+    };
+    model.with_context(|| path.display().to_string())
+}
+
+fn read_input(file: Option<&Path>) -> Result<String> {
+    match file {
+        Some(p) if p != Path::new("-") => {
+            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))
+        }
+        _ => {
+            let mut s = String::new();
+            std::io::stdin()
+                .read_to_string(&mut s)
+                .context("reading standard input")?;
+            Ok(s)
+        }
+    }
+}
