@@ -137,7 +137,10 @@ fn load_model(path: &Path) -> Result<HandModel> {
     let model = match path.extension().and_then(|e| e.to_str()) {
         Some("toml") => HandModel::from_toml(&text),
         Some("json") => HandModel::from_json(&text),
-        _ => bail!("{}: a model file must end in .json or .toml", path.display()),
+        _ => bail!(
+            "{}: a model file must end in .json or .toml",
+            path.display()
+        ),
     };
     model.with_context(|| path.display().to_string())
 }

@@ -78,7 +78,9 @@ pub fn force(req: &ForceRequest, default_model: &HandModel) -> Result<ForceAnswe
     let hand = hand_isometry(&req.hand_pose, "hand_pose")?;
     let link = req.contact.link.resolve(finger)?;
     if req.contact.point.iter().any(|v| !v.is_finite()) {
-        return Err(ComputeError::invalid("contact.point: values must be finite"));
+        return Err(ComputeError::invalid(
+            "contact.point: values must be finite",
+        ));
     }
     let pose = forward(finger, &hand, &joints).map_err(|e| ComputeError::invalid(e.to_string()))?;
     let c = pose.to_world(link, &vec3(&req.contact.point));

@@ -92,7 +92,9 @@ pub(crate) fn joint_vectors(
         )));
     }
     if joints.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(ComputeError::invalid(format!("{field}: values must be finite")));
+        return Err(ComputeError::invalid(format!(
+            "{field}: values must be finite"
+        )));
     }
     Ok(joints.iter().map(vec3).collect())
 }

@@ -1,0 +1,94 @@
+//! The `handd` command line as a user runs it.
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+fn handd() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_handd"))
+}
+
+fn run_with_stdin(args: &[&str], stdin: &str) -> std::process::Output {
+    let mut child = handd()
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(stdin.as_bytes())
+        .unwrap();
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn model_check_names_the_bad_field() {
+    let dir = std::env::temp_dir().join(format!("handd-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.json");
+    let text = include_str!("../api/default-model.json").replacen("0.05", "-0.05", 1);
+    std::fs::write(&path, text).unwrap();
+    let out = handd()
+        .args(["model", "check", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("fingers[0].links[0].joint.stiffness"),
+        "stderr: {err}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn model_default_toml_round_trips_through_check() {
+    let out = handd()
+        .args(["model", "default", "--format", "toml"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let dir = std::env::temp_dir().join(format!("handd-cli-toml-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("m.toml");
+    std::fs::write(&path, &out.stdout).unwrap();
+    let check = handd()
+        .args(["model", "check", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn compute_force_from_stdin() {
+    // Flexion −0.1 rad of the base joint (K_yy = 0.05): τ_y = −0.005 N·m.
+    let out = run_with_stdin(
+        &["compute", "force"],
+        r#"{"finger":0,"joints":[[0,-0.1,0],[0,0,0]],
+            "contact":{"link":"proximal","point":[0.05,0,-0.008]}}"#,
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!((v["torques"][0][1].as_f64().unwrap() + 0.005).abs() < 1e-12);
+    assert!(v["unobservable"].is_array());
+}
+
+#[test]
+fn compute_rejects_malformed_json_with_a_message() {
+    let out = run_with_stdin(&["compute", "force"], r#"{"finger":"zero"}"#);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("finger"), "stderr: {err}");
+}
