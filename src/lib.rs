@@ -17,3 +17,4 @@
 
 pub mod compute;
 pub mod estimation;
+pub mod sim;
