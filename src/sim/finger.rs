@@ -1,0 +1,398 @@
+//! The quasi-static compliant finger with one contact (DESIGN.md §4).
+//!
+//! Each flexure is a 3-DOF rotational spring with the model's stiffness K
+//! and a viscoelastic lag: the flexure torque in the joint's rest frame is
+//! Kelvin–Voigt, `τ = K (θ + τ_v θ̇)`, discretised by implicit Euler over the
+//! step `dt`, so `τ = K (θ + β (θ − θ_prev))` with `β = τ_v / dt`. Free of
+//! contact this is a first-order lag toward the equilibrium with time
+//! constant τ_v; with τ_v = 0 it is the pure quasi-static finger.
+//!
+//! At every step the joint torques balance the loads, for every joint j:
+//!
+//! ```text
+//!     K_j (θ_j + β (θ_j − θ_prev,j)) = T m_j + R_jᵀ Σ_loads on links ≥ j (c − p_j) × F
+//! ```
+//!
+//! — the same convention as the estimator (`τ = K θ` in the rest frame,
+//! DESIGN.md §1), so that a static estimate from the simulator's deflections
+//! is exact up to sensor noise. Loads are the tendon (tension T through the
+//! model's moment arms m_j), an optional external force at the tip (the
+//! string of the calibration experiment) and at most one contact with a
+//! rigid object. (Strictly, minimising ½θᵀKθ would give `K θ = J(θ)ᵀ τ`
+//! with the exponential map's Jacobian J; the flexure is *defined* here by
+//! the estimator's linear law instead, which agrees to second order.)
+//!
+//! Contact: the finger's link boxes may not penetrate the objects. A contact
+//! starts where a link first penetrates; it *sticks* (the finger's material
+//! point stays on the object's anchor point, three equations for the force's
+//! three components) while the tangential force is inside the Coulomb cone
+//! |F_t| ≤ μ F_n, and *slides* otherwise (the finger stays touching the
+//! surface, one equation, with F = λ (n + μ t̂) and t̂ the direction of the
+//! tangential force the stick trial needed). A contact whose normal force
+//! would pull is released. A flat pad rolling on a curved object re-anchors
+//! at the new deepest point. Only one contact is modelled at a time (the
+//! paper's single-contact assumption); a second penetrating pair is reported
+//! in [`StepReport::penetration`], not resolved.
+//!
+//! Units: m, rad, N, N·m, s. Deterministic and pure: no I/O, no clock.
+
+use nalgebra::{DVector, Isometry3, Matrix3, Vector3};
+
+use super::newton::{self, NewtonError};
+use super::objects::Object;
+use crate::estimation::kinematics::{FingerPose, forward};
+use crate::estimation::model::Finger;
+
+/// Residual tolerance of the equilibrium solves (N·m and m).
+const SOLVE_TOL: f64 = 1e-12;
+/// Penetration below which a contact is not started, m.
+const TOUCH_TOL: f64 = 1e-9;
+
+/// One contact in force.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActiveContact {
+    pub object: usize,
+    pub link: usize,
+    /// The contact point on the object, world, m.
+    pub anchor: Vector3<f64>,
+    /// The finger's contact point in the link's frame, m.
+    pub material: Vector3<f64>,
+    /// Force of the object on the finger, world, N.
+    pub force: Vector3<f64>,
+    pub sliding: bool,
+}
+
+/// What acts on the finger during one step.
+#[derive(Debug, Clone, Copy)]
+pub struct Loads<'a> {
+    pub hand: Isometry3<f64>,
+    /// Tendon tension, N (0 = slack).
+    pub tension: f64,
+    /// External force at the tip, world, N (zero unless perturbed by hand).
+    pub tip_force: Vector3<f64>,
+    pub objects: &'a [Object],
+    /// Coulomb coefficient for each object.
+    pub friction: &'a [f64],
+    pub dt: f64,
+    /// Viscoelastic time constant τ_v of the flexures, s.
+    pub lag: f64,
+}
+
+/// The state of one simulated finger.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FingerState {
+    /// True joint deflections, rad, one rotation vector per link.
+    pub theta: Vec<Vector3<f64>>,
+    pub contact: Option<ActiveContact>,
+}
+
+/// The outcome of a step, for ground truth and physics checks.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepReport {
+    pub contact: Option<ActiveContact>,
+    /// Flexure torques `K(θ + β(θ − θ_prev))` in each joint's rest frame.
+    pub flexure_torques: Vec<Vector3<f64>>,
+    /// Deepest penetration of any link into any object after the step, m.
+    pub penetration: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    #[error("equilibrium solve failed: {0}")]
+    Solve(#[from] NewtonError),
+    #[error("bad loads: {0}")]
+    BadInput(String),
+}
+
+/// A point force on a link (world point and force).
+#[derive(Debug, Clone, Copy)]
+struct PointLoad {
+    link: usize,
+    point: Vector3<f64>,
+    force: Vector3<f64>,
+}
+
+impl FingerState {
+    pub fn at_rest(finger: &Finger) -> FingerState {
+        FingerState {
+            theta: vec![Vector3::zeros(); finger.links.len()],
+            contact: None,
+        }
+    }
+
+    /// Advances one step of `loads.dt`.
+    pub fn step(&mut self, finger: &Finger, loads: &Loads) -> Result<StepReport, SimError> {
+        if !(loads.dt > 0.0 && loads.lag >= 0.0 && loads.tension.is_finite()) {
+            return Err(SimError::BadInput("dt must be > 0, lag ≥ 0, tension finite".into()));
+        }
+        let prev = self.theta.clone();
+        let solver = Solver { finger, loads, prev: &prev };
+        let (theta, contact) = match self.contact {
+            Some(c) => solver.continue_contact(&self.theta, c)?,
+            None => solver.free_or_new_contact(&self.theta)?,
+        };
+        self.theta = theta;
+        self.contact = contact;
+        let flexure_torques = solver.flexure_torques(&self.theta);
+        let penetration = solver.penetration(&self.theta);
+        Ok(StepReport {
+            contact,
+            flexure_torques,
+            penetration,
+        })
+    }
+}
+
+struct Solver<'a> {
+    finger: &'a Finger,
+    loads: &'a Loads<'a>,
+    prev: &'a [Vector3<f64>],
+}
+
+impl Solver<'_> {
+    fn beta(&self) -> f64 {
+        self.loads.lag / self.loads.dt
+    }
+
+    fn pose(&self, theta: &[Vector3<f64>]) -> FingerPose {
+        // Joint counts always match the finger here; NaNs propagate into
+        // the residuals and stop the Newton solve instead of panicking.
+        forward(self.finger, &self.loads.hand, theta).unwrap_or_else(|_| FingerPose {
+            links: Vec::new(),
+        })
+    }
+
+    fn flexure_torques(&self, theta: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        let b = self.beta();
+        self.finger
+            .links
+            .iter()
+            .zip(theta.iter().zip(self.prev))
+            .map(|(l, (th, p))| l.joint.stiffness_matrix() * (th + (th - p) * b))
+            .collect()
+    }
+
+    fn tip_load(&self, pose: &FingerPose) -> Option<PointLoad> {
+        if self.loads.tip_force.norm() == 0.0 {
+            return None;
+        }
+        let link = self.finger.links.iter().rposition(|l| l.tip.is_some())?;
+        Some(PointLoad {
+            link,
+            point: pose.tip(self.finger)?,
+            force: self.loads.tip_force,
+        })
+    }
+
+    /// Joint balance residuals (N·m), 3 per joint.
+    fn balance(&self, theta: &[Vector3<f64>], pose: &FingerPose, extra: &[PointLoad]) -> Vec<f64> {
+        let flex = self.flexure_torques(theta);
+        let tip = self.tip_load(pose);
+        let mut out = Vec::with_capacity(3 * theta.len());
+        for (j, tau) in flex.iter().enumerate() {
+            let r_t = pose.rest_rotation(j).to_rotation_matrix().into_inner().transpose();
+            let mut load = Vector3::zeros();
+            for l in extra.iter().chain(tip.iter()).filter(|l| l.link >= j) {
+                load += (l.point - pose.pivot(j)).cross(&l.force);
+            }
+            let tendon = self.tendon_torque(j);
+            let r = tau - tendon - r_t * load;
+            out.extend_from_slice(r.as_slice());
+        }
+        out
+    }
+
+    fn tendon_torque(&self, j: usize) -> Vector3<f64> {
+        match &self.finger.tendon {
+            Some(t) => Vector3::from(t.moment_arms[j]) * self.loads.tension.max(0.0),
+            None => Vector3::zeros(),
+        }
+    }
+
+    /// The deflections with no contact, in closed form:
+    /// `θ = (T K⁻¹ m + β θ_prev) / (1 + β)` plus the tip force, which
+    /// depends on the pose and is solved by Newton when present.
+    fn free(&self, start: &[Vector3<f64>]) -> Result<Vec<Vector3<f64>>, SimError> {
+        let b = self.beta();
+        let closed: Vec<Vector3<f64>> = (0..self.finger.links.len())
+            .map(|j| {
+                let k = self.finger.links[j].joint.stiffness_matrix();
+                let kinv = k.try_inverse().unwrap_or_else(Matrix3::zeros);
+                (kinv * self.tendon_torque(j) + self.prev[j] * b) / (1.0 + b)
+            })
+            .collect();
+        if self.loads.tip_force.norm() == 0.0 {
+            return Ok(closed);
+        }
+        let x0 = flatten(start, &[]);
+        let x = newton::solve(x0, SOLVE_TOL, 30, |x| {
+            let th = unflatten(x, self.finger.links.len());
+            let pose = self.pose(&th);
+            DVector::from_vec(self.balance(&th, &pose, &[]))
+        })?;
+        Ok(unflatten(&x, self.finger.links.len()))
+    }
+
+    /// Deepest (most negative) signed distance over links and objects.
+    fn deepest(&self, pose: &FingerPose) -> Option<(usize, usize, f64, Vector3<f64>, Vector3<f64>)> {
+        let mut best: Option<(usize, usize, f64, Vector3<f64>, Vector3<f64>)> = None;
+        for (oi, obj) in self.loads.objects.iter().enumerate() {
+            for (li, link) in self.finger.links.iter().enumerate() {
+                let c = obj.contact_with_box(&link.geometry, &pose.links[li].world_t_link);
+                if best.is_none_or(|b| c.distance < b.2) {
+                    best = Some((oi, li, c.distance, c.point_object, c.point_box));
+                }
+            }
+        }
+        best
+    }
+
+    fn penetration(&self, theta: &[Vector3<f64>]) -> f64 {
+        let pose = self.pose(theta);
+        self.deepest(&pose).map_or(0.0, |d| (-d.2).max(0.0))
+    }
+
+    fn free_or_new_contact(
+        &self,
+        start: &[Vector3<f64>],
+    ) -> Result<(Vec<Vector3<f64>>, Option<ActiveContact>), SimError> {
+        let theta = self.free(start)?;
+        let pose = self.pose(&theta);
+        match self.deepest(&pose) {
+            Some((object, link, d, p_obj, p_box)) if d < -TOUCH_TOL => {
+                let c = ActiveContact {
+                    object,
+                    link,
+                    anchor: p_obj,
+                    material: pose.to_link(link, &p_box),
+                    force: Vector3::zeros(),
+                    sliding: false,
+                };
+                self.continue_contact(&theta, c)
+            }
+            _ => Ok((theta, None)),
+        }
+    }
+
+    /// Stick trial, then slide or release as Coulomb's law says.
+    fn continue_contact(
+        &self,
+        start: &[Vector3<f64>],
+        mut c: ActiveContact,
+    ) -> Result<(Vec<Vector3<f64>>, Option<ActiveContact>), SimError> {
+        for _ in 0..4 {
+            let (theta, force) = match self.stick(start, &c) {
+                Ok(s) => s,
+                Err(_) => return self.slide(start, c, None),
+            };
+            let n = self.loads.objects[c.object].normal_at(&c.anchor);
+            let fnorm = force.dot(&n);
+            if fnorm <= 0.0 {
+                return Ok((self.free(start)?, None));
+            }
+            let ft = force - n * fnorm;
+            let mu = self.loads.friction.get(c.object).copied().unwrap_or(0.5);
+            if ft.norm() > mu * fnorm {
+                return self.slide(start, c, Some(ft / ft.norm()));
+            }
+            // Rolling: re-anchor where the link now penetrates deepest.
+            let pose = self.pose(&theta);
+            let link = &self.finger.links[c.link];
+            let q = self.loads.objects[c.object]
+                .contact_with_box(&link.geometry, &pose.links[c.link].world_t_link);
+            if q.distance < -TOUCH_TOL && (q.point_object - c.anchor).norm() > 1e-6 {
+                c.anchor = q.point_object;
+                c.material = pose.to_link(c.link, &q.point_box);
+                continue;
+            }
+            c.force = force;
+            c.sliding = false;
+            return Ok((theta, Some(c)));
+        }
+        self.slide(start, c, None)
+    }
+
+    /// The material point held on the anchor: unknowns θ and F.
+    fn stick(
+        &self,
+        start: &[Vector3<f64>],
+        c: &ActiveContact,
+    ) -> Result<(Vec<Vector3<f64>>, Vector3<f64>), SimError> {
+        let n = self.finger.links.len();
+        let x0 = flatten(start, c.force.as_slice());
+        let x = newton::solve(x0, SOLVE_TOL, 40, |x| {
+            let th = unflatten(x, n);
+            let f = Vector3::new(x[3 * n], x[3 * n + 1], x[3 * n + 2]);
+            let pose = self.pose(&th);
+            let point = pose.to_world(c.link, &c.material);
+            let load = PointLoad {
+                link: c.link,
+                point,
+                force: f,
+            };
+            let mut r = self.balance(&th, &pose, &[load]);
+            r.extend_from_slice((point - c.anchor).as_slice());
+            DVector::from_vec(r)
+        })?;
+        let f = Vector3::new(x[3 * n], x[3 * n + 1], x[3 * n + 2]);
+        Ok((unflatten(&x, n), f))
+    }
+
+    /// Sliding: the link touches the object (one equation) and the force is
+    /// λ (n + μ t̂) with t̂ the friction direction (none: frictionless).
+    fn slide(
+        &self,
+        start: &[Vector3<f64>],
+        c: ActiveContact,
+        friction_dir: Option<Vector3<f64>>,
+    ) -> Result<(Vec<Vector3<f64>>, Option<ActiveContact>), SimError> {
+        let n_links = self.finger.links.len();
+        let obj = &self.loads.objects[c.object];
+        let geometry = self.finger.links[c.link].geometry;
+        let normal = obj.normal_at(&c.anchor);
+        let mu = self.loads.friction.get(c.object).copied().unwrap_or(0.5);
+        let dir = normal + friction_dir.map_or(Vector3::zeros(), |t| t * mu);
+        let lambda0 = c.force.dot(&normal).max(0.0);
+        let x0 = flatten(start, &[lambda0]);
+        let x = newton::solve(x0, SOLVE_TOL, 40, |x| {
+            let th = unflatten(x, n_links);
+            let pose = self.pose(&th);
+            let q = obj.contact_with_box(&geometry, &pose.links[c.link].world_t_link);
+            let load = PointLoad {
+                link: c.link,
+                point: q.point_object,
+                force: dir * x[3 * n_links],
+            };
+            let mut r = self.balance(&th, &pose, &[load]);
+            r.push(q.distance);
+            DVector::from_vec(r)
+        })?;
+        let lambda = x[3 * n_links];
+        let theta = unflatten(&x, n_links);
+        if lambda <= 0.0 {
+            return Ok((self.free(start)?, None));
+        }
+        let pose = self.pose(&theta);
+        let q = obj.contact_with_box(&geometry, &pose.links[c.link].world_t_link);
+        let contact = ActiveContact {
+            anchor: q.point_object,
+            material: pose.to_link(c.link, &q.point_box),
+            force: dir * lambda,
+            sliding: true,
+            ..c
+        };
+        Ok((theta, Some(contact)))
+    }
+}
+
+fn flatten(theta: &[Vector3<f64>], extra: &[f64]) -> DVector<f64> {
+    let mut v: Vec<f64> = theta.iter().flat_map(|t| t.iter().copied()).collect();
+    v.extend_from_slice(extra);
+    DVector::from_vec(v)
+}
+
+fn unflatten(x: &DVector<f64>, n: usize) -> Vec<Vector3<f64>> {
+    (0..n)
+        .map(|j| Vector3::new(x[3 * j], x[3 * j + 1], x[3 * j + 2]))
+        .collect()
+}

@@ -1,0 +1,96 @@
+//! A small dense Newton solver with a finite-difference Jacobian, for the
+//! simulator's equilibrium equations (7 to 9 unknowns).
+
+use nalgebra::{DMatrix, DVector};
+
+/// Why a solve did not converge.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NewtonError {
+    #[error("singular Jacobian at iteration {iteration}")]
+    Singular { iteration: usize },
+    #[error("no convergence after {iterations} iterations (residual {residual:.3e})")]
+    NoConvergence { iterations: usize, residual: f64 },
+}
+
+/// Solves `f(x) = 0` from `x0` until the max-norm of the residual is below
+/// `tol`. Each iteration takes a damped step: the step is halved until the
+/// residual norm decreases (at most 30 halvings).
+pub fn solve<F>(
+    mut x: DVector<f64>,
+    tol: f64,
+    max_iter: usize,
+    f: F,
+) -> Result<DVector<f64>, NewtonError>
+where
+    F: Fn(&DVector<f64>) -> DVector<f64>,
+{
+    let mut r = f(&x);
+    for iteration in 0..max_iter {
+        if r.amax() < tol {
+            return Ok(x);
+        }
+        let j = jacobian(&x, &r, &f);
+        let step = j
+            .lu()
+            .solve(&(-&r))
+            .ok_or(NewtonError::Singular { iteration })?;
+        let norm0 = r.norm();
+        let mut alpha = 1.0;
+        loop {
+            let trial = &x + &step * alpha;
+            let rt = f(&trial);
+            if rt.norm() < norm0 || alpha < 1e-9 {
+                x = trial;
+                r = rt;
+                break;
+            }
+            alpha *= 0.5;
+        }
+    }
+    if r.amax() < tol {
+        return Ok(x);
+    }
+    Err(NewtonError::NoConvergence {
+        iterations: max_iter,
+        residual: r.amax(),
+    })
+}
+
+fn jacobian<F>(x: &DVector<f64>, r: &DVector<f64>, f: &F) -> DMatrix<f64>
+where
+    F: Fn(&DVector<f64>) -> DVector<f64>,
+{
+    let n = x.len();
+    let mut j = DMatrix::zeros(r.len(), n);
+    for c in 0..n {
+        let h = 1e-7 * x[c].abs().max(1e-3);
+        let mut xp = x.clone();
+        xp[c] += h;
+        let mut xm = x.clone();
+        xm[c] -= h;
+        let d = (f(&xp) - f(&xm)) / (2.0 * h);
+        j.set_column(c, &d);
+    }
+    j
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn solves_a_nonlinear_system() {
+        // x² + y² = 4, x = y  →  x = y = √2.
+        let f = |v: &DVector<f64>| {
+            DVector::from_vec(vec![v[0] * v[0] + v[1] * v[1] - 4.0, v[0] - v[1]])
+        };
+        let x = solve(DVector::from_vec(vec![1.0, 0.5]), 1e-13, 50, f).unwrap();
+        assert!((x[0] - 2f64.sqrt()).abs() < 1e-12 && (x[1] - 2f64.sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn reports_singular_systems() {
+        let f = |v: &DVector<f64>| DVector::from_vec(vec![v[0] + v[1] - 1.0, 2.0 * (v[0] + v[1])]);
+        assert!(solve(DVector::from_vec(vec![0.0, 0.0]), 1e-12, 20, f).is_err());
+    }
+}
