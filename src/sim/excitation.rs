@@ -1,0 +1,91 @@
+//! External forces on the fingertip: the calibration experiment's string.
+//!
+//! The paper attached a string to the tip, gave one sharp pull to mark the
+//! start (for synchronising the tracker and the sensors), then perturbed the
+//! tip "in all three axes over the course of several seconds". An
+//! [`Excitation`] is that: a raised-cosine pulse of a given force, then a
+//! band-limited random force (a seeded sum of sinusoids per axis, faded in
+//! and out), all as a pure function of time (world frame, N).
+
+use nalgebra::Vector3;
+
+use super::rng::SimRng;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Excitation {
+    /// Start of the sync pulse, s.
+    pub pulse_at: f64,
+    /// Pulse length, s (a raised cosine).
+    pub pulse_duration: f64,
+    /// Peak pulse force, world, N.
+    pub pulse_force: Vector3<f64>,
+    /// Start and end of the random perturbation, s.
+    pub random_from: f64,
+    pub random_to: f64,
+    /// (amplitude N, frequency Hz, phase) per axis per term.
+    terms: Vec<[(f64, f64, f64); 3]>,
+}
+
+impl Excitation {
+    /// The default calibration excitation: rest until 0.5 s, a 60 ms pull of
+    /// `pulse_force`, rest until 1.0 s, then random forces of about
+    /// `rms` N per axis (0.3–3 Hz) until `duration` s, faded over 0.5 s.
+    pub fn calibration(seed: u64, pulse_force: Vector3<f64>, rms: [f64; 3], duration: f64) -> Excitation {
+        let mut rng = SimRng::fork(seed, "excitation");
+        let n = 6;
+        let scale = (2.0 / n as f64).sqrt();
+        let terms = (0..n)
+            .map(|_| {
+                [0, 1, 2].map(|i| {
+                    let f = rng.range(0.3, 3.0);
+                    let ph = rng.range(0.0, std::f64::consts::TAU);
+                    (rms[i] * scale, f, ph)
+                })
+            })
+            .collect();
+        Excitation {
+            pulse_at: 0.5,
+            pulse_duration: 0.06,
+            pulse_force,
+            random_from: 1.0,
+            random_to: duration,
+            terms,
+        }
+    }
+
+    /// The tip force at time `t`, world, N.
+    pub fn force_at(&self, t: f64) -> Vector3<f64> {
+        let mut f = Vector3::zeros();
+        let u = (t - self.pulse_at) / self.pulse_duration;
+        if (0.0..=1.0).contains(&u) {
+            f += self.pulse_force * (0.5 - 0.5 * (std::f64::consts::TAU * u).cos());
+        }
+        if t > self.random_from && t < self.random_to {
+            let fade = ((t - self.random_from) / 0.5)
+                .min((self.random_to - t) / 0.5)
+                .clamp(0.0, 1.0);
+            for axis in &self.terms {
+                for (i, (a, fr, ph)) in axis.iter().enumerate() {
+                    f[i] += fade * a * (std::f64::consts::TAU * fr * (t - self.random_from) + ph).sin();
+                }
+            }
+        }
+        f
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pulse_peaks_mid_way_and_rest_is_zero() {
+        let e = Excitation::calibration(1, Vector3::new(0.0, 0.0, 0.3), [0.1; 3], 6.0);
+        assert_eq!(e.force_at(0.2), Vector3::zeros());
+        assert!((e.force_at(0.53) - Vector3::new(0.0, 0.0, 0.3)).norm() < 1e-12);
+        assert_eq!(e.force_at(0.8), Vector3::zeros());
+        assert_eq!(e.force_at(6.5), Vector3::zeros());
+        let mid = e.force_at(3.0);
+        assert!(mid.norm() > 0.0 && mid.amax() < 0.1 * 6.0 * (2.0f64 / 6.0).sqrt() + 1e-12);
+    }
+}
