@@ -1,1 +1,0 @@
-//! Surface tracing (§3). Being written.
