@@ -10,8 +10,10 @@
 //! [`ComputeError`] with a machine-readable code, meant for a 4xx answer.
 
 mod force;
+mod trace;
 
 pub use force::{ContactSpec, ForceAnswer, ForceRequest, LinkSpec, force};
+pub use trace::{FitKind, Timing, TraceAnswer, TraceRequest, TraceSampleIn, trace};
 
 use nalgebra::{Isometry3, Vector3};
 
