@@ -1,1 +1,0 @@
-//! Hall sensor calibration (eq. 1–2). Being written.

@@ -1,0 +1,281 @@
+//! The `POST /v1/compute/calibration` request, answer and computation.
+
+use serde::{Deserialize, Serialize};
+
+use super::CalibrationError;
+use super::apply::Calibration;
+use super::features::FeatureSpec;
+use super::fit::{SolveMethod, fit};
+use super::stats::{AxisError, evaluate};
+use super::sync::{self, SyncMode, SyncOptions};
+
+/// Default length of the rest window at the start of the samples (s).
+pub const DEFAULT_REST_WINDOW_S: f64 = 0.2;
+/// Default span of the start of the recording searched for the sync pulse (s).
+pub const DEFAULT_SYNC_WINDOW_S: f64 = 3.0;
+/// Default bound on |clock offset| searched by `sync: "auto"` (s).
+pub const DEFAULT_MAX_OFFSET_S: f64 = 1.0;
+/// Default grid step of the sync cross-correlation (s).
+pub const DEFAULT_SYNC_STEP_S: f64 = 0.001;
+
+/// One sensor reading on the sensor clock: time (s) and one voltage per
+/// sensor (V).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VoltageSample {
+    pub t: f64,
+    pub v: Vec<f64>,
+}
+
+/// One tracker reading on the tracker clock: time (s) and the joint rotation
+/// vector (rad).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TruthSample {
+    pub t: f64,
+    pub angles: [f64; 3],
+}
+
+/// The calibration request (DESIGN.md §5), with tunables beside the fixed
+/// keys.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationInput {
+    pub samples: Vec<VoltageSample>,
+    pub truth: Vec<TruthSample>,
+    /// Rest voltages; when absent, the mean of the first `rest_window_s`.
+    #[serde(default)]
+    pub rest: Option<Vec<f64>>,
+    #[serde(default)]
+    pub features: FeatureSpec,
+    #[serde(default)]
+    pub sync: SyncMode,
+    #[serde(default = "d_rest_window")]
+    pub rest_window_s: f64,
+    #[serde(default = "d_sync_window")]
+    pub sync_window_s: f64,
+    #[serde(default = "d_max_offset")]
+    pub max_offset_s: f64,
+    #[serde(default = "d_sync_step")]
+    pub sync_step_s: f64,
+}
+
+fn d_rest_window() -> f64 {
+    DEFAULT_REST_WINDOW_S
+}
+fn d_sync_window() -> f64 {
+    DEFAULT_SYNC_WINDOW_S
+}
+fn d_max_offset() -> f64 {
+    DEFAULT_MAX_OFFSET_S
+}
+fn d_sync_step() -> f64 {
+    DEFAULT_SYNC_STEP_S
+}
+
+impl CalibrationInput {
+    /// A request with paper features, no sync, rest from the rest window.
+    pub fn new(samples: Vec<VoltageSample>, truth: Vec<TruthSample>) -> CalibrationInput {
+        CalibrationInput {
+            samples,
+            truth,
+            rest: None,
+            features: FeatureSpec::Paper,
+            sync: SyncMode::None,
+            rest_window_s: DEFAULT_REST_WINDOW_S,
+            sync_window_s: DEFAULT_SYNC_WINDOW_S,
+            max_offset_s: DEFAULT_MAX_OFFSET_S,
+            sync_step_s: DEFAULT_SYNC_STEP_S,
+        }
+    }
+
+    fn sync_options(&self) -> Result<SyncOptions, CalibrationError> {
+        let positive = |name: &'static str, value: f64| {
+            if value.is_finite() && value > 0.0 {
+                Ok(value)
+            } else {
+                Err(CalibrationError::InvalidOption {
+                    name,
+                    value,
+                    reason: "must be finite and > 0",
+                })
+            }
+        };
+        let o = SyncOptions {
+            rest_window_s: positive("rest_window_s", self.rest_window_s)?,
+            window_s: positive("sync_window_s", self.sync_window_s)?,
+            max_offset_s: positive("max_offset_s", self.max_offset_s)?,
+            step_s: positive("sync_step_s", self.sync_step_s)?,
+        };
+        if o.step_s * 2.0 > o.max_offset_s || o.step_s * 2.0 > o.window_s {
+            return Err(CalibrationError::InvalidOption {
+                name: "sync_step_s",
+                value: o.step_s,
+                reason: "must be at most half of max_offset_s and of sync_window_s",
+            });
+        }
+        Ok(o)
+    }
+}
+
+/// The calibration answer: the §5 keys (`matrix`, `features`,
+/// `time_offset_s`, `condition_number`, `per_axis`, `n_samples`) and extras.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationReport {
+    /// A, 3 rows (θx, θy, θz) of m coefficients.
+    pub matrix: Vec<Vec<f64>>,
+    /// Canonical feature names, in column order.
+    pub features: Vec<String>,
+    /// Added to truth timestamps to put them on the sensor clock (s).
+    pub time_offset_s: f64,
+    /// Of the column-scaled design (`null` in JSON when singular).
+    pub condition_number: f64,
+    /// Errors on the fitted data, x, y, z.
+    pub per_axis: [AxisError; 3],
+    /// Samples used in the fit (inside the truth span).
+    pub n_samples: usize,
+    /// Rest voltages used (V).
+    pub rest: Vec<f64>,
+    pub rank: usize,
+    pub method: SolveMethod,
+    /// Samples dropped because they lie outside the (shifted) truth span.
+    pub n_dropped: usize,
+    /// Peak normalised cross-correlation of `sync: "auto"`, else `null`.
+    pub sync_correlation: Option<f64>,
+}
+
+/// What [`calibrate`] returns: the report and the calibration to store.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationOutcome {
+    pub report: CalibrationReport,
+    pub calibration: Calibration,
+}
+
+/// The whole calibration computation of `POST /v1/compute/calibration`.
+pub fn calibrate(input: &CalibrationInput) -> Result<CalibrationOutcome, CalibrationError> {
+    let opts = input.sync_options()?;
+    let features = input.features.resolve()?;
+    let sensors = check_samples(&input.samples)?;
+    check_truth(&input.truth)?;
+    let rest = match &input.rest {
+        Some(r) if r.len() != sensors => {
+            return Err(CalibrationError::LengthMismatch {
+                what: "rest voltages",
+                expected: sensors,
+                got: r.len(),
+            });
+        }
+        Some(r) => r.clone(),
+        None => rest_from_window(&input.samples, opts.rest_window_s),
+    };
+    super::apply::check_rest(&features, &rest)?;
+    let (offset, corr) = match input.sync {
+        SyncMode::None => (0.0, None),
+        SyncMode::Auto => {
+            let e = sync::auto_offset(&input.samples, &rest, &input.truth, &features, &opts)?;
+            (e.offset_s, Some(e.correlation))
+        }
+    };
+    let (volts, truth) = sync::resample_truth(&input.samples, &input.truth, offset);
+    let f = fit(&features, &rest, &volts, &truth)?;
+    let per_axis = evaluate(&f.calibration, &volts, &truth)?;
+    let report = CalibrationReport {
+        matrix: f.calibration.matrix_rows(),
+        features: features.names(),
+        time_offset_s: offset,
+        condition_number: f.condition_number,
+        per_axis,
+        n_samples: truth.len(),
+        rest,
+        rank: f.rank,
+        method: f.method,
+        n_dropped: input.samples.len() - truth.len(),
+        sync_correlation: corr,
+    };
+    Ok(CalibrationOutcome {
+        report,
+        calibration: f.calibration,
+    })
+}
+
+/// Non-empty, one voltage count, finite, increasing times. Returns the
+/// sensor count.
+fn check_samples(samples: &[VoltageSample]) -> Result<usize, CalibrationError> {
+    let first = samples
+        .first()
+        .ok_or(CalibrationError::InsufficientSamples { needed: 1, got: 0 })?;
+    let sensors = first.v.len();
+    for (i, s) in samples.iter().enumerate() {
+        if s.v.len() != sensors {
+            return Err(CalibrationError::LengthMismatch {
+                what: "sample voltages",
+                expected: sensors,
+                got: s.v.len(),
+            });
+        }
+        if !s.t.is_finite() {
+            return Err(CalibrationError::NonFinite {
+                what: "sample times",
+                index: i,
+            });
+        }
+        if s.v.iter().any(|v| !v.is_finite()) {
+            return Err(CalibrationError::NonFinite {
+                what: "sample voltages",
+                index: i,
+            });
+        }
+        if i > 0 && s.t <= samples[i - 1].t {
+            return Err(CalibrationError::NotMonotonic {
+                what: "sample",
+                index: i,
+            });
+        }
+    }
+    Ok(sensors)
+}
+
+fn check_truth(truth: &[TruthSample]) -> Result<(), CalibrationError> {
+    if truth.len() < 2 {
+        return Err(CalibrationError::InsufficientSamples {
+            needed: 2,
+            got: truth.len(),
+        });
+    }
+    for (i, s) in truth.iter().enumerate() {
+        if !s.t.is_finite() {
+            return Err(CalibrationError::NonFinite {
+                what: "truth times",
+                index: i,
+            });
+        }
+        if s.angles.iter().any(|v| !v.is_finite()) {
+            return Err(CalibrationError::NonFinite {
+                what: "truth angles",
+                index: i,
+            });
+        }
+        if i > 0 && s.t <= truth[i - 1].t {
+            return Err(CalibrationError::NotMonotonic {
+                what: "truth",
+                index: i,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Mean voltages over `t < t_first + window` (at least the first sample).
+fn rest_from_window(samples: &[VoltageSample], window: f64) -> Vec<f64> {
+    let Some(first) = samples.first() else {
+        return Vec::new();
+    };
+    let until = first.t + window;
+    let mut sum = vec![0.0; first.v.len()];
+    let mut n = 0usize;
+    for s in samples {
+        if s.t >= until && n > 0 {
+            break;
+        }
+        sum.iter_mut().zip(&s.v).for_each(|(a, v)| *a += v);
+        n += 1;
+    }
+    sum.into_iter().map(|x| x / n as f64).collect()
+}

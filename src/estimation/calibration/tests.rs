@@ -1,0 +1,671 @@
+use nalgebra::{DMatrix, QR};
+
+use super::sync::resample_uniform;
+use super::*;
+
+/// Deterministic generator (splitmix64) for synthetic data.
+struct Rng(u64);
+
+impl Rng {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * ((self.next_u64() >> 11) as f64 / (1u64 << 53) as f64)
+    }
+    fn gauss(&mut self, sd: f64) -> f64 {
+        let u = self.uniform(1e-12, 1.0);
+        let v = self.uniform(0.0, 1.0);
+        sd * (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    }
+}
+
+const A_PAPER: [[f64; 7]; 3] = [
+    [0.30, -0.05, 0.02, 0.10, 0.04, -0.01, 0.06],
+    [0.80, 0.10, -0.06, -0.40, 0.05, 0.03, -0.12],
+    [0.05, 0.01, -0.02, 0.20, -0.03, 0.02, 0.04],
+];
+
+const A_CUBIC: [[f64; 9]; 3] = [
+    [0.30, 0.10, -0.05, 0.06, 0.04, 0.02, -0.03, 0.01, -0.01],
+    [0.80, -0.40, 0.10, -0.12, 0.05, -0.06, 0.02, 0.03, 0.03],
+    [0.05, 0.20, 0.01, 0.04, -0.03, -0.02, 0.01, -0.01, 0.02],
+];
+
+const REST: [f64; 2] = [2.5, 2.4];
+
+fn rows<const M: usize>(a: &[[f64; M]; 3]) -> Vec<Vec<f64>> {
+    a.iter().map(|r| r.to_vec()).collect()
+}
+
+/// θ = A φ(V − rest), evaluated by hand-written monomials (independent of
+/// the feature machinery).
+fn theta_paper(dv: [f64; 2]) -> [f64; 3] {
+    let [x, y] = dv;
+    let phi = [x, x * x, x * x * x, y, y * y, y * y * y, x * y];
+    [0, 1, 2].map(|a| (0..7).map(|k| A_PAPER[a][k] * phi[k]).sum())
+}
+
+fn theta_cubic(dv: [f64; 2]) -> [f64; 3] {
+    let [x, y] = dv;
+    let phi = [
+        x,
+        y,
+        x * x,
+        x * y,
+        y * y,
+        x * x * x,
+        x * x * y,
+        x * y * y,
+        y * y * y,
+    ];
+    [0, 1, 2].map(|a| (0..9).map(|k| A_CUBIC[a][k] * phi[k]).sum())
+}
+
+/// `n` random deflections in ±0.5 V (row-major absolute volts) and θ.
+fn random_data(
+    n: usize,
+    seed: u64,
+    model: fn([f64; 2]) -> [f64; 3],
+    noise: f64,
+) -> (Vec<f64>, Vec<[f64; 3]>) {
+    let mut rng = Rng(seed);
+    let mut volts = Vec::with_capacity(2 * n);
+    let mut truth = Vec::with_capacity(n);
+    for _ in 0..n {
+        let dv = [rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)];
+        volts.extend_from_slice(&[REST[0] + dv[0], REST[1] + dv[1]]);
+        truth.push(model(dv).map(|t| t + rng.gauss(noise)));
+    }
+    (volts, truth)
+}
+
+fn rel_err(got: &[Vec<f64>], want: &[Vec<f64>]) -> f64 {
+    let (mut d, mut w) = (0.0, 0.0);
+    for (g, r) in got.iter().flatten().zip(want.iter().flatten()) {
+        d += (g - r).powi(2);
+        w += r * r;
+    }
+    (d / w).sqrt()
+}
+
+/// Smooth varied excitation of both sensors at sensor time `t` (s).
+fn excitation(t: f64) -> [f64; 2] {
+    let w = std::f64::consts::TAU;
+    [
+        0.3 * (w * 1.3 * t).sin() + 0.15 * (w * 3.7 * t + 1.0).sin(),
+        0.25 * (w * 0.9 * t).cos() + 0.2 * (w * 2.9 * t + 0.3).sin(),
+    ]
+}
+
+#[test]
+fn paper_features_are_eq1_with_the_typo_fixed() {
+    let names = FeatureSpec::Paper.resolve().unwrap().names();
+    assert_eq!(names, ["V0", "V0^2", "V0^3", "V1", "V1^2", "V1^3", "V0*V1"]);
+    let cubic = FeatureSpec::Cubic.resolve().unwrap().names();
+    assert_eq!(
+        cubic,
+        [
+            "V0", "V1", "V0^2", "V0*V1", "V1^2", "V0^3", "V0^2*V1", "V0*V1^2", "V1^3"
+        ]
+    );
+}
+
+#[test]
+fn custom_names_are_parsed_and_canonicalised() {
+    let set =
+        FeatureSet::from_names(&["V1*V0", "V0²", "V1³·V0", "V0*V0", " V3^4 ", "V12"]).unwrap();
+    assert_eq!(
+        set.names(),
+        ["V0*V1", "V0^2", "V0*V1^3", "V0^2", "V3^4", "V12"]
+    );
+    assert_eq!(set.sensors_needed(), 13);
+    // φ at dv = [0.5, -2, 0, 3]: hand-computed.
+    let dv = [
+        0.5, -2.0, 0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 7.0,
+    ];
+    let mut out = [0.0; 6];
+    set.evaluate_into(&dv, &mut out);
+    assert_eq!(out, [-1.0, 0.25, -4.0, 0.25, 81.0, 7.0]);
+}
+
+#[test]
+fn bad_feature_names_are_rejected_naming_the_entry() {
+    for bad in [
+        "", "X0", "V", "V0^", "V0^0", "V0**2", "V0*", "V1.5", "V0^10", "v0", "V0^-1",
+    ] {
+        let err = FeatureSet::from_names(&["V0", bad]).unwrap_err();
+        assert_eq!(err.index, 1, "{bad}");
+        assert_eq!(err.name, bad);
+        assert!(err.to_string().contains(&format!("`{bad}`")), "{err}");
+    }
+    let empty: [&str; 0] = [];
+    assert!(FeatureSet::from_names(&empty).is_err());
+}
+
+#[test]
+fn feature_spec_wire_forms() {
+    let p: FeatureSpec = serde_json::from_str(r#""paper""#).unwrap();
+    assert_eq!(p, FeatureSpec::Paper);
+    let c: FeatureSpec = serde_json::from_str(r#""cubic""#).unwrap();
+    assert_eq!(c, FeatureSpec::Cubic);
+    let l: FeatureSpec = serde_json::from_str(r#"["V0","V1^2"]"#).unwrap();
+    assert_eq!(l, FeatureSpec::Custom(vec!["V0".into(), "V1^2".into()]));
+    assert_eq!(
+        serde_json::to_string(&FeatureSpec::Paper).unwrap(),
+        r#""paper""#
+    );
+    let e = serde_json::from_str::<FeatureSpec>(r#""quadratic""#)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("quadratic"), "{e}");
+    let e = serde_json::from_str::<FeatureSpec>(r#"["V0","W1"]"#)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`W1`") && e.contains("#1"), "{e}");
+    assert!(serde_json::from_str::<FeatureSpec>("3").is_err());
+}
+
+#[test]
+fn apply_matches_hand_worked_value() {
+    let f = FeatureSpec::Paper.resolve().unwrap();
+    let cal = Calibration::new(f, &rows(&A_PAPER), REST.to_vec()).unwrap();
+    // dv = [0.1, -0.2]; φ = [0.1, 0.01, 0.001, -0.2, 0.04, -0.008, -0.02].
+    let th = cal.apply(&[2.6, 2.2]).unwrap();
+    let want = [
+        0.03 - 0.0005 + 0.00002 - 0.02 + 0.0016 + 0.00008 - 0.0012,
+        0.08 + 0.001 - 0.00006 + 0.08 + 0.002 - 0.00024 + 0.0024,
+        0.005 + 0.0001 - 0.00002 - 0.04 - 0.0012 - 0.00016 - 0.0008,
+    ];
+    for a in 0..3 {
+        assert!(
+            (th[a] - want[a]).abs() < 1e-15,
+            "{a}: {} vs {}",
+            th[a],
+            want[a]
+        );
+    }
+    assert!(matches!(
+        cal.apply(&[2.6]),
+        Err(CalibrationError::LengthMismatch { .. })
+    ));
+    assert!(matches!(
+        cal.apply(&[2.6, f64::NAN]),
+        Err(CalibrationError::NonFinite { index: 1, .. })
+    ));
+}
+
+#[test]
+fn calibration_serde_round_trip_and_validation() {
+    let f = FeatureSpec::Paper.resolve().unwrap();
+    let cal = Calibration::new(f, &rows(&A_PAPER), REST.to_vec()).unwrap();
+    let json = serde_json::to_value(&cal).unwrap();
+    assert_eq!(json["features"][6], "V0*V1");
+    assert_eq!(json["matrix"][1][0], 0.8);
+    let back: Calibration = serde_json::from_value(json).unwrap();
+    assert_eq!(back, cal);
+    let short = r#"{"matrix":[[1],[2]],"features":["V0"],"rest":[0]}"#;
+    assert!(serde_json::from_str::<Calibration>(short).is_err());
+    let sensor = r#"{"matrix":[[1],[2],[3]],"features":["V1"],"rest":[0]}"#;
+    let e = serde_json::from_str::<Calibration>(sensor)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("sensor 1"), "{e}");
+}
+
+fn samples_and_truth(volts: &[f64], truth: &[[f64; 3]]) -> (Vec<VoltageSample>, Vec<TruthSample>) {
+    let s = volts
+        .chunks_exact(2)
+        .enumerate()
+        .map(|(i, v)| VoltageSample {
+            t: i as f64 * 1e-3,
+            v: v.to_vec(),
+        })
+        .collect();
+    let t = truth
+        .iter()
+        .enumerate()
+        .map(|(i, a)| TruthSample {
+            t: i as f64 * 1e-3,
+            angles: *a,
+        })
+        .collect();
+    (s, t)
+}
+
+#[test]
+fn paper_fit_recovers_known_matrix_noise_free() {
+    let (volts, truth) = random_data(2000, 1, theta_paper, 0.0);
+    let (samples, truth) = samples_and_truth(&volts, &truth);
+    let mut input = CalibrationInput::new(samples, truth);
+    input.rest = Some(REST.to_vec());
+    let out = calibrate(&input).unwrap();
+    let r = &out.report;
+    assert!(
+        rel_err(&r.matrix, &rows(&A_PAPER)) < 1e-9,
+        "{}",
+        rel_err(&r.matrix, &rows(&A_PAPER))
+    );
+    assert_eq!(
+        (r.method, r.rank, r.n_samples, r.n_dropped),
+        (SolveMethod::Cholesky, 7, 2000, 0)
+    );
+    assert!(
+        r.condition_number > 1.0 && r.condition_number < 1e3,
+        "{}",
+        r.condition_number
+    );
+    for ax in &r.per_axis {
+        assert!(ax.max_abs_error < 1e-12 && ax.range > 0.1, "{ax:?}");
+    }
+    assert_eq!(out.calibration.matrix_rows(), r.matrix);
+}
+
+#[test]
+fn cubic_fit_recovers_known_matrix_noise_free() {
+    let (volts, truth) = random_data(2000, 2, theta_cubic, 0.0);
+    let f = FeatureSpec::Cubic.resolve().unwrap();
+    let fit = fit(&f, &REST, &volts, &truth).unwrap();
+    let got = fit.calibration.matrix_rows();
+    assert!(
+        rel_err(&got, &rows(&A_CUBIC)) < 1e-9,
+        "{}",
+        rel_err(&got, &rows(&A_CUBIC))
+    );
+    assert_eq!((fit.method, fit.rank), (SolveMethod::Cholesky, 9));
+}
+
+#[test]
+fn rest_defaults_to_mean_of_rest_window() {
+    // 300 ms at exactly REST, then excitation: rest recovered, fit exact.
+    let n = 3000;
+    let mut samples = Vec::new();
+    let mut truth = Vec::new();
+    for i in 0..n {
+        let t = i as f64 * 1e-3;
+        let dv = if t < 0.3 { [0.0, 0.0] } else { excitation(t) };
+        samples.push(VoltageSample {
+            t,
+            v: vec![REST[0] + dv[0], REST[1] + dv[1]],
+        });
+        truth.push(TruthSample {
+            t,
+            angles: theta_paper(dv),
+        });
+    }
+    let out = calibrate(&CalibrationInput::new(samples, truth)).unwrap();
+    for (r, want) in out.report.rest.iter().zip(REST) {
+        assert!((r - want).abs() < 1e-13, "{r}");
+    }
+    assert!(rel_err(&out.report.matrix, &rows(&A_PAPER)) < 1e-9);
+}
+
+#[test]
+fn fit_agrees_with_an_independent_qr_solve_on_noisy_data() {
+    let (volts, truth) = random_data(3000, 3, theta_paper, 2e-3);
+    let f = FeatureSpec::Paper.resolve().unwrap();
+    let got = fit(&f, &REST, &volts, &truth)
+        .unwrap()
+        .calibration
+        .matrix_rows();
+    // Unscaled design, Householder QR: x = R⁻¹ Qᵀ y.
+    let n = truth.len();
+    let design = DMatrix::from_fn(n, 7, |r, k| {
+        let (x, y) = (volts[2 * r] - REST[0], volts[2 * r + 1] - REST[1]);
+        [x, x * x, x * x * x, y, y * y, y * y * y, x * y][k]
+    });
+    let y = DMatrix::from_fn(n, 3, |r, a| truth[r][a]);
+    let qr = QR::new(design);
+    let x = qr
+        .r()
+        .solve_upper_triangular(&(qr.q().transpose() * y))
+        .unwrap();
+    let want: Vec<Vec<f64>> = (0..3)
+        .map(|a| (0..7).map(|k| x[(k, a)]).collect())
+        .collect();
+    assert!(rel_err(&got, &want) < 1e-9, "{}", rel_err(&got, &want));
+    // The noise does move the answer away from the generating matrix.
+    assert!(rel_err(&got, &rows(&A_PAPER)) > 1e-6);
+}
+
+#[test]
+fn streaming_accumulator_agrees_with_in_memory_fit() {
+    let (volts, truth) = random_data(5000, 4, theta_paper, 1e-3);
+    let f = FeatureSpec::Paper.resolve().unwrap();
+    let mem = fit(&f, &REST, &volts, &truth).unwrap();
+    let mut whole = CalibrationAccumulator::new(f.clone(), REST.to_vec()).unwrap();
+    let mut a = CalibrationAccumulator::new(f.clone(), REST.to_vec()).unwrap();
+    let mut b = CalibrationAccumulator::new(f, REST.to_vec()).unwrap();
+    for (i, (v, t)) in volts.chunks_exact(2).zip(&truth).enumerate() {
+        whole.push(v, t).unwrap();
+        if i < 1777 { a.push(v, t) } else { b.push(v, t) }.unwrap();
+    }
+    a.merge(&b).unwrap();
+    let (s, m) = (whole.solve().unwrap(), a.solve().unwrap());
+    let want = mem.calibration.matrix_rows();
+    assert!(rel_err(&s.calibration.matrix_rows(), &want) < 1e-12);
+    assert!(rel_err(&m.calibration.matrix_rows(), &want) < 1e-12);
+    assert_eq!((s.n_samples, m.n_samples), (5000, 5000));
+    assert!((s.condition_number / mem.condition_number - 1.0).abs() < 1e-9);
+    // Streaming error statistics equal the in-memory ones.
+    let mut e = ErrorAccumulator::new();
+    for (v, t) in volts.chunks_exact(2).zip(&truth) {
+        e.push(&s.calibration.apply(v).unwrap(), t);
+    }
+    let (es, em) = (
+        e.finish().unwrap(),
+        evaluate(&mem.calibration, &volts, &truth).unwrap(),
+    );
+    for a in 0..3 {
+        assert!((es[a].rms_error / em[a].rms_error - 1.0).abs() < 1e-9);
+        assert_eq!(es[a].range, em[a].range);
+        // Gaussian noise of 1 mrad: rms ≈ 1e-3, mean |e| ≈ 0.8e-3.
+        assert!((es[a].rms_error - 1e-3).abs() < 1e-4, "{:?}", es[a]);
+        assert!((es[a].mean_abs_error / es[a].rms_error - 0.798).abs() < 0.03);
+    }
+}
+
+#[test]
+fn repeated_monomial_falls_back_to_minimum_norm() {
+    // θ = [0.6 dv0 + 0.2 dv1 − 0.1 dv1², ...] with V0 listed twice: the
+    // minimum-norm answer splits the V0 coefficient evenly.
+    let names = ["V0", "V0", "V1", "V1^2"];
+    let f = FeatureSet::from_names(&names).unwrap();
+    let model = |dv: [f64; 2]| {
+        let [x, y] = dv;
+        [
+            0.6 * x + 0.2 * y - 0.1 * y * y,
+            -0.4 * x + 0.5 * y,
+            0.1 * x + 0.05 * y * y,
+        ]
+    };
+    let (volts, truth) = random_data(1500, 5, model, 0.0);
+    let want = vec![
+        vec![0.3, 0.3, 0.2, -0.1],
+        vec![-0.2, -0.2, 0.5, 0.0],
+        vec![0.05, 0.05, 0.0, 0.05],
+    ];
+    let mem = fit(&f, &REST, &volts, &truth).unwrap();
+    assert_eq!((mem.method, mem.rank), (SolveMethod::Svd, 3));
+    assert!(mem.condition_number > MAX_CHOLESKY_CONDITION);
+    let got = mem.calibration.matrix_rows();
+    assert!(rel_err(&got, &want) < 1e-9, "{got:?}");
+
+    let mut acc = CalibrationAccumulator::new(f, REST.to_vec()).unwrap();
+    for (v, t) in volts.chunks_exact(2).zip(&truth) {
+        acc.push(v, t).unwrap();
+    }
+    let s = acc.solve().unwrap();
+    assert_eq!((s.method, s.rank), (SolveMethod::Eigen, 3));
+    assert!(rel_err(&s.calibration.matrix_rows(), &want) < 1e-8);
+}
+
+#[test]
+fn dead_sensor_gives_finite_reduced_rank_answer() {
+    // V1 never moves: its four paper columns are zero; rank 3.
+    let model = |dv: [f64; 2]| [0.5 * dv[0], -0.2 * dv[0] * dv[0], 0.1 * dv[0].powi(3)];
+    let (mut volts, truth) = random_data(800, 6, model, 0.0);
+    volts
+        .iter_mut()
+        .skip(1)
+        .step_by(2)
+        .for_each(|v| *v = REST[1]);
+    let f = FeatureSpec::Paper.resolve().unwrap();
+    let mem = fit(&f, &REST, &volts, &truth).unwrap();
+    let want = vec![
+        vec![0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        vec![0.0, -0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+        vec![0.0, 0.0, 0.1, 0.0, 0.0, 0.0, 0.0],
+    ];
+    assert_eq!((mem.method, mem.rank), (SolveMethod::Svd, 3));
+    assert!(rel_err(&mem.calibration.matrix_rows(), &want) < 1e-9);
+    let mut acc = CalibrationAccumulator::new(f, REST.to_vec()).unwrap();
+    for (v, t) in volts.chunks_exact(2).zip(&truth) {
+        acc.push(v, t).unwrap();
+    }
+    let s = acc.solve().unwrap();
+    assert_eq!((s.method, s.rank), (SolveMethod::Eigen, 3));
+    assert!(rel_err(&s.calibration.matrix_rows(), &want) < 1e-9);
+}
+
+#[test]
+fn condition_number_of_a_hand_worked_design() {
+    // Rows [1,0], [0,1], [1,1]: G = [[2,1],[1,2]], column RMS² = 2/3, scaled
+    // Gram [[3,1.5],[1.5,3]] with eigenvalues 4.5 and 1.5: cond = √3.
+    let f = FeatureSet::from_names(&["V0", "V1"]).unwrap();
+    let volts = [1.0, 0.0, 0.0, 1.0, 1.0, 1.0];
+    let truth = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
+    let r = fit(&f, &[0.0, 0.0], &volts, &truth).unwrap();
+    assert!(
+        (r.condition_number - 3f64.sqrt()).abs() < 1e-12,
+        "{}",
+        r.condition_number
+    );
+    let want = vec![vec![1.0, 0.0], vec![0.0, 1.0], vec![0.0, 0.0]];
+    assert!(rel_err(&r.calibration.matrix_rows(), &want) < 1e-15);
+}
+
+#[test]
+fn bad_input_is_rejected() {
+    let f = FeatureSpec::Paper.resolve().unwrap();
+    let (volts, truth) = random_data(6, 7, theta_paper, 0.0);
+    assert_eq!(
+        fit(&f, &REST, &volts, &truth).unwrap_err(),
+        CalibrationError::InsufficientSamples { needed: 7, got: 6 }
+    );
+    let (mut volts, truth) = random_data(50, 7, theta_paper, 0.0);
+    assert!(matches!(
+        fit(&f, &REST, &volts[..99], &truth),
+        Err(CalibrationError::LengthMismatch { .. })
+    ));
+    volts[21] = f64::NAN;
+    assert_eq!(
+        fit(&f, &REST, &volts, &truth).unwrap_err(),
+        CalibrationError::NonFinite {
+            what: "voltages",
+            index: 10
+        }
+    );
+    assert!(matches!(
+        fit(&f, &[2.5], &volts[..50], &truth),
+        Err(CalibrationError::SensorOutOfRange {
+            sensor: 1,
+            sensors: 1,
+            ..
+        })
+    ));
+    let zeros = [2.5, 2.4].repeat(20);
+    assert_eq!(
+        fit(&f, &REST, &zeros, &[[0.1; 3]; 20]).unwrap_err(),
+        CalibrationError::NoExcitation
+    );
+}
+
+#[test]
+fn bad_requests_are_rejected() {
+    let (volts, truth) = random_data(100, 8, theta_paper, 0.0);
+    let (mut samples, truth) = samples_and_truth(&volts, &truth);
+    let mut input = CalibrationInput::new(samples.clone(), truth.clone());
+    input.truth[5].angles[1] = f64::INFINITY;
+    assert_eq!(
+        calibrate(&input).unwrap_err(),
+        CalibrationError::NonFinite {
+            what: "truth angles",
+            index: 5
+        }
+    );
+    samples[9].t = samples[8].t;
+    let input = CalibrationInput::new(samples.clone(), truth.clone());
+    assert_eq!(
+        calibrate(&input).unwrap_err(),
+        CalibrationError::NotMonotonic {
+            what: "sample",
+            index: 9
+        }
+    );
+    samples[9].t += 0.5e-3;
+    samples[3].v.pop();
+    assert!(matches!(
+        calibrate(&CalibrationInput::new(samples, truth.clone())),
+        Err(CalibrationError::LengthMismatch {
+            what: "sample voltages",
+            ..
+        })
+    ));
+    let json = r#"{"samples":[{"t":0,"v":[1,2]}],"truth":[],"features":["V0","V0^x"]}"#;
+    let e = serde_json::from_str::<CalibrationInput>(json)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("V0^x"), "{e}");
+    let json = r#"{"samples":[],"truth":[],"sync":"sometimes"}"#;
+    assert!(serde_json::from_str::<CalibrationInput>(json).is_err());
+}
+
+#[test]
+fn report_has_the_design_keys() {
+    let (volts, truth) = random_data(200, 9, theta_paper, 1e-3);
+    let (samples, truth) = samples_and_truth(&volts, &truth);
+    let json = format!(
+        r#"{{"samples":{},"truth":{},"rest":[2.5,2.4],"features":"paper","sync":"none"}}"#,
+        serde_json::to_string(&samples).unwrap(),
+        serde_json::to_string(&truth).unwrap()
+    );
+    let input: CalibrationInput = serde_json::from_str(&json).unwrap();
+    let v = serde_json::to_value(calibrate(&input).unwrap().report).unwrap();
+    for key in [
+        "matrix",
+        "features",
+        "time_offset_s",
+        "condition_number",
+        "per_axis",
+        "n_samples",
+    ] {
+        assert!(v.get(key).is_some(), "{key}");
+    }
+    assert_eq!(v["method"], "cholesky");
+    assert_eq!(v["matrix"].as_array().unwrap().len(), 3);
+    assert_eq!(v["matrix"][0].as_array().unwrap().len(), 7);
+    let ax = &v["per_axis"][1];
+    for key in ["mean_abs_error", "max_abs_error", "rms_error", "range"] {
+        let deg = ax[format!("{key}_deg")].as_f64().unwrap();
+        assert!((deg - ax[key].as_f64().unwrap() * 180.0 / std::f64::consts::PI).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn error_statistics_hand_worked() {
+    let mut e = ErrorAccumulator::new();
+    e.push(&[1.0, 0.0, 0.0], &[0.0, 0.0, 0.0]);
+    e.push(&[0.0, 2.0, 0.0], &[3.0, 0.0, -1.0]);
+    let s = e.finish().unwrap();
+    // x: errors 1, 3 → mean 2, max 3, rms √5, range 3.
+    assert_eq!(
+        (s[0].mean_abs_error, s[0].max_abs_error, s[0].range),
+        (2.0, 3.0, 3.0)
+    );
+    assert!((s[0].rms_error - 5f64.sqrt()).abs() < 1e-15);
+    assert_eq!((s[2].mean_abs_error, s[2].range), (0.5, 1.0));
+    assert!(ErrorAccumulator::new().finish().is_err());
+}
+
+#[test]
+fn uniform_resampling_interpolates_linearly() {
+    let t = [0.0, 1.0, 3.0];
+    let x = [0.0, 2.0, 6.0];
+    let r = resample_uniform(&t, &x, -0.5, 0.5, 8);
+    assert!(r[0].is_nan());
+    assert_eq!(&r[1..7], &[0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+    assert_eq!(r[7], 6.0);
+}
+
+/// Sensor samples at 1 kHz from sensor time 10 s and tracker truth at
+/// 100 Hz on a clock that reads `offset` less; a 30 ms pull at 10.8 s.
+fn synced_recording(offset: f64, seed: u64) -> CalibrationInput {
+    let mut rng = Rng(seed);
+    let pulse = |t: f64| {
+        let g = (-0.5 * ((t - 10.8) / 0.03f64).powi(2)).exp();
+        let ramp = ((t - 11.5) / 0.5).clamp(0.0, 1.0);
+        let e = excitation(t);
+        [0.45 * g + ramp * e[0], -0.3 * g + ramp * e[1]]
+    };
+    let samples = (0..6000)
+        .map(|i| {
+            let t = 10.0 + i as f64 * 1e-3;
+            let dv = pulse(t);
+            let v = vec![
+                REST[0] + dv[0] + rng.gauss(1e-3),
+                REST[1] + dv[1] + rng.gauss(1e-3),
+            ];
+            VoltageSample { t, v }
+        })
+        .collect();
+    let truth = (0..600)
+        .map(|j| {
+            let t = 9.5031 + j as f64 * 0.01;
+            let th = theta_paper(pulse(t + offset));
+            TruthSample {
+                t,
+                angles: th.map(|x| x + rng.gauss(2e-3)),
+            }
+        })
+        .collect();
+    let mut input = CalibrationInput::new(samples, truth);
+    input.sync = SyncMode::Auto;
+    input
+}
+
+#[test]
+fn auto_sync_recovers_a_known_offset() {
+    for (offset, seed) in [(0.137, 10), (-0.2613, 11), (0.0042, 12)] {
+        let input = synced_recording(offset, seed);
+        let out = calibrate(&input).unwrap();
+        let r = &out.report;
+        assert!(
+            (r.time_offset_s - offset).abs() < 1e-3,
+            "{offset}: {}",
+            r.time_offset_s
+        );
+        assert!(r.sync_correlation.unwrap() > 0.5);
+        // Sensor noise is amplified into θ; still a few mrad at most.
+        for ax in &r.per_axis {
+            assert!(ax.rms_error < 4e-3, "{ax:?}");
+        }
+        assert!(r.n_dropped > 0);
+    }
+}
+
+#[test]
+fn sync_none_leaves_an_offset_uncorrected() {
+    let mut input = synced_recording(0.137, 13);
+    input.sync = SyncMode::None;
+    let none = calibrate(&input).unwrap().report;
+    input.sync = SyncMode::Auto;
+    let auto = calibrate(&input).unwrap().report;
+    assert_eq!(none.time_offset_s, 0.0);
+    assert!(none.per_axis[1].rms_error > 10.0 * auto.per_axis[1].rms_error);
+}
+
+#[test]
+fn sync_fails_cleanly_without_a_pulse() {
+    let mut input = synced_recording(0.137, 14);
+    input.truth.iter_mut().for_each(|s| s.angles = [0.0; 3]);
+    assert!(matches!(
+        calibrate(&input),
+        Err(CalibrationError::SyncFailed { .. })
+    ));
+    let mut input = synced_recording(0.9, 15);
+    input.max_offset_s = 0.3;
+    assert!(matches!(
+        calibrate(&input),
+        Err(CalibrationError::SyncFailed { .. })
+    ));
+    input.sync_step_s = -1.0;
+    assert!(matches!(
+        calibrate(&input),
+        Err(CalibrationError::InvalidOption { .. })
+    ));
+}
