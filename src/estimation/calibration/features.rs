@@ -208,7 +208,7 @@ impl FeatureSet {
 
 /// `x^p` by repeated multiplication (p is small).
 #[inline]
-fn int_pow(x: f64, p: u32) -> f64 {
+pub(super) fn int_pow(x: f64, p: u32) -> f64 {
     match p {
         1 => x,
         2 => x * x,

@@ -29,21 +29,24 @@
 //!
 //! Units: volts, radians, seconds. Pure: no I/O, no clock reads, no logging.
 
+mod accumulator;
 mod apply;
 mod features;
 mod fit;
 mod input;
 mod stats;
+mod svd;
 pub mod sync;
 
 #[cfg(test)]
 mod tests;
 
+pub use accumulator::{BLOCK, CalibrationAccumulator};
 pub use apply::Calibration;
 pub use features::{
     FeatureError, FeatureSet, FeatureSpec, MAX_POWER, MAX_SENSOR, Monomial, parse_monomial,
 };
-pub use fit::{CalibrationAccumulator, CalibrationFit, MAX_CHOLESKY_CONDITION, SolveMethod, fit};
+pub use fit::{CalibrationFit, MAX_CHOLESKY_CONDITION, SolveMethod, fit};
 pub use input::{
     CalibrationInput, CalibrationOutcome, CalibrationReport, DEFAULT_MAX_OFFSET_S,
     DEFAULT_REST_WINDOW_S, DEFAULT_SYNC_STEP_S, DEFAULT_SYNC_WINDOW_S, TruthSample, VoltageSample,
