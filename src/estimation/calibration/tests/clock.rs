@@ -1,0 +1,100 @@
+use super::super::sync::resample_uniform;
+use super::*;
+
+#[test]
+fn uniform_resampling_interpolates_linearly() {
+    let t = [0.0, 1.0, 3.0];
+    let x = [0.0, 2.0, 6.0];
+    let r = resample_uniform(&t, &x, -0.5, 0.5, 8);
+    assert!(r[0].is_nan());
+    assert_eq!(&r[1..7], &[0.0, 1.0, 2.0, 3.0, 4.0, 5.0]);
+    assert_eq!(r[7], 6.0);
+}
+
+/// Sensor samples at 1 kHz from sensor time 10 s and tracker truth at
+/// 100 Hz on a clock that reads `offset` less; a 30 ms pull at 10.8 s.
+fn synced_recording(offset: f64, seed: u64) -> CalibrationInput {
+    let mut rng = Rng(seed);
+    let pulse = |t: f64| {
+        let g = (-0.5 * ((t - 10.8) / 0.03f64).powi(2)).exp();
+        let ramp = ((t - 11.5) / 0.5).clamp(0.0, 1.0);
+        let e = excitation(t);
+        [0.45 * g + ramp * e[0], -0.3 * g + ramp * e[1]]
+    };
+    let samples = (0..6000)
+        .map(|i| {
+            let t = 10.0 + i as f64 * 1e-3;
+            let dv = pulse(t);
+            let v = vec![
+                REST[0] + dv[0] + rng.gauss(1e-3),
+                REST[1] + dv[1] + rng.gauss(1e-3),
+            ];
+            VoltageSample { t, v }
+        })
+        .collect();
+    let truth = (0..600)
+        .map(|j| {
+            let t = 9.5031 + j as f64 * 0.01;
+            let th = theta_paper(pulse(t + offset));
+            TruthSample {
+                t,
+                angles: th.map(|x| x + rng.gauss(2e-3)),
+            }
+        })
+        .collect();
+    let mut input = CalibrationInput::new(samples, truth);
+    input.sync = SyncMode::Auto;
+    input
+}
+
+#[test]
+fn auto_sync_recovers_a_known_offset() {
+    for (offset, seed) in [(0.137, 10), (-0.2613, 11), (0.0042, 12)] {
+        let input = synced_recording(offset, seed);
+        let out = calibrate(&input).unwrap();
+        let r = &out.report;
+        assert!(
+            (r.time_offset_s - offset).abs() < 1e-3,
+            "{offset}: {}",
+            r.time_offset_s
+        );
+        assert!(r.sync_correlation.unwrap() > 0.5);
+        // Sensor noise is amplified into θ; still a few mrad at most.
+        for ax in &r.per_axis {
+            assert!(ax.rms_error < 4e-3, "{ax:?}");
+        }
+        assert!(r.n_dropped > 0);
+    }
+}
+
+#[test]
+fn sync_none_leaves_an_offset_uncorrected() {
+    let mut input = synced_recording(0.137, 13);
+    input.sync = SyncMode::None;
+    let none = calibrate(&input).unwrap().report;
+    input.sync = SyncMode::Auto;
+    let auto = calibrate(&input).unwrap().report;
+    assert_eq!(none.time_offset_s, 0.0);
+    assert!(none.per_axis[1].rms_error > 10.0 * auto.per_axis[1].rms_error);
+}
+
+#[test]
+fn sync_fails_cleanly_without_a_pulse() {
+    let mut input = synced_recording(0.137, 14);
+    input.truth.iter_mut().for_each(|s| s.angles = [0.0; 3]);
+    assert!(matches!(
+        calibrate(&input),
+        Err(CalibrationError::SyncFailed { .. })
+    ));
+    let mut input = synced_recording(0.9, 15);
+    input.max_offset_s = 0.3;
+    assert!(matches!(
+        calibrate(&input),
+        Err(CalibrationError::SyncFailed { .. })
+    ));
+    input.sync_step_s = -1.0;
+    assert!(matches!(
+        calibrate(&input),
+        Err(CalibrationError::InvalidOption { .. })
+    ));
+}

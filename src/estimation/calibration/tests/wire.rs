@@ -1,0 +1,116 @@
+use super::*;
+
+#[test]
+fn paper_features_are_eq1_with_the_typo_fixed() {
+    let names = FeatureSpec::Paper.resolve().unwrap().names();
+    assert_eq!(names, ["V0", "V0^2", "V0^3", "V1", "V1^2", "V1^3", "V0*V1"]);
+    let cubic = FeatureSpec::Cubic.resolve().unwrap().names();
+    assert_eq!(
+        cubic,
+        [
+            "V0", "V1", "V0^2", "V0*V1", "V1^2", "V0^3", "V0^2*V1", "V0*V1^2", "V1^3"
+        ]
+    );
+}
+
+#[test]
+fn custom_names_are_parsed_and_canonicalised() {
+    let set =
+        FeatureSet::from_names(&["V1*V0", "V0²", "V1³·V0", "V0*V0", " V3^4 ", "V12"]).unwrap();
+    assert_eq!(
+        set.names(),
+        ["V0*V1", "V0^2", "V0*V1^3", "V0^2", "V3^4", "V12"]
+    );
+    assert_eq!(set.sensors_needed(), 13);
+    // φ at dv = [0.5, -2, 0, 3]: hand-computed.
+    let dv = [
+        0.5, -2.0, 0.0, 3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 7.0,
+    ];
+    let mut out = [0.0; 6];
+    set.evaluate_into(&dv, &mut out);
+    assert_eq!(out, [-1.0, 0.25, -4.0, 0.25, 81.0, 7.0]);
+}
+
+#[test]
+fn bad_feature_names_are_rejected_naming_the_entry() {
+    for bad in [
+        "", "X0", "V", "V0^", "V0^0", "V0**2", "V0*", "V1.5", "V0^10", "v0", "V0^-1",
+    ] {
+        let err = FeatureSet::from_names(&["V0", bad]).unwrap_err();
+        assert_eq!(err.index, 1, "{bad}");
+        assert_eq!(err.name, bad);
+        assert!(err.to_string().contains(&format!("`{bad}`")), "{err}");
+    }
+    let empty: [&str; 0] = [];
+    assert!(FeatureSet::from_names(&empty).is_err());
+}
+
+#[test]
+fn feature_spec_wire_forms() {
+    let p: FeatureSpec = serde_json::from_str(r#""paper""#).unwrap();
+    assert_eq!(p, FeatureSpec::Paper);
+    let c: FeatureSpec = serde_json::from_str(r#""cubic""#).unwrap();
+    assert_eq!(c, FeatureSpec::Cubic);
+    let l: FeatureSpec = serde_json::from_str(r#"["V0","V1^2"]"#).unwrap();
+    assert_eq!(l, FeatureSpec::Custom(vec!["V0".into(), "V1^2".into()]));
+    assert_eq!(
+        serde_json::to_string(&FeatureSpec::Paper).unwrap(),
+        r#""paper""#
+    );
+    let e = serde_json::from_str::<FeatureSpec>(r#""quadratic""#)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("quadratic"), "{e}");
+    let e = serde_json::from_str::<FeatureSpec>(r#"["V0","W1"]"#)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`W1`") && e.contains("#1"), "{e}");
+    assert!(serde_json::from_str::<FeatureSpec>("3").is_err());
+}
+
+#[test]
+fn apply_matches_hand_worked_value() {
+    let f = FeatureSpec::Paper.resolve().unwrap();
+    let cal = Calibration::new(f, &rows(&A_PAPER), REST.to_vec()).unwrap();
+    // dv = [0.1, -0.2]; φ = [0.1, 0.01, 0.001, -0.2, 0.04, -0.008, -0.02].
+    let th = cal.apply(&[2.6, 2.2]).unwrap();
+    let want = [
+        0.03 - 0.0005 + 0.00002 - 0.02 + 0.0016 + 0.00008 - 0.0012,
+        0.08 + 0.001 - 0.00006 + 0.08 + 0.002 - 0.00024 + 0.0024,
+        0.005 + 0.0001 - 0.00002 - 0.04 - 0.0012 - 0.00016 - 0.0008,
+    ];
+    for a in 0..3 {
+        assert!(
+            (th[a] - want[a]).abs() < 1e-15,
+            "{a}: {} vs {}",
+            th[a],
+            want[a]
+        );
+    }
+    assert!(matches!(
+        cal.apply(&[2.6]),
+        Err(CalibrationError::LengthMismatch { .. })
+    ));
+    assert!(matches!(
+        cal.apply(&[2.6, f64::NAN]),
+        Err(CalibrationError::NonFinite { index: 1, .. })
+    ));
+}
+
+#[test]
+fn calibration_serde_round_trip_and_validation() {
+    let f = FeatureSpec::Paper.resolve().unwrap();
+    let cal = Calibration::new(f, &rows(&A_PAPER), REST.to_vec()).unwrap();
+    let json = serde_json::to_value(&cal).unwrap();
+    assert_eq!(json["features"][6], "V0*V1");
+    assert_eq!(json["matrix"][1][0], 0.8);
+    let back: Calibration = serde_json::from_value(json).unwrap();
+    assert_eq!(back, cal);
+    let short = r#"{"matrix":[[1],[2]],"features":["V0"],"rest":[0]}"#;
+    assert!(serde_json::from_str::<Calibration>(short).is_err());
+    let sensor = r#"{"matrix":[[1],[2],[3]],"features":["V1"],"rest":[0]}"#;
+    let e = serde_json::from_str::<Calibration>(sensor)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("sensor 1"), "{e}");
+}
