@@ -69,7 +69,9 @@ enum Format {
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 enum ComputeKind {
+    Calibration,
     Force,
+    Trace,
 }
 
 fn main() -> ExitCode {
@@ -117,7 +119,12 @@ fn answer(kind: ComputeKind, body: &str, model: &HandModel) -> Result<serde_json
         })
     }
     let value = match kind {
+        ComputeKind::Calibration => {
+            let req = compute::calibration_request(serde_json::from_str(body)?)?;
+            serde_json::to_value(compute::calibration(&req)?)?
+        }
         ComputeKind::Force => serde_json::to_value(compute::force(&parse(body)?, model)?)?,
+        ComputeKind::Trace => serde_json::to_value(compute::trace(&parse(body)?, model)?)?,
     };
     Ok(value)
 }

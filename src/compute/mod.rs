@@ -9,9 +9,11 @@
 //! Pure like the estimation core: JSON-shaped data in, data out, errors as
 //! [`ComputeError`] with a machine-readable code, meant for a 4xx answer.
 
+mod calibration;
 mod force;
 mod trace;
 
+pub use calibration::{CalibrationAnswer, calibration, calibration_request};
 pub use force::{ContactSpec, ForceAnswer, ForceRequest, LinkSpec, force};
 pub use trace::{FitKind, Timing, TraceAnswer, TraceRequest, TraceSampleIn, trace};
 
