@@ -38,6 +38,10 @@
 
 use nalgebra::{DVector, Isometry3, Matrix3, Vector3};
 
+#[cfg(test)]
+#[path = "finger_tests.rs"]
+mod tests;
+
 use super::newton::{self, NewtonError};
 use super::objects::Object;
 use crate::estimation::kinematics::{FingerPose, forward};
@@ -274,32 +278,34 @@ impl Solver<'_> {
         }
     }
 
-    /// Stick trial, then slide or release as Coulomb's law says.
+    /// Stick trial, then slide or release as Coulomb's law says. The cone
+    /// is taken about the contact normal of the box–object query (for an
+    /// object edge or corner on a finger face, the face's normal).
     fn continue_contact(
         &self,
         start: &[Vector3<f64>],
         mut c: ActiveContact,
     ) -> Result<(Vec<Vector3<f64>>, Option<ActiveContact>), SimError> {
+        let obj = &self.loads.objects[c.object];
+        let geometry = self.finger.links[c.link].geometry;
+        let mu = self.loads.friction.get(c.object).copied().unwrap_or(0.5);
         for _ in 0..4 {
             let (theta, force) = match self.stick(start, &c) {
                 Ok(s) => s,
-                Err(_) => return self.slide(start, c, None),
+                Err(_) => return self.slide(start, c, obj.normal_at(&c.anchor), None),
             };
-            let n = self.loads.objects[c.object].normal_at(&c.anchor);
+            let pose = self.pose(&theta);
+            let q = obj.contact_with_box(&geometry, &pose.links[c.link].world_t_link);
+            let n = q.normal;
             let fnorm = force.dot(&n);
             if fnorm <= 0.0 {
                 return Ok((self.free(start)?, None));
             }
             let ft = force - n * fnorm;
-            let mu = self.loads.friction.get(c.object).copied().unwrap_or(0.5);
             if ft.norm() > mu * fnorm {
-                return self.slide(start, c, Some(ft / ft.norm()));
+                return self.slide(start, c, n, Some(ft / ft.norm()));
             }
             // Rolling: re-anchor where the link now penetrates deepest.
-            let pose = self.pose(&theta);
-            let link = &self.finger.links[c.link];
-            let q = self.loads.objects[c.object]
-                .contact_with_box(&link.geometry, &pose.links[c.link].world_t_link);
             if q.distance < -TOUCH_TOL && (q.point_object - c.anchor).norm() > 1e-6 {
                 c.anchor = q.point_object;
                 c.material = pose.to_link(c.link, &q.point_box);
@@ -309,7 +315,7 @@ impl Solver<'_> {
             c.sliding = false;
             return Ok((theta, Some(c)));
         }
-        self.slide(start, c, None)
+        self.slide(start, c, obj.normal_at(&c.anchor), None)
     }
 
     /// The material point held on the anchor: unknowns θ and F.
@@ -344,12 +350,12 @@ impl Solver<'_> {
         &self,
         start: &[Vector3<f64>],
         c: ActiveContact,
+        normal: Vector3<f64>,
         friction_dir: Option<Vector3<f64>>,
     ) -> Result<(Vec<Vector3<f64>>, Option<ActiveContact>), SimError> {
         let n_links = self.finger.links.len();
         let obj = &self.loads.objects[c.object];
         let geometry = self.finger.links[c.link].geometry;
-        let normal = obj.normal_at(&c.anchor);
         let mu = self.loads.friction.get(c.object).copied().unwrap_or(0.5);
         let dir = normal + friction_dir.map_or(Vector3::zeros(), |t| t * mu);
         let lambda0 = c.force.dot(&normal).max(0.0);

@@ -154,6 +154,8 @@ pub struct SimHand {
     time_origin: f64,
     tension: f64,
     excitation: Vec<Option<Excitation>>,
+    /// Coulomb μ of each scene object.
+    friction: Vec<f64>,
     last_counts: Vec<Vec<u16>>,
     index: u64,
 }
@@ -169,7 +171,11 @@ impl SimHand {
             .collect();
         let mount = scene.mount.to_isometry();
         let n = model.fingers.len();
+        let friction = (0..scene.objects.len())
+            .map(|i| scene.friction_of(i).unwrap_or(scene.friction))
+            .collect();
         SimHand {
+            friction,
             fingers,
             rigs,
             noise: SimRng::fork(seed, "hall-noise"),
@@ -237,8 +243,8 @@ impl SimHand {
         let t = self.time();
         let dt = 1.0 / self.config.rate_hz;
         let hand = self.hand_pose();
-        let objects = self.scene.shapes();
-        let friction = self.scene.frictions();
+        let objects = &self.scene.objects;
+        let friction = &self.friction;
         let mut truths = Vec::with_capacity(self.fingers.len());
         for (fi, finger) in self.model.fingers.iter().enumerate() {
             let tip_force = self.excitation[fi]
@@ -248,8 +254,8 @@ impl SimHand {
                 hand,
                 tension: self.tension,
                 tip_force,
-                objects: &objects,
-                friction: &friction,
+                objects,
+                friction,
                 dt,
                 lag: self.config.lag,
             };
