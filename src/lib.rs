@@ -10,6 +10,7 @@
 //! - [`compute`] — the stateless `/v1/compute/*` requests and answers as
 //!   serde types over [`estimation`]; the HTTP API and the `handd compute`
 //!   command share them.
+//! - [`sim`] — the physically based simulated hand.
 //!
 //! Units are SI everywhere (metres, radians, newtons, seconds, volts);
 //! rotations on the wire are `{x, y, z, w}` quaternions; joint deflections are
@@ -17,3 +18,4 @@
 
 pub mod compute;
 pub mod estimation;
+pub mod sim;
