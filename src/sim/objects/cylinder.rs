@@ -400,10 +400,13 @@ fn rim_directions(f: &Frame, b: &PlacedBox) -> Vec<Vector3<f64>> {
 }
 
 /// The parameter t ∈ [0, 1] of the point of segment `[p, q]` closest to the
-/// rim circle at `cr`: 16 samples, then golden section around the best.
+/// rim circle at `cr`: 16 samples, golden section around the best, then
+/// bisection on the derivative, which pins the stationary point to rounding
+/// where the squared distance is too flat for the search alone.
 fn closest_to_rim(f: &Frame, cr: &Vector3<f64>, p: &Vector3<f64>, q: &Vector3<f64>) -> f64 {
     const SAMPLES: usize = 16;
-    let g = |t: f64| f.dist2_to_rim(&(p + t * (q - p)), cr);
+    let u = q - p;
+    let g = |t: f64| f.dist2_to_rim(&(p + t * u), cr);
     let mut k = 0;
     let mut best = f64::INFINITY;
     for i in 0..=SAMPLES {
@@ -415,7 +418,39 @@ fn closest_to_rim(f: &Frame, cr: &Vector3<f64>, p: &Vector3<f64>, q: &Vector3<f6
     let step = 1.0 / SAMPLES as f64;
     let tk = k as f64 * step;
     let t = golden_min(&g, (tk - step).max(0.0), (tk + step).min(1.0));
-    if g(t) < best { t } else { tk }
+    let t = if g(t) < best { t } else { tk };
+    // d/dt of |x − rim(x)|²/2 along the edge (the rim point is the closest).
+    let slope = |t: f64| {
+        let x = p + t * u;
+        let rho = f.flat(&x, cr).try_normalize(0.0).unwrap_or(f.e1);
+        u.dot(&(x - cr - f.r * rho))
+    };
+    refine_stationary(&slope, t)
+}
+
+/// The zero of an increasing `slope` within 1e-6 of `t` on [0, 1] (an end
+/// when the slope already points inward there), or `t` when not bracketed.
+fn refine_stationary(slope: &impl Fn(f64) -> f64, t: f64) -> f64 {
+    let (mut lo, mut hi) = ((t - 1e-6).max(0.0), (t + 1e-6).min(1.0));
+    let (s_lo, s_hi) = (slope(lo), slope(hi));
+    if lo == 0.0 && s_lo >= 0.0 {
+        return 0.0;
+    }
+    if hi == 1.0 && s_hi <= 0.0 {
+        return 1.0;
+    }
+    if !(s_lo < 0.0 && s_hi > 0.0) {
+        return t;
+    }
+    for _ in 0..64 {
+        let m = (lo + hi) / 2.0;
+        if slope(m) < 0.0 {
+            lo = m;
+        } else {
+            hi = m;
+        }
+    }
+    (lo + hi) / 2.0
 }
 
 /// Golden-section search for a minimum of `g` on `[lo, hi]`.
@@ -423,7 +458,7 @@ fn golden_min(g: &impl Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> f64 {
     let phi = (5f64.sqrt() - 1.0) / 2.0;
     let (mut x1, mut x2) = (hi - phi * (hi - lo), lo + phi * (hi - lo));
     let (mut f1, mut f2) = (g(x1), g(x2));
-    for _ in 0..64 {
+    for _ in 0..48 {
         if f1 < f2 {
             (hi, x2, f2) = (x2, x1, f1);
             x1 = hi - phi * (hi - lo);
