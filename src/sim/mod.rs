@@ -1,7 +1,31 @@
-//! The physically based simulated hand (DESIGN.md §4).
+//! The physically based simulated hand (DESIGN.md §4), which the daemon runs
+//! by default and every end-to-end test runs against.
+//!
+//! Pure and deterministic: no I/O, no clock (time is a step counter), and
+//! randomness only from seeded generators ([`rng`]), so the same seed gives
+//! the same sensor stream bit for bit. SI units; poses are world-frame
+//! [`nalgebra::Isometry3`]s. Nothing estimated may read what it knows: its
+//! ground truth leaves it only in fields named `sim_truth`.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`scene`] | the scene file: mount, objects, friction, seed |
+//! | [`objects`] | plane, box, cylinder, sphere; link-box contact queries |
+//! | [`finger`] | quasi-static flexures with one frictional contact |
+//! | [`hall`] | dipole-field hall sensors, ratiometric output, 16-bit ADC |
+//! | [`tracker`] | the magnetic tracker giving calibration truth |
+//! | [`arm`] | scripted hand trajectories with jitter |
+//! | [`excitation`] | the calibration string: sync pulse, random tip forces |
+//! | [`hand`] | the whole hand stepped on a virtual clock, with faults |
+//! | [`rng`] | the seeded generator |
+
 pub mod arm;
-// finger: waits for objects
+pub mod excitation;
+pub mod finger;
 pub mod hall;
+pub mod hand;
 mod newton;
+pub mod objects;
 pub mod rng;
+pub mod scene;
 pub mod tracker;
