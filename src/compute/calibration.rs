@@ -33,7 +33,7 @@ pub fn calibration(req: &CalibrationInput) -> Result<CalibrationAnswer, ComputeE
     let out = calibrate(req).map_err(|e| match e {
         CalibrationError::SolveFailed { .. }
         | CalibrationError::SyncFailed { .. }
-        | CalibrationError::NoExcitation { .. } => ComputeError::unsolvable(e.to_string()),
+        | CalibrationError::NoExcitation => ComputeError::unsolvable(e.to_string()),
         _ => ComputeError::invalid(e.to_string()),
     })?;
     Ok(CalibrationAnswer {
@@ -60,7 +60,15 @@ mod tests {
         for k in 0..400 {
             let t = k as f64 * 0.01;
             let (v0, v1) = (0.3 * (1.3 * t).sin(), 0.25 * (0.7 * t + 1.0).cos());
-            let f = [v0, v0 * v0, v0 * v0 * v0, v1, v1 * v1, v1 * v1 * v1, v0 * v1];
+            let f = [
+                v0,
+                v0 * v0,
+                v0 * v0 * v0,
+                v1,
+                v1 * v1,
+                v1 * v1 * v1,
+                v0 * v1,
+            ];
             let th: Vec<f64> = a
                 .iter()
                 .map(|row| row.iter().zip(&f).map(|(x, y)| x * y).sum())
@@ -79,7 +87,14 @@ mod tests {
             }
         }
         let json = serde_json::to_value(&ans).unwrap();
-        for key in ["matrix", "features", "time_offset_s", "condition_number", "per_axis", "n_samples"] {
+        for key in [
+            "matrix",
+            "features",
+            "time_offset_s",
+            "condition_number",
+            "per_axis",
+            "n_samples",
+        ] {
             assert!(json.get(key).is_some(), "missing {key}");
         }
         assert_eq!(json["features"][6], "V0*V1");

@@ -122,7 +122,9 @@ fn fit_points(req: &TraceRequest, result: &TraceResult) -> Result<Option<ShapeFi
     let fitted = match (req.fit, axis) {
         (FitKind::None, _) => return Ok(None),
         (FitKind::Circle, None) => {
-            return Err(ComputeError::invalid("axis: a circle fit needs the cylinder axis"));
+            return Err(ComputeError::invalid(
+                "axis: a circle fit needs the cylinder axis",
+            ));
         }
         (FitKind::Circle, Some(a)) => fit_circle(&points, &a),
         (FitKind::Cylinder, a) => fit_cylinder(&points, a.as_ref()),
@@ -147,7 +149,10 @@ mod tests {
         model.fingers[0].links[0].joint.position = [0.0; 3];
         let finger = model.fingers[0].clone();
         let th = 10f64.to_radians();
-        let joints = [nalgebra::Vector3::new(0.0, th, 0.0), nalgebra::Vector3::zeros()];
+        let joints = [
+            nalgebra::Vector3::new(0.0, th, 0.0),
+            nalgebra::Vector3::zeros(),
+        ];
         let pose = crate::estimation::kinematics::forward(
             &finger,
             &nalgebra::Isometry3::identity(),

@@ -30,7 +30,12 @@ impl Excitation {
     /// The default calibration excitation: rest until 0.5 s, a 60 ms pull of
     /// `pulse_force`, rest until 1.0 s, then random forces of about
     /// `rms` N per axis (0.3–3 Hz) until `duration` s, faded over 0.5 s.
-    pub fn calibration(seed: u64, pulse_force: Vector3<f64>, rms: [f64; 3], duration: f64) -> Excitation {
+    pub fn calibration(
+        seed: u64,
+        pulse_force: Vector3<f64>,
+        rms: [f64; 3],
+        duration: f64,
+    ) -> Excitation {
         let mut rng = SimRng::fork(seed, "excitation");
         let n = 6;
         let scale = (2.0 / n as f64).sqrt();
@@ -66,7 +71,8 @@ impl Excitation {
                 .clamp(0.0, 1.0);
             for axis in &self.terms {
                 for (i, (a, fr, ph)) in axis.iter().enumerate() {
-                    f[i] += fade * a * (std::f64::consts::TAU * fr * (t - self.random_from) + ph).sin();
+                    f[i] +=
+                        fade * a * (std::f64::consts::TAU * fr * (t - self.random_from) + ph).sin();
                 }
             }
         }

@@ -51,6 +51,9 @@ use crate::estimation::model::Finger;
 const SOLVE_TOL: f64 = 1e-12;
 /// Penetration below which a contact is not started, m.
 const TOUCH_TOL: f64 = 1e-9;
+/// A stick solve leaving the finger's point farther than this from its
+/// anchor means sticking is impossible, m.
+const STICK_GAP_TOL: f64 = 1e-9;
 
 /// One contact in force.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -108,6 +111,23 @@ pub enum SimError {
     BadInput(String),
 }
 
+/// Deflections after a step and the contact then in force.
+type Outcome = (Vec<Vector3<f64>>, Option<ActiveContact>);
+
+/// A stick solve: deflections, force, and the gap left between the finger's
+/// point and its anchor.
+type StickTrial = (Vec<Vector3<f64>>, Vector3<f64>, Vector3<f64>);
+
+/// The deepest link–object pair of a configuration.
+#[derive(Debug, Clone, Copy)]
+struct Deepest {
+    object: usize,
+    link: usize,
+    distance: f64,
+    point_object: Vector3<f64>,
+    point_box: Vector3<f64>,
+}
+
 /// A point force on a link (world point and force).
 #[derive(Debug, Clone, Copy)]
 struct PointLoad {
@@ -127,10 +147,16 @@ impl FingerState {
     /// Advances one step of `loads.dt`.
     pub fn step(&mut self, finger: &Finger, loads: &Loads) -> Result<StepReport, SimError> {
         if !(loads.dt > 0.0 && loads.lag >= 0.0 && loads.tension.is_finite()) {
-            return Err(SimError::BadInput("dt must be > 0, lag ≥ 0, tension finite".into()));
+            return Err(SimError::BadInput(
+                "dt must be > 0, lag ≥ 0, tension finite".into(),
+            ));
         }
         let prev = self.theta.clone();
-        let solver = Solver { finger, loads, prev: &prev };
+        let solver = Solver {
+            finger,
+            loads,
+            prev: &prev,
+        };
         let (theta, contact) = match self.contact {
             Some(c) => solver.continue_contact(&self.theta, c)?,
             None => solver.free_or_new_contact(&self.theta)?,
@@ -161,9 +187,8 @@ impl Solver<'_> {
     fn pose(&self, theta: &[Vector3<f64>]) -> FingerPose {
         // Joint counts always match the finger here; NaNs propagate into
         // the residuals and stop the Newton solve instead of panicking.
-        forward(self.finger, &self.loads.hand, theta).unwrap_or_else(|_| FingerPose {
-            links: Vec::new(),
-        })
+        forward(self.finger, &self.loads.hand, theta)
+            .unwrap_or_else(|_| FingerPose { links: Vec::new() })
     }
 
     fn flexure_torques(&self, theta: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
@@ -194,7 +219,11 @@ impl Solver<'_> {
         let tip = self.tip_load(pose);
         let mut out = Vec::with_capacity(3 * theta.len());
         for (j, tau) in flex.iter().enumerate() {
-            let r_t = pose.rest_rotation(j).to_rotation_matrix().into_inner().transpose();
+            let r_t = pose
+                .rest_rotation(j)
+                .to_rotation_matrix()
+                .into_inner()
+                .transpose();
             let mut load = Vector3::zeros();
             for l in extra.iter().chain(tip.iter()).filter(|l| l.link >= j) {
                 load += (l.point - pose.pivot(j)).cross(&l.force);
@@ -238,13 +267,19 @@ impl Solver<'_> {
     }
 
     /// Deepest (most negative) signed distance over links and objects.
-    fn deepest(&self, pose: &FingerPose) -> Option<(usize, usize, f64, Vector3<f64>, Vector3<f64>)> {
-        let mut best: Option<(usize, usize, f64, Vector3<f64>, Vector3<f64>)> = None;
-        for (oi, obj) in self.loads.objects.iter().enumerate() {
-            for (li, link) in self.finger.links.iter().enumerate() {
-                let c = obj.contact_with_box(&link.geometry, &pose.links[li].world_t_link);
-                if best.is_none_or(|b| c.distance < b.2) {
-                    best = Some((oi, li, c.distance, c.point_object, c.point_box));
+    fn deepest(&self, pose: &FingerPose) -> Option<Deepest> {
+        let mut best: Option<Deepest> = None;
+        for (object, obj) in self.loads.objects.iter().enumerate() {
+            for (link, l) in self.finger.links.iter().enumerate() {
+                let c = obj.contact_with_box(&l.geometry, &pose.links[link].world_t_link);
+                if best.is_none_or(|b| c.distance < b.distance) {
+                    best = Some(Deepest {
+                        object,
+                        link,
+                        distance: c.distance,
+                        point_object: c.point_object,
+                        point_box: c.point_box,
+                    });
                 }
             }
         }
@@ -253,22 +288,19 @@ impl Solver<'_> {
 
     fn penetration(&self, theta: &[Vector3<f64>]) -> f64 {
         let pose = self.pose(theta);
-        self.deepest(&pose).map_or(0.0, |d| (-d.2).max(0.0))
+        self.deepest(&pose).map_or(0.0, |d| (-d.distance).max(0.0))
     }
 
-    fn free_or_new_contact(
-        &self,
-        start: &[Vector3<f64>],
-    ) -> Result<(Vec<Vector3<f64>>, Option<ActiveContact>), SimError> {
+    fn free_or_new_contact(&self, start: &[Vector3<f64>]) -> Result<Outcome, SimError> {
         let theta = self.free(start)?;
         let pose = self.pose(&theta);
         match self.deepest(&pose) {
-            Some((object, link, d, p_obj, p_box)) if d < -TOUCH_TOL => {
+            Some(d) if d.distance < -TOUCH_TOL => {
                 let c = ActiveContact {
-                    object,
-                    link,
-                    anchor: p_obj,
-                    material: pose.to_link(link, &p_box),
+                    object: d.object,
+                    link: d.link,
+                    anchor: d.point_object,
+                    material: pose.to_link(d.link, &d.point_box),
                     force: Vector3::zeros(),
                     sliding: false,
                 };
@@ -285,25 +317,32 @@ impl Solver<'_> {
         &self,
         start: &[Vector3<f64>],
         mut c: ActiveContact,
-    ) -> Result<(Vec<Vector3<f64>>, Option<ActiveContact>), SimError> {
+    ) -> Result<Outcome, SimError> {
         let obj = &self.loads.objects[c.object];
         let geometry = self.finger.links[c.link].geometry;
         let mu = self.loads.friction.get(c.object).copied().unwrap_or(0.5);
         for _ in 0..4 {
-            let (theta, force) = match self.stick(start, &c) {
+            let (theta, force, gap) = match self.stick(start, &c) {
                 Ok(s) => s,
                 Err(_) => return self.slide(start, c, obj.normal_at(&c.anchor), None),
             };
             let pose = self.pose(&theta);
             let q = obj.contact_with_box(&geometry, &pose.links[c.link].world_t_link);
             let n = q.normal;
-            let fnorm = force.dot(&n);
-            if fnorm <= 0.0 {
-                return Ok((self.free(start)?, None));
+            if gap.norm() > STICK_GAP_TOL {
+                // The finger's point must slip by `gap`; friction opposes it.
+                let slip = gap - n * gap.dot(&n);
+                let dir = (slip.norm() > 0.0).then(|| -slip / slip.norm());
+                return self.slide(start, c, n, dir);
             }
+            let force = self.least_tangential(&theta, &c, force, &n);
+            let fnorm = force.dot(&n);
             let ft = force - n * fnorm;
-            if ft.norm() > mu * fnorm {
-                return self.slide(start, c, n, Some(ft / ft.norm()));
+            if fnorm <= 0.0 || ft.norm() > mu * fnorm {
+                // Not sticking: slide against the tangential pull (which
+                // releases the contact if even sliding would pull).
+                let dir = (ft.norm() > 0.0).then(|| ft / ft.norm());
+                return self.slide(start, c, n, dir);
             }
             // Rolling: re-anchor where the link now penetrates deepest.
             if q.distance < -TOUCH_TOL && (q.point_object - c.anchor).norm() > 1e-6 {
@@ -318,15 +357,21 @@ impl Solver<'_> {
         self.slide(start, c, obj.normal_at(&c.anchor), None)
     }
 
-    /// The material point held on the anchor: unknowns θ and F.
-    fn stick(
-        &self,
-        start: &[Vector3<f64>],
-        c: &ActiveContact,
-    ) -> Result<(Vec<Vector3<f64>>, Vector3<f64>), SimError> {
+    /// The material point held on the anchor: unknowns θ and F, solved in
+    /// the least-squares sense. Returns the deflections, the force and the
+    /// remaining gap `point − anchor` (world, m): zero when sticking is
+    /// geometrically possible. It is not when, say, a contact on the
+    /// proximal link is dragged toward or away from the pivot — a rotational
+    /// flexure cannot keep that point fixed and the contact must slip.
+    ///
+    /// A contact on a link with a single proximal joint cannot determine the
+    /// force component along the lever (the joint takes it); the solve leaves
+    /// it at its starting value and [`Solver::least_tangential`] then picks
+    /// the value that needs the least friction.
+    fn stick(&self, start: &[Vector3<f64>], c: &ActiveContact) -> Result<StickTrial, SimError> {
         let n = self.finger.links.len();
         let x0 = flatten(start, c.force.as_slice());
-        let x = newton::solve(x0, SOLVE_TOL, 40, |x| {
+        let eval = |x: &DVector<f64>| {
             let th = unflatten(x, n);
             let f = Vector3::new(x[3 * n], x[3 * n + 1], x[3 * n + 2]);
             let pose = self.pose(&th);
@@ -339,9 +384,59 @@ impl Solver<'_> {
             let mut r = self.balance(&th, &pose, &[load]);
             r.extend_from_slice((point - c.anchor).as_slice());
             DVector::from_vec(r)
-        })?;
+        };
+        let (x, r) = newton::least_squares(x0, 40, eval)?;
         let f = Vector3::new(x[3 * n], x[3 * n + 1], x[3 * n + 2]);
-        Ok((unflatten(&x, n), f))
+        let gap = Vector3::new(r[3 * n], r[3 * n + 1], r[3 * n + 2]);
+        Ok((unflatten(&x, n), f, gap))
+    }
+
+    /// For a contact whose lever leaves one force direction `u` undetermined
+    /// (one proximal joint), the force `F + s u` with the smallest tangential
+    /// part about `n`; other forces are returned as they are.
+    fn least_tangential(
+        &self,
+        theta: &[Vector3<f64>],
+        c: &ActiveContact,
+        f: Vector3<f64>,
+        n: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        if c.link != 0 {
+            return f;
+        }
+        let pose = self.pose(theta);
+        let u = (pose.to_world(0, &c.material) - pose.pivot(0)).normalize();
+        let ut = u - n * u.dot(n);
+        if ut.norm_squared() < 1e-12 {
+            return f;
+        }
+        let ft = f - n * f.dot(n);
+        f - u * (ft.dot(&ut) / ut.norm_squared())
+    }
+
+    /// The contact separates: the free finger, unless that penetrates some
+    /// object, in which case a frictionless touch there is tried once.
+    fn release(&self, start: &[Vector3<f64>]) -> Result<Outcome, SimError> {
+        let theta = self.free(start)?;
+        let pose = self.pose(&theta);
+        match self.deepest(&pose) {
+            Some(d) if d.distance < -TOUCH_TOL => {
+                let c = ActiveContact {
+                    object: d.object,
+                    link: d.link,
+                    anchor: d.point_object,
+                    material: pose.to_link(d.link, &d.point_box),
+                    force: Vector3::zeros(),
+                    sliding: true,
+                };
+                let normal = self.loads.objects[d.object].normal_at(&d.point_object);
+                match self.slide_once(start, c, normal, None)? {
+                    Some(done) => Ok(done),
+                    None => Ok((theta, None)),
+                }
+            }
+            _ => Ok((theta, None)),
+        }
     }
 
     /// Sliding: the link touches the object (one equation) and the force is
@@ -352,7 +447,21 @@ impl Solver<'_> {
         c: ActiveContact,
         normal: Vector3<f64>,
         friction_dir: Option<Vector3<f64>>,
-    ) -> Result<(Vec<Vector3<f64>>, Option<ActiveContact>), SimError> {
+    ) -> Result<Outcome, SimError> {
+        match self.slide_once(start, c, normal, friction_dir)? {
+            Some(done) => Ok(done),
+            None => self.release(start),
+        }
+    }
+
+    /// One sliding solve; `None` when the normal force would pull.
+    fn slide_once(
+        &self,
+        start: &[Vector3<f64>],
+        c: ActiveContact,
+        normal: Vector3<f64>,
+        friction_dir: Option<Vector3<f64>>,
+    ) -> Result<Option<Outcome>, SimError> {
         let n_links = self.finger.links.len();
         let obj = &self.loads.objects[c.object];
         let geometry = self.finger.links[c.link].geometry;
@@ -376,7 +485,7 @@ impl Solver<'_> {
         let lambda = x[3 * n_links];
         let theta = unflatten(&x, n_links);
         if lambda <= 0.0 {
-            return Ok((self.free(start)?, None));
+            return Ok(None);
         }
         let pose = self.pose(&theta);
         let q = obj.contact_with_box(&geometry, &pose.links[c.link].world_t_link);
@@ -387,7 +496,7 @@ impl Solver<'_> {
             sliding: true,
             ..c
         };
-        Ok((theta, Some(contact)))
+        Ok(Some((theta, Some(contact))))
     }
 }
 

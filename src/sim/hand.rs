@@ -167,7 +167,12 @@ impl SimHand {
         let rigs = model
             .fingers
             .iter()
-            .map(|f| f.links.iter().map(|_| JointSensors::default_layout()).collect())
+            .map(|f| {
+                f.links
+                    .iter()
+                    .map(|_| JointSensors::default_layout())
+                    .collect()
+            })
             .collect();
         let mount = scene.mount.to_isometry();
         let n = model.fingers.len();
@@ -219,7 +224,11 @@ impl SimHand {
 
     /// Tendon tension, N (clamped to ≥ 0; a tendon cannot push).
     pub fn set_tension(&mut self, tension: f64) {
-        self.tension = if tension.is_finite() { tension.max(0.0) } else { 0.0 };
+        self.tension = if tension.is_finite() {
+            tension.max(0.0)
+        } else {
+            0.0
+        };
     }
 
     /// An external force on one fingertip, as a function of (absolute) time.
@@ -311,14 +320,16 @@ impl SimHand {
             let faults = &self.config.faults;
             for &(f, s, w) in &faults.stuck {
                 if f == fi && w.contains(t) {
-                    if let (Some(c), Some(last)) = (counts.get_mut(s), self.last_counts[fi].get(s)) {
+                    if let (Some(c), Some(last)) = (counts.get_mut(s), self.last_counts[fi].get(s))
+                    {
                         *c = *last;
                     }
                 }
             }
             self.last_counts[fi].clone_from(&counts);
             let silent = faults.silent.iter().any(|&(f, w)| f == fi && w.contains(t));
-            let dropped = faults.drop_probability > 0.0 && self.faults_rng.chance(faults.drop_probability);
+            let dropped =
+                faults.drop_probability > 0.0 && self.faults_rng.chance(faults.drop_probability);
             out.push((!silent && !dropped).then_some(counts));
         }
         out
@@ -334,7 +345,12 @@ fn finger_truth(
     let pose = crate::estimation::kinematics::forward(finger, hand, &state.theta).ok();
     let link_poses = pose
         .as_ref()
-        .map(|p| p.links.iter().map(|l| Pose::from_isometry(&l.world_t_link)).collect())
+        .map(|p| {
+            p.links
+                .iter()
+                .map(|l| Pose::from_isometry(&l.world_t_link))
+                .collect()
+        })
         .unwrap_or_default();
     let contact = report.contact.map(|c| {
         let face = nearest_face(finger, c.link, &c.material);

@@ -56,6 +56,57 @@ where
     })
 }
 
+/// Gauss–Newton for systems that may be singular or inconsistent: each step
+/// is the damped least-squares step `−(JᵀJ + εI)⁻¹ Jᵀ r` with ε a 1e-12
+/// fraction of JᵀJ's trace, so directions the equations do not determine
+/// keep their starting values (Jᵀ r has no component along them). Stops when the residual norm stops decreasing; returns the point
+/// and its residual, which is zero only when the system is consistent.
+pub fn least_squares<F>(
+    mut x: DVector<f64>,
+    max_iter: usize,
+    f: F,
+) -> Result<(DVector<f64>, DVector<f64>), NewtonError>
+where
+    F: Fn(&DVector<f64>) -> DVector<f64>,
+{
+    let mut r = f(&x);
+    for iteration in 0..max_iter {
+        if r.amax() < 1e-15 {
+            break;
+        }
+        let j = jacobian(&x, &r, &f);
+        let mut jtj = j.transpose() * &j;
+        let eps = 1e-12 * jtj.trace().max(f64::MIN_POSITIVE);
+        for i in 0..jtj.nrows() {
+            jtj[(i, i)] += eps;
+        }
+        let step = jtj
+            .cholesky()
+            .ok_or(NewtonError::Singular { iteration })?
+            .solve(&(-(j.transpose() * &r)));
+        let mut alpha = 1.0;
+        let accepted = loop {
+            let trial = &x + &step * alpha;
+            let rt = f(&trial);
+            if rt.norm() < r.norm() {
+                break Some((trial, rt));
+            }
+            alpha *= 0.5;
+            if alpha < 1e-6 {
+                break None;
+            }
+        };
+        match accepted {
+            Some((xt, rt)) => {
+                x = xt;
+                r = rt;
+            }
+            None => break,
+        }
+    }
+    Ok((x, r))
+}
+
 fn jacobian<F>(x: &DVector<f64>, r: &DVector<f64>, f: &F) -> DMatrix<f64>
 where
     F: Fn(&DVector<f64>) -> DVector<f64>,
