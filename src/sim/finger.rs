@@ -51,6 +51,9 @@ use crate::estimation::model::Finger;
 const SOLVE_TOL: f64 = 1e-12;
 /// Penetration below which a contact is not started, m.
 const TOUCH_TOL: f64 = 1e-9;
+/// Objects farther than this from a link (by the cheap bound) are not
+/// queried exactly, m.
+const BROAD_PHASE_MARGIN: f64 = 0.005;
 /// A stick solve leaving the finger's point farther than this from its
 /// anchor means sticking is impossible, m.
 const STICK_GAP_TOL: f64 = 1e-9;
@@ -266,12 +269,24 @@ impl Solver<'_> {
         Ok(unflatten(&x, self.finger.links.len()))
     }
 
-    /// Deepest (most negative) signed distance over links and objects.
+    /// The deepest (most negative signed distance) link–object pair among
+    /// those within the broad-phase margin; `None` when all are clear.
     fn deepest(&self, pose: &FingerPose) -> Option<Deepest> {
         let mut best: Option<Deepest> = None;
         for (object, obj) in self.loads.objects.iter().enumerate() {
             for (link, l) in self.finger.links.iter().enumerate() {
-                let c = obj.contact_with_box(&l.geometry, &pose.links[link].world_t_link);
+                let iso = &pose.links[link].world_t_link;
+                // Broad phase: for a convex object, the box is at least
+                // SDF(centre) − (half-diagonal) away.
+                let b = &l.geometry;
+                let centre = (Vector3::from(b.min) + Vector3::from(b.max)) / 2.0;
+                let half = (Vector3::from(b.max) - Vector3::from(b.min)).norm() / 2.0;
+                let bound =
+                    obj.signed_distance(&(iso * nalgebra::Point3::from(centre)).coords) - half;
+                if bound > BROAD_PHASE_MARGIN {
+                    continue;
+                }
+                let c = obj.contact_with_box(b, iso);
                 if best.is_none_or(|b| c.distance < b.distance) {
                     best = Some(Deepest {
                         object,
