@@ -177,7 +177,7 @@ fn solve_pseudo(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::estimation::kinematics::forward;
     use crate::estimation::model::default_finger;

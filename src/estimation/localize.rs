@@ -1,1 +1,0 @@
-//! Contact localisation (§4). Being written.
