@@ -81,7 +81,15 @@ fn bench(c: &mut Criterion) {
     let pose = forward(&finger, &r[0].hand, &r[0].joints).expect("joint count");
     let point = pose.to_world(1, &Vector3::new(0.025, 0.002, -0.007));
     c.bench_function("estimate_force/distal", |b| {
-        b.iter(|| estimate_force(&finger, black_box(&pose), &r[0].joints, 1, black_box(&point)))
+        b.iter(|| {
+            estimate_force(
+                &finger,
+                black_box(&pose),
+                &r[0].joints,
+                1,
+                black_box(&point),
+            )
+        })
     });
 }
 

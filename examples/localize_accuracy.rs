@@ -97,14 +97,21 @@ fn equilibrium(
 /// One random case: the readings and the true object point.
 fn case(rng: &mut Rng, finger: &Finger, n: usize, noise: f64) -> (Vec<Reading>, Vector3<f64>) {
     let base = rng.rotation();
-    let object = Vector3::new(rng.range(-0.3, 0.3), rng.range(-0.3, 0.3), rng.range(0.0, 0.4));
+    let object = Vector3::new(
+        rng.range(-0.3, 0.3),
+        rng.range(-0.3, 0.3),
+        rng.range(0.0, 0.4),
+    );
     let at = Vector3::new(rng.range(0.005, 0.040), rng.range(-0.007, 0.007), -0.007);
     // Into the distal pad at rest (outward normal (−0.5, 0, −0.866) in the
     // hand frame), tangential part up to 0.3 of the normal part.
     let normal = Vector3::new(0.5, 0.0, 0.866);
     let t1 = Vector3::y();
     let t2 = normal.cross(&t1);
-    let (mu, phi) = (0.3 * rng.uniform().sqrt(), rng.range(0.0, std::f64::consts::TAU));
+    let (mu, phi) = (
+        0.3 * rng.uniform().sqrt(),
+        rng.range(0.0, std::f64::consts::TAU),
+    );
     let dir = (normal + (t1 * phi.cos() + t2 * phi.sin()) * mu).normalize();
     let mag = rng.range(0.05, 0.3);
     let normal = normal.normalize();
@@ -170,7 +177,11 @@ fn run(finger: &Finger, study: &Study, cases: usize, seed: u64) {
             if std::env::var("SHOW").is_ok() && study.faces.map(|f| f.len()) == Some(1) {
                 let c = &loc.candidates[0];
                 let err = (Vector3::from(c.point) - object).norm();
-                println!("  rejected ({:.1} mm off): {:?}", err * 1e3, c.rejected_because);
+                println!(
+                    "  rejected ({:.1} mm off): {:?}",
+                    err * 1e3,
+                    c.rejected_because
+                );
             }
             continue;
         };
@@ -199,7 +210,10 @@ fn run(finger: &Finger, study: &Study, cases: usize, seed: u64) {
 fn main() {
     let mut args = std::env::args().skip(1);
     let cases = args.next().and_then(|a| a.parse().ok()).unwrap_or(1000);
-    let seed = args.next().and_then(|a| a.parse().ok()).unwrap_or(20_260_701);
+    let seed = args
+        .next()
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(20_260_701);
     let finger = default_finger("f0");
     let pads = [
         FaceRef {

@@ -23,14 +23,15 @@
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
 use super::prepared::{JointModel, Prepared};
+use super::sym::Sym3;
 use crate::estimation::geometry::skew;
 
 /// The angle residual of one reading along a line, as a function of t.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct LineResidual {
-    m0: Matrix3<f64>,
-    m1: Matrix3<f64>,
-    m2: Matrix3<f64>,
+    m0: Sym3,
+    m1: Sym3,
+    m2: Sym3,
     b0: Vector3<f64>,
     b1: Vector3<f64>,
     /// Σ |θ_j|² over all joints.
@@ -39,50 +40,66 @@ pub(super) struct LineResidual {
     single_lever: Option<(Vector3<f64>, Vector3<f64>)>,
 }
 
+/// M(t) (regularised along the lever for a first-link contact) inverted,
+/// b(t), and the regularisation weight μ (0 if none).
+struct System {
+    inv: Sym3,
+    b: Vector3<f64>,
+    mu: f64,
+}
+
 impl LineResidual {
     pub fn new(prep: &Prepared, link: usize, x0: &Vector3<f64>, dir: &Vector3<f64>) -> Self {
-        let mut s = LineResidual {
-            m0: Matrix3::zeros(),
-            m1: Matrix3::zeros(),
-            m2: Matrix3::zeros(),
-            b0: Vector3::zeros(),
-            b1: Vector3::zeros(),
-            theta_sq: prep.distal_theta_sq(link),
-            single_lever: (link == 0).then(|| (x0 - prep.joints[0].pivot, *dir)),
-        };
-        // With W = AᵀA and h = Aᵀθ: PᵀP = [r]×ᵀ W [r]×, Pᵀθ = h × r, etc.
+        // P_j = A_j [x0 − p_j]×, Q_j = A_j [dir]×; with the lever sums
+        // (W = AᵀA, h = Aᵀθ): Σ PᵀP = S_xᵀ w S_x − S_xᵀ cw − cwᵀ S_x + d,
+        // Σ (PᵀQ + QᵀP) = Z + Zᵀ with Z = S_dᵀ (w S_x − cw), Σ QᵀQ = S_dᵀ w S_d.
+        let sums = &prep.sums[link];
+        let sx = skew(x0);
         let sd = skew(dir);
-        for j in &prep.joints[..=link] {
-            let r = x0 - j.pivot;
-            let sr = skew(&r);
-            let w_sr = j.w * sr;
-            let w_sd = j.w * sd;
-            let cross = sd.tr_mul(&w_sr);
-            s.m0 += sr.tr_mul(&w_sr);
-            s.m1 += cross + cross.transpose();
-            s.m2 += sd.tr_mul(&w_sd);
-            s.b0 += j.h.cross(&r);
-            s.b1 += j.h.cross(dir);
-            s.theta_sq += j.theta.norm_squared();
+        let wx = sums.w * sx;
+        let sxc = sx.tr_mul(&sums.cw);
+        let m0 = sx.tr_mul(&wx) - sxc - sxc.transpose() + sums.d;
+        let z = sd.tr_mul(&(wx - sums.cw));
+        let m2 = sd.tr_mul(&(sums.w * sd));
+        LineResidual {
+            m0: Sym3::from_matrix(&m0),
+            // from_matrix keeps the symmetric part (Z + Zᵀ)/2.
+            m1: Sym3::from_matrix(&(z * 2.0)),
+            m2: Sym3::from_matrix(&m2),
+            b0: sums.h.cross(x0) - sums.hp,
+            b1: sums.h.cross(dir),
+            theta_sq: prep.theta_sq,
+            single_lever: (link == 0).then(|| (x0 - prep.joints[0].pivot, *dir)),
         }
-        s
     }
 
     /// r(t)², rad².
     pub fn residual_sq(&self, t: f64) -> f64 {
-        #[cfg(test)]
-        EVALS.with(|c| c.set(c.get() + 1));
-        let Some((m, b, _)) = self.system(t) else {
-            return self.theta_sq;
-        };
-        let f = solve_spd(&m, &b).unwrap_or_else(|| pseudo_solve_any(&m, &b));
-        (self.theta_sq - b.dot(&f)).max(0.0)
+        match self.system(t) {
+            Some(Ok(s)) => (self.theta_sq - s.b.dot(&s.inv.mul(&s.b))).max(0.0),
+            Some(Err((m, b))) => (self.theta_sq - b.dot(&pseudo_solve_any(&m, &b))).max(0.0),
+            None => self.theta_sq,
+        }
     }
 
-    /// M(t) (regularised along the lever for a first-link contact), b(t),
-    /// and the regularisation weight μ (0 if none); `None` at a pivot.
-    fn system(&self, t: f64) -> Option<(Matrix3<f64>, Vector3<f64>, f64)> {
-        let mut m = self.m0 + self.m1 * t + self.m2 * (t * t);
+    /// The force fit at the point of parameter t, as [`point_force`] would
+    /// give it; `None` where the direct solve is not certain (the caller
+    /// then uses `point_force`).
+    pub fn fit_at(&self, t: f64) -> Option<PointForce> {
+        let s = self.system(t)?.ok()?;
+        let force = s.inv.mul(&s.b);
+        Some(PointForce {
+            force,
+            unobservable: self.single_lever.map(|(r0, v)| (r0 + v * t).normalize()),
+            residual: (self.theta_sq - s.b.dot(&force)).max(0.0).sqrt(),
+        })
+    }
+
+    /// The system at t: `None` at a pivot (no lever), `Err` (M, b) when the
+    /// direct inverse is not certain.
+    #[allow(clippy::type_complexity)]
+    fn system(&self, t: f64) -> Option<Result<System, (Matrix3<f64>, Vector3<f64>)>> {
+        let mut m = self.m0.add_scaled(&self.m1, t).add_scaled(&self.m2, t * t);
         let b = self.b0 + self.b1 * t;
         let mut mu = 0.0;
         if let Some((r0, v)) = self.single_lever {
@@ -92,9 +109,12 @@ impl LineResidual {
                 return None;
             }
             mu = m.trace() / (3.0 * r2);
-            m += r * r.transpose() * mu;
+            m = m.add_outer(&r, mu);
         }
-        Some((m, b, mu))
+        Some(match m.inverse(RANK_TOL) {
+            Some(inv) => Ok(System { inv, b, mu }),
+            None => Err((m.to_matrix(), b)),
+        })
     }
 
     /// r(t)² and its first two derivatives in t. With q = bᵀ M⁻¹ b, x = M⁻¹ b
@@ -103,12 +123,11 @@ impl LineResidual {
     /// held constant (any μ > 0 gives the same q, so its derivatives are
     /// q's); as x ⊥ r, that adds μ r (v·x) to M'x and 2μ (v·x)² to xᵀM''x.
     pub fn with_slopes(&self, t: f64) -> Option<(f64, f64, f64)> {
-        #[cfg(test)]
-        EVALS.with(|c| c.set(c.get() + 1));
-        let (m, b, mu) = self.system(t)?;
-        let x = solve_spd(&m, &b)?;
-        let mut m1x = (self.m1 + self.m2 * (2.0 * t)) * x;
-        let mut xm2x = 2.0 * x.dot(&(self.m2 * x));
+        let System { inv, b, mu } = self.system(t)?.ok()?;
+        let x = inv.mul(&b);
+        let m2x = self.m2.mul(&x);
+        let mut m1x = self.m1.mul(&x) + m2x * (2.0 * t);
+        let mut xm2x = 2.0 * x.dot(&m2x);
         if let Some((r0, v)) = self.single_lever {
             let vx = v.dot(&x);
             m1x += (r0 + v * t) * (mu * vx);
@@ -116,7 +135,7 @@ impl LineResidual {
         }
         let y = self.b1 - m1x;
         let q1 = 2.0 * self.b1.dot(&x) - x.dot(&m1x);
-        let q2 = 2.0 * y.dot(&solve_spd(&m, &y)?) - xm2x;
+        let q2 = 2.0 * y.dot(&inv.mul(&y)) - xm2x;
         Some(((self.theta_sq - b.dot(&x)).max(0.0), -q1, -q2))
     }
 }
@@ -163,31 +182,10 @@ pub(super) fn point_force(prep: &Prepared, link: usize, c: &Vector3<f64>) -> Opt
     })
 }
 
-/// `M⁻¹ b` for a symmetric 3×3 M by its adjugate, when M is certainly
-/// positive definite and of full rank by `estimate_force`'s measure: for a
-/// symmetric positive semi-definite M, λmax ≤ tr and λmin ≥ det / (λ1 λ2) ≥
-/// 4 det / tr², so `4 det > RANK_TOL tr³` guarantees λmin > RANK_TOL λmax
-/// (the diagonal minors are checked too, so that M is not indefinite).
+/// `M⁻¹ b` for a symmetric 3×3 M when its rank is certainly full by
+/// `estimate_force`'s measure ([`Sym3::inverse`]).
 fn solve_spd(m: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
-    let (a, bb, c) = (m[(0, 0)], m[(0, 1)], m[(0, 2)]);
-    let (d, e, f) = (m[(1, 1)], m[(1, 2)], m[(2, 2)]);
-    let c00 = d * f - e * e;
-    let c01 = c * e - bb * f;
-    let c02 = bb * e - c * d;
-    let c11 = a * f - c * c;
-    let c12 = bb * c - a * e;
-    let c22 = a * d - bb * bb;
-    let det = a * c00 + bb * c01 + c * c02;
-    let tr = a + d + f;
-    if !(a > 0.0 && c22 > 0.0 && det * 4.0 > RANK_TOL * tr * tr * tr) {
-        return None;
-    }
-    let x = Vector3::new(
-        c00 * b.x + c01 * b.y + c02 * b.z,
-        c01 * b.x + c11 * b.y + c12 * b.z,
-        c02 * b.x + c12 * b.y + c22 * b.z,
-    );
-    Some(x / det)
+    Some(Sym3::from_matrix(m).inverse(RANK_TOL)?.mul(b))
 }
 
 /// Minimum-norm solution of `M F = b` with the rank decision of
@@ -284,13 +282,25 @@ pub(super) fn brent(f: impl Fn(f64) -> f64, lo: f64, hi: f64, tol: f64) -> (f64,
             e = if x >= xm { a - x } else { b - x };
             d = C * e;
         }
-        let u = if d.abs() >= tol1 { x + d } else { x + tol1.copysign(d) };
+        let u = if d.abs() >= tol1 {
+            x + d
+        } else {
+            x + tol1.copysign(d)
+        };
         let fu = f(u);
         if fu <= fx {
-            if u >= x { a = x } else { b = x }
+            if u >= x {
+                a = x
+            } else {
+                b = x
+            }
             (v, fv, w, fw, x, fx) = (w, fw, x, fx, u, fu);
         } else {
-            if u < x { a = u } else { b = u }
+            if u < x {
+                a = u
+            } else {
+                b = u
+            }
             if fu <= fw || w == x {
                 (v, fv, w, fw) = (w, fw, u, fu);
             } else if fu <= fv || v == x || v == w {
@@ -300,9 +310,6 @@ pub(super) fn brent(f: impl Fn(f64) -> f64, lo: f64, hi: f64, tol: f64) -> (f64,
     }
     (x, fx)
 }
-
-#[cfg(test)]
-thread_local! { pub(super) static EVALS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) }; }
 
 /// Minimum-norm solution of a symmetric positive semi-definite system.
 fn pseudo_solve_any(m: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
@@ -337,7 +344,7 @@ pub(super) fn golden(f: impl Fn(f64) -> f64, mut lo: f64, mut hi: f64, tol: f64)
 /// Intervals of the coarse grid along a segment before Brent's refinement
 /// (the residual along a segment of a few centimetres has one well, or a
 /// few far apart; the grid picks the deepest).
-const GRID: usize = 4;
+const GRID: usize = 2;
 
 /// The minimum over [lo, hi] of a smooth `f` (value) with `df` (value and
 /// first two derivatives, `None` where not available): the best of a coarse
@@ -355,9 +362,13 @@ pub(super) fn minimise(
         return (t, f(t));
     }
     let step = (hi - lo) / GRID as f64;
-    let (k, fk) = (0..=GRID)
-        .map(|k| (k, f(lo + step * k as f64)))
-        .fold((0, f64::INFINITY), |best, c| if c.1 < best.1 { c } else { best });
+    let (k, fk) =
+        (0..=GRID)
+            .map(|k| (k, f(lo + step * k as f64)))
+            .fold(
+                (0, f64::INFINITY),
+                |best, c| if c.1 < best.1 { c } else { best },
+            );
     let mut a = lo + step * k.saturating_sub(1) as f64;
     let mut b = (lo + step * (k + 1) as f64).min(hi);
     let mut t = lo + step * k as f64;
@@ -392,6 +403,7 @@ pub(super) fn minimise(
 mod tests {
     use super::*;
     use crate::estimation::force::estimate_force;
+    use crate::estimation::kinematics::forward;
     use crate::estimation::localize::Reading;
     use crate::estimation::localize::prepared::Prepared;
     use crate::estimation::model::default_finger;
@@ -423,7 +435,10 @@ mod tests {
         assert!(t < 1e-9);
         // Brent on a non-quadratic well: 1/cosh has its minimum of −1 at 0.
         let (t, v) = brent(|t| -1.0 / (t - 0.123).cosh(), -2.0, 3.0, 1e-9);
-        assert!((t - 0.123).abs() < 1e-6 && (v + 1.0).abs() < 1e-12, "{t} {v}");
+        assert!(
+            (t - 0.123).abs() < 1e-6 && (v + 1.0).abs() < 1e-12,
+            "{t} {v}"
+        );
         let (t, _) = brent(|t| (t - 0.7).abs(), 0.0, 1.0, 1e-9);
         assert!((t - 0.7).abs() < 1e-8, "{t}");
     }
@@ -452,13 +467,17 @@ mod tests {
             let reading = Reading { hand, joints };
             let origin = Vector3::new(rnd(), rnd(), rnd());
             let prep = Prepared::new(&f, &reading, &[], &origin).unwrap();
+            let pose = forward(&f, &reading.hand, &reading.joints).unwrap();
             let link = usize::from(rnd() > 0.0);
             let c_link = Vector3::new(rnd() * 0.1 + 0.03, rnd() * 0.03, rnd() * 0.03);
-            let c = prep.pose.to_world(link, &c_link);
-            let est = estimate_force(&f, &prep.pose, &reading.joints, link, &c).unwrap();
+            let c = pose.to_world(link, &c_link);
+            let est = estimate_force(&f, &pose, &reading.joints, link, &c).unwrap();
             let fast = point_force(&prep, link, &(c - origin)).unwrap();
             let scale = est.force.norm().max(1e-3);
-            assert!((fast.force - est.force).norm() < 1e-9 * scale, "{fast:?} {est:?}");
+            assert!(
+                (fast.force - est.force).norm() < 1e-9 * scale,
+                "{fast:?} {est:?}"
+            );
             assert!((fast.residual - est.angle_residual).abs() < 1e-9);
             match (fast.unobservable, est.unobservable) {
                 (None, None) => {}
@@ -479,24 +498,31 @@ mod tests {
         );
         let reading = Reading {
             hand,
-            joints: vec![Vector3::new(0.03, -0.2, 0.05), Vector3::new(-0.01, 0.02, 0.004)],
+            joints: vec![
+                Vector3::new(0.03, -0.2, 0.05),
+                Vector3::new(-0.01, 0.02, 0.004),
+            ],
         };
         let origin = Vector3::new(0.1, 0.0, 0.2);
         let prep = Prepared::new(&f, &reading, &[], &origin).unwrap();
-        let x0 = prep.pose.to_world(1, &Vector3::new(0.02, 0.0, -0.007)) - origin;
+        let pose = forward(&f, &reading.hand, &reading.joints).unwrap();
+        let x0 = pose.to_world(1, &Vector3::new(0.02, 0.0, -0.007)) - origin;
         let dir = Vector3::new(0.3, 0.9, -0.2).normalize();
         for link in 0..2 {
             let line = LineResidual::new(&prep, link, &x0, &dir);
             for t in [-0.03, -0.01, 0.0, 0.004, 0.02] {
                 let c = x0 + dir * t + origin;
-                let est = estimate_force(&f, &prep.pose, &reading.joints, link, &c).unwrap();
+                let est = estimate_force(&f, &pose, &reading.joints, link, &c).unwrap();
                 let r = line.residual_sq(t).sqrt();
                 // The slopes agree with central differences of the value.
                 let (v, d1, d2) = line.with_slopes(t).unwrap();
                 let h = 1e-5;
                 let (vp, vm) = (line.residual_sq(t + h), line.residual_sq(t - h));
                 assert!((v - r * r).abs() < 1e-15);
-                assert!((d1 - (vp - vm) / (2.0 * h)).abs() < 1e-6 * (1.0 + d1.abs()), "{d1}");
+                assert!(
+                    (d1 - (vp - vm) / (2.0 * h)).abs() < 1e-6 * (1.0 + d1.abs()),
+                    "{d1}"
+                );
                 let fd2 = (vp - 2.0 * v + vm) / (h * h);
                 assert!((d2 - fd2).abs() < 1e-3 * (1.0 + d2.abs()), "{d2} vs {fd2}");
                 assert!(

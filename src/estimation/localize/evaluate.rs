@@ -8,7 +8,9 @@ use std::ops::Range;
 use nalgebra::Vector3;
 
 use super::energy::{LineResidual, PointForce, minimise, point_force};
-use super::intersect::{Intersection, face_interval, intersect_many, intersect_two, point_violation};
+use super::intersect::{
+    Intersection, face_interval, intersect_many, intersect_two, point_violation,
+};
 use super::prepared::{FaceGeom, PrepareError, Prepared};
 use super::report::{Context, Reason, describe};
 use super::{
@@ -58,11 +60,14 @@ struct Run<'a> {
     pruned: u64,
 }
 
+/// Algorithm 4.1.1 over every face tuple; `prune` enables the pairwise
+/// pre-test for three or more readings (off only to test that it is exact).
 pub(super) fn run(
     finger: &Finger,
     readings: &[Reading],
     faces: &[FaceRef],
     opts: &LocalizeOptions,
+    prune: bool,
 ) -> Result<Localization, LocalizeError> {
     let geoms: Vec<FaceGeom> = faces.iter().map(|f| FaceGeom::new(finger, *f)).collect();
     let origin = readings[0].hand.translation.vector;
@@ -96,13 +101,21 @@ pub(super) fn run(
         lines: Vec::new(),
         pruned: 0,
     };
-    if readings.len() == 2 {
+    if readings.len() == 2 || !prune {
         let n = run.geoms.len();
         run.works.reserve(n * n);
-        for a in 0..n {
-            for b in 0..n {
-                run.evaluate(&[a, b]);
+        run.tuples.reserve(2 * n * n);
+        run.reasons.reserve(2 * n * n);
+        run.verdicts.reserve(2 * n * n);
+        let r = readings.len();
+        let mut tuple = vec![0; r];
+        for k in 0..n.pow(r as u32) {
+            let mut rest = k;
+            for slot in tuple.iter_mut().rev() {
+                *slot = rest % n;
+                rest /= n;
             }
+            run.evaluate(&tuple);
         }
     } else {
         run.enumerate_pruned();
@@ -152,11 +165,11 @@ impl Run<'_> {
             Intersection::Point { x } => self.point_candidate(tuple, x),
             Intersection::Line { x0, dir } => self.segment_candidate(tuple, x0, dir),
         };
+        self.works.push(work);
         let end = self.reasons.len();
-        self.works.push(Work {
-            reasons: start..end,
-            ..work
-        });
+        if let Some(w) = self.works.last_mut() {
+            w.reasons = start..end;
+        }
     }
 
     /// RMS distance of `x` from the tuple's planes.
@@ -181,13 +194,19 @@ impl Run<'_> {
         let tol = self.opts.extent_tolerance;
         let mut worst = 0.0f64;
         for (i, &f) in tuple.iter().enumerate() {
-            let q = self.frame(i, f).to_link(&x);
+            let q = self.frame(i, f).link_point(&x);
             let (out, off) = point_violation(&q, &self.geoms[f]);
             if out > tol {
-                self.reasons.push(Reason::Outside { reading: i, by: out });
+                self.reasons.push(Reason::Outside {
+                    reading: i,
+                    by: out,
+                });
             }
             if off > tol {
-                self.reasons.push(Reason::OffPlane { reading: i, by: off });
+                self.reasons.push(Reason::OffPlane {
+                    reading: i,
+                    by: off,
+                });
             }
             worst = worst.max(out).max(off);
         }
@@ -204,7 +223,7 @@ impl Run<'_> {
             score: self.score(geometric_residual, worst, tol),
         };
         if worst <= tol {
-            self.force_stage(tuple, &mut work);
+            self.force_stage(tuple, &mut work, None);
         }
         work
     }
@@ -248,14 +267,14 @@ impl Run<'_> {
             geometric_residual: 0.0,
             reasons: 0..0,
             verdicts: None,
-            score: self.score(0.0, (lo - hi).max(0.0).min(1.0), tol),
+            score: self.score(0.0, (lo - hi).clamp(0.0, 1.0), tol),
         };
         if lo <= hi {
             let t = self.most_likely(tuple, &x0, &dir, lo, hi);
             work.point = x0 + dir * t;
             work.segment = Some((lo, hi));
             work.geometric_residual = self.geometric_residual(tuple, &work.point);
-            self.force_stage(tuple, &mut work);
+            self.force_stage(tuple, &mut work, Some(t));
         }
         work
     }
@@ -287,8 +306,9 @@ impl Run<'_> {
     }
 
     /// Step 5 at `work.point`: the force fit of `estimate_force` in every
-    /// reading (see [`point_force`]).
-    fn force_stage(&mut self, tuple: &[usize], work: &mut Work) {
+    /// reading (see [`point_force`]); `line_t` is the segment parameter of
+    /// the point when `self.lines` holds the segment's residual models.
+    fn force_stage(&mut self, tuple: &[usize], work: &mut Work, line_t: Option<f64>) {
         let sin_min = self.opts.min_angle.sin();
         let tol = self.opts.angle_tolerance;
         work.verdicts = Some(self.verdicts.len());
@@ -298,7 +318,10 @@ impl Run<'_> {
             let prep = &self.prepared[i];
             let g = &self.geoms[f];
             let link = g.face.link;
-            let Some(fit) = point_force(prep, link, &work.point) else {
+            let fit = line_t
+                .and_then(|t| self.lines[i].fit_at(t))
+                .or_else(|| point_force(prep, link, &work.point));
+            let Some(fit) = fit else {
                 // No force is observable: nothing of the deflection is explained.
                 self.reasons.push(Reason::NoLever { reading: i });
                 let all: f64 = prep.joints.iter().map(|j| j.theta.norm_squared()).sum();
@@ -374,12 +397,17 @@ impl Run<'_> {
         }
     }
 
-    /// Can faces `a` (reading i) and `b` (reading j) hold one point, within
-    /// the pruning slack? Nearly parallel pairs are kept (no information).
+    /// Can faces `a` (reading i) and `b` (reading j) hold a point that
+    /// passes the extent test? (The bound of the module documentation.)
+    /// Nearly parallel pairs are kept: they carry no line.
     fn pair_feasible(&self, i: usize, j: usize, a: usize, b: usize) -> bool {
-        let slack = self.opts.pair_prune_slack + self.opts.extent_tolerance;
-        match intersect_two(self.prepared[i].planes[a], self.prepared[j].planes[b], self.gap) {
+        let (pa, pb) = (self.prepared[i].planes[a], self.prepared[j].planes[b]);
+        match intersect_two(pa, pb, self.gap) {
             Intersection::Line { x0, dir } => {
+                let eps = self.opts.extent_tolerance;
+                // min(sin φ/2, cos φ/2) = √((1 − |cos φ|) / 2).
+                let half = ((1.0 - pa.0.dot(&pb.0).abs()) / 2.0).sqrt();
+                let slack = eps + eps / half;
                 let (l1, h1) = face_interval(self.frame(i, a), &self.geoms[a], &x0, &dir, slack);
                 let (l2, h2) = face_interval(self.frame(j, b), &self.geoms[b], &x0, &dir, slack);
                 l1.max(l2) <= h1.min(h2)
@@ -443,9 +471,10 @@ impl Run<'_> {
             faces: tuple.iter().map(|&f| names[f].clone()).collect(),
             kind: work.kind,
             point: world(&work.point),
-            segment: work.segment.zip(work.line).map(|((lo, hi), (x0, dir))| {
-                [world(&(x0 + dir * lo)), world(&(x0 + dir * hi))]
-            }),
+            segment: work
+                .segment
+                .zip(work.line)
+                .map(|((lo, hi), (x0, dir))| [world(&(x0 + dir * lo)), world(&(x0 + dir * hi))]),
             geometric_residual: work.geometric_residual,
             force: verdicts.last().map_or([0.0; 3], |v| to_array(&v.force)),
             force_residual: verdicts.iter().map(|v| v.residual).fold(0.0, f64::max),
@@ -464,7 +493,7 @@ impl Run<'_> {
             point_link: tuple
                 .iter()
                 .enumerate()
-                .map(|(i, &f)| to_array(&self.frame(i, f).to_link(&work.point)))
+                .map(|(i, &f)| to_array(&self.frame(i, f).link_point(&work.point)))
                 .collect(),
             score: work.score,
             face_refs: tuple.iter().map(|&f| self.geoms[f].face).collect(),

@@ -23,13 +23,18 @@ pub(super) enum Intersection {
     /// The planes are too close to parallel; `angle` (rad) is the spread
     /// equivalent to λ2, `point` the reference origin projected onto the
     /// mean plane (only for reporting).
-    Degenerate { angle: f64, point: Vector3<f64> },
+    Degenerate {
+        angle: f64,
+        point: Vector3<f64>,
+    },
     /// The planes meet in the line `x0 + t dir` (|dir| = 1).
     Line {
         x0: Vector3<f64>,
         dir: Vector3<f64>,
     },
-    Point { x: Vector3<f64> },
+    Point {
+        x: Vector3<f64>,
+    },
 }
 
 /// The angle whose λ-equivalent is `lambda2`: `acos(1 − λ2)`.
@@ -77,11 +82,8 @@ pub(super) fn intersect_many(planes: &[(Vector3<f64>, f64)], gap: f64) -> Inters
     order.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
     let lambda = order.map(|i| eig.eigenvalues[i]);
     let vec = order.map(|i| eig.eigenvectors.column(i).into_owned());
-    let solve = |k: usize| -> Vector3<f64> {
-        (0..k)
-            .map(|i| vec[i] * (vec[i].dot(&b) / lambda[i]))
-            .sum()
-    };
+    let solve =
+        |k: usize| -> Vector3<f64> { (0..k).map(|i| vec[i] * (vec[i].dot(&b) / lambda[i])).sum() };
     if lambda[1] < gap {
         Intersection::Degenerate {
             angle: spread_angle(lambda[1]),
@@ -106,7 +108,8 @@ fn slab(q: f64, w: f64, lo: f64, hi: f64) -> (f64, f64) {
             (f64::INFINITY, f64::NEG_INFINITY)
         }
     } else {
-        let (a, b) = ((lo - q) / w, (hi - q) / w);
+        let k = 1.0 / w;
+        let (a, b) = ((lo - q) * k, (hi - q) * k);
         if a <= b { (a, b) } else { (b, a) }
     }
 }
@@ -120,8 +123,8 @@ pub(super) fn face_interval(
     dir: &Vector3<f64>,
     tol: f64,
 ) -> (f64, f64) {
-    let q = frame.to_link(x0);
-    let w = frame.dir_to_link(dir);
+    let q = frame.link_point(x0);
+    let w = frame.link_dir(dir);
     let (mut lo, mut hi) = slab(q[g.axis], w[g.axis], g.level - tol, g.level + tol);
     for (k, min, max) in g.extent {
         let (a, b) = slab(q[k], w[k], min - tol, max + tol);
@@ -144,7 +147,7 @@ pub(super) fn point_violation(q: &Vector3<f64>, g: &FaceGeom) -> (f64, f64) {
 
 /// The largest violation of a point (in-plane or off-plane), m.
 fn violation(frame: &LinkFrame, g: &FaceGeom, x: &Vector3<f64>) -> f64 {
-    let (outside, off) = point_violation(&frame.to_link(x), g);
+    let (outside, off) = point_violation(&frame.link_point(x), g);
     outside.max(off)
 }
 

@@ -31,10 +31,15 @@
 //! pressing test is therefore nearly always passed: that is a limit of the
 //! sensing, not of the test.
 //!
-//! With three or more readings the tuples are pruned pairwise first: a face
-//! pair whose intersection line misses either face rectangle by more than
-//! `pair_prune_slack` cannot be part of a consistent tuple (counted in
-//! [`Localization::pruned`], not listed).
+//! With three or more readings the tuples are pruned pairwise first. A
+//! point that passes the extent test lies within `extent_tolerance` (ε) of
+//! every face plane and rectangle, so for any two of its readings, whose
+//! planes meet at angle φ, it lies within ρ = ε / sin(φ/2) (φ ≤ 90°; else
+//! cos) of their intersection line, and the nearest point of that line is
+//! within ε + ρ of both rectangles. A pair failing that cannot be part of a
+//! consistent tuple: every tuple containing it is counted in
+//! [`Localization::pruned`] and not listed. The pruning never changes which
+//! candidates are consistent.
 //!
 //! Units: m, rad, N. Positions are world. Pure: no I/O, no clock, no logging.
 
@@ -43,6 +48,7 @@ mod evaluate;
 mod intersect;
 mod prepared;
 mod report;
+mod sym;
 #[cfg(test)]
 mod tests;
 
@@ -84,13 +90,8 @@ pub const DEFAULT_EXTENT_TOLERANCE: f64 = 1e-3;
 /// for a proximal one (χ₄). 3.7σ is the 99th percentile of σχ₄.
 pub const DEFAULT_ANGLE_TOLERANCE: f64 = 3.7 * ANGLE_NOISE;
 
-/// 5 mm: the pairwise pre-test of ≥ 3 readings only discards face pairs
-/// whose line misses a face by more than the position noise of a two-plane
-/// intersection (≈ 0.5 mm / sin 7° ≈ 4 mm at the paper's perturbations).
-pub const DEFAULT_PAIR_PRUNE_SLACK: f64 = 5e-3;
-
 /// Candidates listed by default (consistent ones first).
-pub const DEFAULT_MAX_CANDIDATES_REPORTED: usize = 16;
+pub const DEFAULT_MAX_CANDIDATES_REPORTED: usize = 8;
 
 /// Tunables of [`localize`]; see the `DEFAULT_*` constants for the reasons
 /// behind the defaults.
@@ -103,8 +104,6 @@ pub struct LocalizeOptions {
     pub extent_tolerance: f64,
     /// Largest angle-space residual of the force fit in any reading, rad.
     pub angle_tolerance: f64,
-    /// Pairwise pruning slack for three or more readings, m.
-    pub pair_prune_slack: f64,
     /// At most this many candidates are listed.
     pub max_candidates_reported: usize,
 }
@@ -115,7 +114,6 @@ impl Default for LocalizeOptions {
             min_angle: DEFAULT_MIN_ANGLE,
             extent_tolerance: DEFAULT_EXTENT_TOLERANCE,
             angle_tolerance: DEFAULT_ANGLE_TOLERANCE,
-            pair_prune_slack: DEFAULT_PAIR_PRUNE_SLACK,
             max_candidates_reported: DEFAULT_MAX_CANDIDATES_REPORTED,
         }
     }
@@ -230,7 +228,7 @@ pub fn localize(
     validate_options(opts)?;
     validate_readings(finger, readings)?;
     let faces = resolve_faces(finger, faces)?;
-    evaluate::run(finger, readings, &faces, opts)
+    evaluate::run(finger, readings, &faces, opts, true)
 }
 
 fn validate_options(o: &LocalizeOptions) -> Result<(), LocalizeError> {
@@ -247,7 +245,6 @@ fn validate_options(o: &LocalizeOptions) -> Result<(), LocalizeError> {
     for (name, v) in [
         ("extent_tolerance", o.extent_tolerance),
         ("angle_tolerance", o.angle_tolerance),
-        ("pair_prune_slack", o.pair_prune_slack),
     ] {
         if !(v.is_finite() && v >= 0.0) {
             return bad(name, v, "finite and ≥ 0");
@@ -278,7 +275,12 @@ fn validate_readings(finger: &Finger, readings: &[Reading]) -> Result<(), Locali
                 what: "the hand pose",
             });
         }
-        if !r.joints.iter().flat_map(|j| j.iter()).all(|v| v.is_finite()) {
+        if !r
+            .joints
+            .iter()
+            .flat_map(|j| j.iter())
+            .all(|v| v.is_finite())
+        {
             return Err(LocalizeError::NonFinite {
                 reading: i,
                 what: "a joint deflection",
@@ -289,7 +291,10 @@ fn validate_readings(finger: &Finger, readings: &[Reading]) -> Result<(), Locali
 }
 
 /// The face list, checked, duplicates dropped (first occurrence kept).
-fn resolve_faces(finger: &Finger, faces: Option<&[FaceRef]>) -> Result<Vec<FaceRef>, LocalizeError> {
+fn resolve_faces(
+    finger: &Finger,
+    faces: Option<&[FaceRef]>,
+) -> Result<Vec<FaceRef>, LocalizeError> {
     let Some(list) = faces else {
         return Ok(finger.all_faces());
     };

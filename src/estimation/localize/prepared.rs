@@ -10,6 +10,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::Reading;
+use crate::estimation::geometry::skew;
 use crate::estimation::kinematics::{FingerPose, forward};
 use crate::estimation::model::{FaceRef, Finger};
 
@@ -52,12 +53,12 @@ pub(super) struct LinkFrame {
 
 impl LinkFrame {
     /// A point relative to the reference origin, in the link frame.
-    pub fn to_link(&self, x: &Vector3<f64>) -> Vector3<f64> {
+    pub fn link_point(&self, x: &Vector3<f64>) -> Vector3<f64> {
         self.rot.tr_mul(&(x - self.origin))
     }
 
     /// A direction, in the link frame.
-    pub fn dir_to_link(&self, v: &Vector3<f64>) -> Vector3<f64> {
+    pub fn link_dir(&self, v: &Vector3<f64>) -> Vector3<f64> {
         self.rot.tr_mul(v)
     }
 }
@@ -78,11 +79,53 @@ pub(super) struct JointModel {
 /// A reading with everything the candidate tests need.
 #[derive(Debug, Clone)]
 pub(super) struct Prepared {
-    pub pose: FingerPose,
     pub links: Vec<LinkFrame>,
     /// World normal and offset `n · x_rel = d` of every face of the list.
     pub planes: Vec<(Vector3<f64>, f64)>,
     pub joints: Vec<JointModel>,
+    /// Per contact link L, sums over the joints j ≤ L.
+    pub sums: Vec<LeverSums>,
+    /// Σ |θ_j|² over all joints.
+    pub theta_sq: f64,
+}
+
+/// Sums over the joints proximal to a contact link that make the normal
+/// equations of a contact at c quadratic in c: with S_c = [c]×,
+/// `Σ_j [c − p_j]×ᵀ W_j [c − p_j]× = S_cᵀ w S_c − S_cᵀ cw − cwᵀ S_c + d`
+/// and `Σ_j h_j × (c − p_j) = h × c − hp`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct LeverSums {
+    /// Σ W_j.
+    pub w: Matrix3<f64>,
+    /// Σ W_j [p_j]×.
+    pub cw: Matrix3<f64>,
+    /// Σ [p_j]×ᵀ W_j [p_j]×.
+    pub d: Matrix3<f64>,
+    /// Σ h_j.
+    pub h: Vector3<f64>,
+    /// Σ h_j × p_j.
+    pub hp: Vector3<f64>,
+}
+
+impl LeverSums {
+    fn new(joints: &[JointModel]) -> LeverSums {
+        let mut s = LeverSums {
+            w: Matrix3::zeros(),
+            cw: Matrix3::zeros(),
+            d: Matrix3::zeros(),
+            h: Vector3::zeros(),
+            hp: Vector3::zeros(),
+        };
+        for j in joints {
+            let sp = skew(&j.pivot);
+            s.w += j.w;
+            s.cw += j.w * sp;
+            s.d += sp.tr_mul(&(j.w * sp));
+            s.h += j.h;
+            s.hp += j.h.cross(&j.pivot);
+        }
+        s
+    }
 }
 
 /// Why a reading could not be prepared.
@@ -120,11 +163,16 @@ impl Prepared {
             })
             .collect();
         let joints = joint_models(finger, &pose, &reading.joints, origin)?;
+        let sums = (0..joints.len())
+            .map(|l| LeverSums::new(&joints[..=l]))
+            .collect();
+        let theta_sq = joints.iter().map(|j| j.theta.norm_squared()).sum();
         Ok(Prepared {
-            pose,
             links,
             planes,
             joints,
+            sums,
+            theta_sq,
         })
     }
 

@@ -4,9 +4,9 @@
 
 use nalgebra::Vector3;
 
+use super::LocalizeOptions;
 use super::intersect::line_miss;
 use super::prepared::{FaceGeom, Prepared};
-use super::LocalizeOptions;
 
 /// A failed test, with the numbers that made it fail (SI units).
 #[derive(Debug, Clone, Copy, PartialEq)]
