@@ -17,7 +17,9 @@
 //! ```
 //!
 //! (sums over the joints proximal to the contacted link), so each evaluation
-//! is a 3×3 solve. With one proximal joint M is singular along the lever
+//! is a 3×3 solve; the search is a coarse grid refined by safeguarded Newton
+//! steps on the analytic first and second derivatives (Brent's method where
+//! those are not available). With one proximal joint M is singular along the lever
 //! r = c − p_1; since b ⊥ r, adding λ r̂ r̂ᵀ gives the same minimum-norm force.
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};

@@ -236,8 +236,10 @@ impl Run<'_> {
         for (i, &f) in tuple.iter().enumerate() {
             let (a, b) = face_interval(self.frame(i, f), &self.geoms[f], &x0, &dir, tol);
             if a > b {
+                // Reported for the first reading it misses; the rest is moot.
                 self.reasons.push(Reason::LineMisses { reading: i });
                 misses = true;
+                break;
             }
             if a > lo {
                 (lo, at_lo) = (a, i);
@@ -269,7 +271,7 @@ impl Run<'_> {
             verdicts: None,
             score: self.score(0.0, (lo - hi).clamp(0.0, 1.0), tol),
         };
-        if lo <= hi {
+        if !misses && lo <= hi && lo.is_finite() && hi.is_finite() {
             let t = self.most_likely(tuple, &x0, &dir, lo, hi);
             work.point = x0 + dir * t;
             work.segment = Some((lo, hi));
