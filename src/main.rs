@@ -71,6 +71,7 @@ enum Format {
 enum ComputeKind {
     Calibration,
     Force,
+    Localize,
     Trace,
 }
 
@@ -124,6 +125,7 @@ fn answer(kind: ComputeKind, body: &str, model: &HandModel) -> Result<serde_json
             serde_json::to_value(compute::calibration(&req)?)?
         }
         ComputeKind::Force => serde_json::to_value(compute::force(&parse(body)?, model)?)?,
+        ComputeKind::Localize => serde_json::to_value(compute::localize(&parse(body)?, model)?)?,
         ComputeKind::Trace => serde_json::to_value(compute::trace(&parse(body)?, model)?)?,
     };
     Ok(value)

@@ -11,10 +11,12 @@
 
 mod calibration;
 mod force;
+mod localize;
 mod trace;
 
 pub use calibration::{CalibrationAnswer, calibration, calibration_request};
 pub use force::{ContactSpec, ForceAnswer, ForceRequest, LinkSpec, force};
+pub use localize::{LocalizeRequest, ReadingIn, localize};
 pub use trace::{FitKind, Timing, TraceAnswer, TraceRequest, TraceSampleIn, trace};
 
 use nalgebra::{Isometry3, Vector3};
