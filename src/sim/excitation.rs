@@ -22,6 +22,9 @@ pub struct Excitation {
     /// Start and end of the random perturbation, s.
     pub random_from: f64,
     pub random_to: f64,
+    /// Constant force added during the random perturbation (faded in and
+    /// out with it), world, N.
+    pub bias: Vector3<f64>,
     /// (amplitude N, frequency Hz, phase) per axis per term.
     terms: Vec<[(f64, f64, f64); 3]>,
 }
@@ -54,8 +57,16 @@ impl Excitation {
             pulse_force,
             random_from: 1.0,
             random_to: duration,
+            bias: Vector3::zeros(),
             terms,
         }
+    }
+
+    /// The same excitation with a constant `bias` force during the random
+    /// part (so the perturbation explores one side of a sensor's range).
+    pub fn with_bias(mut self, bias: Vector3<f64>) -> Excitation {
+        self.bias = bias;
+        self
     }
 
     /// The tip force at time `t`, world, N.
@@ -69,6 +80,7 @@ impl Excitation {
             let fade = ((t - self.random_from) / 0.5)
                 .min((self.random_to - t) / 0.5)
                 .clamp(0.0, 1.0);
+            f += self.bias * fade;
             for axis in &self.terms {
                 for (i, (a, fr, ph)) in axis.iter().enumerate() {
                     f[i] +=

@@ -21,6 +21,7 @@
 
 pub mod arm;
 pub mod excitation;
+pub mod experiments;
 pub mod finger;
 pub mod hall;
 pub mod hand;

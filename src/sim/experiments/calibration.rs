@@ -1,0 +1,132 @@
+//! The paper's calibration experiment (§2.2) in the simulator.
+//!
+//! The hand hangs in free air; a string on finger 0's tip gives one sharp
+//! pull, then perturbs the tip in all three axes for several seconds, while
+//! the tracker on the link reports its orientation at 100 Hz on its own
+//! clock. The eq. 1–2 fit (paper features, automatic clock sync) is then
+//! judged twice: against the tracker (what the paper could measure) and
+//! against the simulator's true deflections.
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use super::ExperimentError;
+use crate::estimation::calibration::{
+    AxisError, Calibration, CalibrationInput, FeatureSpec, SyncMode, TruthSample, VoltageSample,
+    calibrate, evaluate,
+};
+use crate::estimation::model::HandModel;
+use crate::sim::excitation::Excitation;
+use crate::sim::hand::{SimConfig, SimHand};
+use crate::sim::scene::Scene;
+
+/// What the paper reports (§2.2), degrees: mean and max error, and range.
+pub const PAPER_MEAN_DEG: [f64; 3] = [0.29, 0.45, 0.13];
+pub const PAPER_MAX_DEG: [f64; 3] = [1.75, 4.2, 0.8];
+pub const PAPER_RANGE_DEG: [f64; 3] = [20.0, 40.0, 7.0];
+
+/// A recorded calibration capture.
+#[derive(Debug, Clone)]
+pub struct Capture {
+    pub samples: Vec<VoltageSample>,
+    pub truth: Vec<TruthSample>,
+    /// The true deflection at every sample (simulator truth).
+    pub true_theta: Vec<[f64; 3]>,
+    /// The tracker's true clock lag, s.
+    pub true_offset: f64,
+}
+
+/// Records `duration` s of the calibration excitation of `joint` of finger 0.
+pub fn capture(config: &SimConfig, joint: usize, duration: f64) -> Result<Capture, ExperimentError> {
+    let model = HandModel::default_sdm();
+    let scene = Scene {
+        objects: Vec::new(),
+        ..Scene::default_scene()
+    };
+    let config = SimConfig {
+        tracked: (0, joint),
+        ..config.clone()
+    };
+    let mut sim = SimHand::new(model, scene, config.clone());
+    // Flexion toward the pad (−z of finger 0) with lateral and axial wobble:
+    // a pull of 0.3 N toward the pad, then ±0.08–0.15 N about a 0.1 N bias.
+    let e = Excitation::calibration(config.seed, Vector3::new(0.0, 0.0, -0.3), [0.08, 0.15, 0.08], duration)
+        .with_bias(Vector3::new(0.0, 0.0, -0.1));
+    sim.set_excitation(0, Some(e));
+    let per_joint: Vec<usize> = sim.model().fingers[0].links.iter().map(|_| 2).collect();
+    let first: usize = per_joint[..joint].iter().sum();
+    let n = (duration * config.rate_hz).round() as usize;
+    let mut cap = Capture {
+        samples: Vec::with_capacity(n),
+        truth: Vec::new(),
+        true_theta: Vec::with_capacity(n),
+        true_offset: config.tracker.clock_offset,
+    };
+    for _ in 0..n {
+        let s = sim.step()?;
+        if let Some(counts) = &s.counts[0] {
+            let v = counts[first..first + 2]
+                .iter()
+                .map(|&c| config.hall.to_volts(c))
+                .collect();
+            cap.samples.push(VoltageSample { t: s.t, v });
+            cap.true_theta.push(s.sim_truth.fingers[0].joints[joint]);
+        }
+        if let Some(r) = s.tracker {
+            cap.truth.push(TruthSample {
+                t: r.t,
+                angles: r.angles,
+            });
+        }
+    }
+    Ok(cap)
+}
+
+/// The experiment's result, degrees beside radians where it helps.
+#[derive(Debug, Clone, Serialize)]
+pub struct CalibrationExperiment {
+    pub joint: usize,
+    pub duration_s: f64,
+    pub hall_noise_v_rms: f64,
+    pub tracker_noise_rad_rms: f64,
+    pub true_time_offset_s: f64,
+    pub found_time_offset_s: f64,
+    /// Errors against the tracker (as the paper measured).
+    pub vs_tracker: [AxisError; 3],
+    /// Errors against the simulator's true deflections.
+    pub vs_truth: [AxisError; 3],
+    pub paper_mean_deg: [f64; 3],
+    pub paper_max_deg: [f64; 3],
+    pub paper_range_deg: [f64; 3],
+    pub condition_number: f64,
+    #[serde(skip)]
+    pub calibration: Calibration,
+}
+
+/// Captures, fits with automatic sync, and evaluates.
+pub fn run(config: &SimConfig, joint: usize, duration: f64) -> Result<CalibrationExperiment, ExperimentError> {
+    let cap = capture(config, joint, duration)?;
+    let input = CalibrationInput {
+        features: FeatureSpec::Paper,
+        sync: SyncMode::Auto,
+        ..CalibrationInput::new(cap.samples.clone(), cap.truth.clone())
+    };
+    let out = calibrate(&input)?;
+    let volts: Vec<f64> = cap.samples.iter().flat_map(|s| s.v.iter().copied()).collect();
+    let vs_truth = evaluate(&out.calibration, &volts, &cap.true_theta)?;
+    Ok(CalibrationExperiment {
+        joint,
+        duration_s: duration,
+        hall_noise_v_rms: config.hall.noise_rms,
+        tracker_noise_rad_rms: config.tracker.noise_rms,
+        true_time_offset_s: cap.true_offset,
+        found_time_offset_s: out.report.time_offset_s,
+        vs_tracker: out.report.per_axis,
+        vs_truth,
+        paper_mean_deg: PAPER_MEAN_DEG,
+        paper_max_deg: PAPER_MAX_DEG,
+        paper_range_deg: PAPER_RANGE_DEG,
+        condition_number: out.report.condition_number,
+        calibration: out.calibration,
+    })
+}

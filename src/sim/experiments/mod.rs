@@ -1,0 +1,22 @@
+//! The paper's experiments repeated against the simulator, as printed by
+//! `handd-sim experiment {calibration|trace|localize}` and checked by tests.
+//!
+//! Each drives the simulated hand the way the paper drove the real one,
+//! runs the *estimation* code on what the sensors and the arm report (never
+//! on simulator truth), and only then compares with the truth.
+
+pub mod calibration;
+
+use crate::estimation::calibration::CalibrationError;
+use crate::sim::finger::SimError;
+
+/// Why an experiment could not be completed.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    #[error("simulation: {0}")]
+    Sim(#[from] SimError),
+    #[error("calibration: {0}")]
+    Calibration(#[from] CalibrationError),
+    #[error("{0}")]
+    Estimation(String),
+}
