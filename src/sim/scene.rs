@@ -90,7 +90,10 @@ impl Scene {
         }
         self.mount.orientation = unit_orientation(&self.mount.orientation)?;
         if !(self.friction.is_finite() && self.friction >= 0.0) {
-            return Err(SceneError::new("friction", "must be finite and non-negative"));
+            return Err(SceneError::new(
+                "friction",
+                "must be finite and non-negative",
+            ));
         }
         self.objects = std::mem::take(&mut self.objects)
             .into_iter()
@@ -98,9 +101,9 @@ impl Scene {
             .map(|(i, o)| o.validated(&format!("objects[{i}]")))
             .collect::<Result<_, _>>()?;
         for (i, o) in self.objects.iter().enumerate() {
-            let dup = o.name().is_some_and(|n| {
-                self.objects[..i].iter().any(|p| p.name() == Some(n))
-            });
+            let dup = o
+                .name()
+                .is_some_and(|n| self.objects[..i].iter().any(|p| p.name() == Some(n)));
             if dup {
                 return Err(SceneError::new(
                     format!("objects[{i}].name"),
@@ -170,7 +173,10 @@ mod tests {
 
     #[test]
     fn default_file_parses_to_default_scene() {
-        assert_eq!(Scene::from_toml(DEFAULT_TOML).unwrap(), Scene::default_scene());
+        assert_eq!(
+            Scene::from_toml(DEFAULT_TOML).unwrap(),
+            Scene::default_scene()
+        );
     }
 
     #[test]
@@ -238,9 +244,16 @@ mod tests {
             )
         };
         let cyl = "kind = \"cylinder\"\ncenter = [0, 0, 0]\naxis = [0, 0, 1]\n";
-        assert_eq!(field_of(&two(&format!("{cyl}radius = -0.1\nlength = 1"))), "objects[1].radius");
-        assert_eq!(field_of(&two(&format!("{cyl}radius = 0.1\nlength = 0"))), "objects[1].length");
-        let zero_axis = "kind = \"cylinder\"\ncenter = [0, 0, 0]\naxis = [0, 0, 0]\nradius = 1\nlength = 1";
+        assert_eq!(
+            field_of(&two(&format!("{cyl}radius = -0.1\nlength = 1"))),
+            "objects[1].radius"
+        );
+        assert_eq!(
+            field_of(&two(&format!("{cyl}radius = 0.1\nlength = 0"))),
+            "objects[1].length"
+        );
+        let zero_axis =
+            "kind = \"cylinder\"\ncenter = [0, 0, 0]\naxis = [0, 0, 0]\nradius = 1\nlength = 1";
         assert_eq!(field_of(&two(zero_axis)), "objects[1].axis");
         let plane = "kind = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 0, 0]";
         assert_eq!(field_of(&two(plane)), "objects[1].normal");
@@ -253,11 +266,22 @@ mod tests {
         let mu = "kind = \"sphere\"\ncenter = [0, 0, 0]\nradius = 1\nfriction = -1";
         assert_eq!(field_of(&two(mu)), "objects[1].friction");
         let dup = "kind = \"sphere\"\nname = \"a\"\ncenter = [0, 0, 0]\nradius = 1";
-        assert_eq!(field_of(&format!("{}\n[[objects]]\n{dup}", two(dup))), "objects[2].name");
+        assert_eq!(
+            field_of(&format!("{}\n[[objects]]\n{dup}", two(dup))),
+            "objects[2].name"
+        );
         assert!(field_of(&two("kind = \"cone\"\nradius = 1")).starts_with("objects[1]"));
-        assert!(field_of(&two("kind = \"sphere\"\ncenter = [0,0,0]\nradius = 1\ncolour = 3")).starts_with("objects[1]"));
+        assert!(
+            field_of(&two(
+                "kind = \"sphere\"\ncenter = [0,0,0]\nradius = 1\ncolour = 3"
+            ))
+            .starts_with("objects[1]")
+        );
         assert_eq!(field_of("friction = -0.1"), "friction");
-        assert_eq!(field_of("[mount]\nposition = [0, 0, 0]\norientation = {x = 1, y = 1, z = 0, w = 0}"), "mount.orientation");
+        assert_eq!(
+            field_of("[mount]\nposition = [0, 0, 0]\norientation = {x = 1, y = 1, z = 0, w = 0}"),
+            "mount.orientation"
+        );
         assert_eq!(field_of("sed = 3"), "sed");
     }
 
@@ -273,11 +297,18 @@ mod tests {
                 // Independent bound: every box corner is at least 15 mm from the side.
                 let b = &link.geometry;
                 for k in 0..8 {
-                    let corner = Vector3::from_fn(|i, _| if k >> i & 1 == 1 { b.max[i] } else { b.min[i] });
+                    let corner =
+                        Vector3::from_fn(|i, _| if k >> i & 1 == 1 { b.max[i] } else { b.min[i] });
                     let w = frame.world_t_link * nalgebra::Point3::from(corner);
                     assert!(scene.objects[0].signed_distance(&w.coords) > 0.015);
                 }
-                assert!(c.distance > 0.015, "{} {}: {}", finger.name, link.name, c.distance);
+                assert!(
+                    c.distance > 0.015,
+                    "{} {}: {}",
+                    finger.name,
+                    link.name,
+                    c.distance
+                );
             }
         }
     }

@@ -48,8 +48,14 @@ enum Axis {
 
 impl Cuboid {
     fn placed(&self) -> PlacedBox {
-        let rot: Matrix3<f64> = rotation(&self.orientation).to_rotation_matrix().into_inner();
-        PlacedBox::centred(Vector3::from(self.center), Vector3::from(self.size) / 2.0, rot)
+        let rot: Matrix3<f64> = rotation(&self.orientation)
+            .to_rotation_matrix()
+            .into_inner();
+        PlacedBox::centred(
+            Vector3::from(self.center),
+            Vector3::from(self.size) / 2.0,
+            rot,
+        )
     }
 
     pub fn signed_distance(&self, p: &Vector3<f64>) -> f64 {
@@ -207,8 +213,8 @@ mod tests {
     fn link_face_against_object_corner() {
         // Object block turned so a vertex points up: the link's −z face
         // rests on it; the contact is the object's top vertex.
-        let q = UnitQuaternion::rotation_between(&Vector3::new(1.0, 1.0, 1.0), &Vector3::z())
-            .unwrap();
+        let q =
+            UnitQuaternion::rotation_between(&Vector3::new(1.0, 1.0, 1.0), &Vector3::z()).unwrap();
         let o = block([0.0; 3], [0.02, 0.02, 0.02], Quat::from_unit(&q));
         // Highest vertex of a unit-half cube stood on a corner: z = 0.01√3.
         let top = o.contact_with_box(&CUBE, &Isometry3::translation(0.0, 0.0, 1.0));

@@ -79,7 +79,11 @@ struct Candidate {
 impl Frame {
     fn new(cyl: &Cylinder) -> Frame {
         let a = unit(&cyl.axis);
-        let helper = if a.x.abs() < 0.6 { Vector3::x() } else { Vector3::y() };
+        let helper = if a.x.abs() < 0.6 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
         let e1 = helper.cross(&a).normalize();
         Frame {
             c: Vector3::from(cyl.center),
@@ -102,7 +106,11 @@ impl Frame {
     fn support_point(&self, d: &Vector3<f64>) -> Vector3<f64> {
         let da = d.dot(&self.a);
         let dp = d - da * self.a;
-        let axial = if da.abs() <= 1e-12 { 0.0 } else { da.signum() * self.hl };
+        let axial = if da.abs() <= 1e-12 {
+            0.0
+        } else {
+            da.signum() * self.hl
+        };
         let radial = match dp.try_normalize(1e-12) {
             Some(u) => self.r * u,
             None => Vector3::zeros(),
@@ -216,12 +224,10 @@ fn side(f: &Frame, b: &PlacedBox) -> Candidate {
 /// Axial coordinate of the midpoint of the box points above `foot` (a point
 /// of the plane ⟂ axis through the centre), clipped to the cylinder.
 fn lift(f: &Frame, b: &PlacedBox, foot: &Vector3<f64>) -> f64 {
-    let (z0, z1) = b
-        .clip_line(foot, &f.a, TIE * b.scale())
-        .unwrap_or_else(|| {
-            let z = f.a.dot(&(b.center() - f.c));
-            (z, z)
-        });
+    let (z0, z1) = b.clip_line(foot, &f.a, TIE * b.scale()).unwrap_or_else(|| {
+        let z = f.a.dot(&(b.center() - f.c));
+        (z, z)
+    });
     let (lo, hi) = (z0.max(-f.hl), z1.min(f.hl));
     if lo <= hi {
         (lo + hi) / 2.0

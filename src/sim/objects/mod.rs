@@ -189,7 +189,11 @@ fn rotation(q: &Quat) -> UnitQuaternion<f64> {
     }
 }
 
-fn check_common(name: &Option<String>, friction: Option<f64>, path: &str) -> Result<(), SceneError> {
+fn check_common(
+    name: &Option<String>,
+    friction: Option<f64>,
+    path: &str,
+) -> Result<(), SceneError> {
     if name.as_ref().is_some_and(|n| n.trim().is_empty()) {
         return Err(SceneError::new(format!("{path}.name"), "must not be empty"));
     }
@@ -214,7 +218,10 @@ fn check_positive(x: f64, field: String) -> Result<(), SceneError> {
     if x.is_finite() && x > 0.0 {
         Ok(())
     } else {
-        Err(SceneError::new(field, format!("must be positive and finite (got {x})")))
+        Err(SceneError::new(
+            field,
+            format!("must be positive and finite (got {x})"),
+        ))
     }
 }
 

@@ -12,7 +12,7 @@ use crate::estimation::model::LinkBox;
 /// differ by less than `TIE × (largest box edge)` count as equally deep.
 pub(crate) const TIE: f64 = 1e-12;
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(crate) struct PlacedBox {
     pub rot: Matrix3<f64>,
     pub origin: Vector3<f64>,
@@ -90,7 +90,13 @@ impl PlacedBox {
 
     /// Corner `k` in the box frame: bit i of `k` selects `hi` on axis i.
     pub fn corner(&self, k: usize) -> Vector3<f64> {
-        Vector3::from_fn(|i, _| if k >> i & 1 == 1 { self.hi[i] } else { self.lo[i] })
+        Vector3::from_fn(|i, _| {
+            if k >> i & 1 == 1 {
+                self.hi[i]
+            } else {
+                self.lo[i]
+            }
+        })
     }
 
     pub fn corners_world(&self) -> [Vector3<f64>; 8] {
@@ -267,7 +273,11 @@ mod tests {
 
     #[test]
     fn lowest_along_ties_give_face_edge_vertex() {
-        let b = PlacedBox::centred(Vector3::zeros(), Vector3::new(1.0, 2.0, 3.0), Matrix3::identity());
+        let b = PlacedBox::centred(
+            Vector3::zeros(),
+            Vector3::new(1.0, 2.0, 3.0),
+            Matrix3::identity(),
+        );
         let f = b.lowest_along(&Vector3::z());
         assert_eq!((f.value, f.free_axes()), (-3.0, 2));
         assert_eq!(f.mid(), Vector3::new(0.0, 0.0, -3.0));
@@ -281,11 +291,18 @@ mod tests {
 
     #[test]
     fn clip_line_through_box() {
-        let b = PlacedBox::centred(Vector3::zeros(), Vector3::new(1.0, 1.0, 1.0), Matrix3::identity());
+        let b = PlacedBox::centred(
+            Vector3::zeros(),
+            Vector3::new(1.0, 1.0, 1.0),
+            Matrix3::identity(),
+        );
         let (t0, t1) = b
             .clip_line(&Vector3::new(0.5, 0.5, -5.0), &Vector3::z(), 0.0)
             .unwrap();
         assert!((t0 - 4.0).abs() < 1e-15 && (t1 - 6.0).abs() < 1e-15);
-        assert!(b.clip_line(&Vector3::new(1.5, 0.0, 0.0), &Vector3::z(), 0.0).is_none());
+        assert!(
+            b.clip_line(&Vector3::new(1.5, 0.0, 0.0), &Vector3::z(), 0.0)
+                .is_none()
+        );
     }
 }

@@ -134,6 +134,8 @@ mod tests {
         // The x edge ties: midpoint x = 0.5.
         assert!((c.point_box - Vector3::new(0.5, 1.0, 1.0)).norm() < 1e-15);
         assert!((c.point_object - Vector3::new(0.5, 0.0, 0.0)).norm() < 1e-15);
-        assert!((plane.signed_distance(&Vector3::new(3.0, 1.0, 0.0)) - 0.5f64.sqrt()).abs() < 1e-15);
+        assert!(
+            (plane.signed_distance(&Vector3::new(3.0, 1.0, 0.0)) - 0.5f64.sqrt()).abs() < 1e-15
+        );
     }
 }

@@ -58,14 +58,25 @@ fn distal_pad_along_the_cylinder_side_touches_mid_tangent_line() {
     assert!((c.distance - 0.001).abs() < 1e-14, "{}", c.distance);
     assert!(close(&c.normal, &-Vector3::x(), 1e-14));
     // Tangent line z ∈ [0.12, 0.165]: midpoint 0.1425.
-    assert!(close(&c.point_box, &Vector3::new(0.2355, 0.0, 0.1425), 1e-14));
-    assert!(close(&c.point_object, &Vector3::new(0.2365, 0.0, 0.1425), 1e-14));
+    assert!(close(
+        &c.point_box,
+        &Vector3::new(0.2355, 0.0, 0.1425),
+        1e-14
+    ));
+    assert!(close(
+        &c.point_object,
+        &Vector3::new(0.2365, 0.0, 0.1425),
+        1e-14
+    ));
 
     // Near the top cap: z ∈ [0.23, 0.275] clipped to [0.23, 0.25]; pressed 0.5 mm in.
     let iso = pose(pad_facing_x(), Vector3::new(0.237 - 0.007, 0.0, 0.23));
     let c = cyl.contact_with_box(&DISTAL, &iso);
     assert!((c.distance + 0.0005).abs() < 1e-14, "{}", c.distance);
-    assert!(close(&c.point_object, &Vector3::new(0.2365, 0.0, 0.24), 1e-12), "{c:?}");
+    assert!(
+        close(&c.point_object, &Vector3::new(0.2365, 0.0, 0.24), 1e-12),
+        "{c:?}"
+    );
     assert!(close(&c.point_box, &Vector3::new(0.237, 0.0, 0.24), 1e-12));
 }
 
@@ -79,7 +90,11 @@ fn pad_beside_the_axis_touches_at_its_vertical_edge() {
     assert!((c.distance - (rho - R127)).abs() < 1e-14);
     let n = Vector3::new(-0.0645, 0.011, 0.0) / rho;
     assert!(close(&c.normal, &n, 1e-13));
-    assert!(close(&c.point_box, &Vector3::new(0.2355, 0.011, 0.0225), 1e-14));
+    assert!(close(
+        &c.point_box,
+        &Vector3::new(0.2355, 0.011, 0.0225),
+        1e-14
+    ));
 }
 
 #[test]
@@ -88,12 +103,17 @@ fn box_edge_parallel_to_the_axis_against_the_side() {
     // (+0.007, −0.009) (hand x, y) moves to (0.016, −0.002)/√2 from the
     // centre and is the point nearest the axis.
     let k = 0.0007;
-    let rot = Rotation3::from_axis_angle(&Vector3::z_axis(), FRAC_PI_4).into_inner() * pad_facing_x();
+    let rot =
+        Rotation3::from_axis_angle(&Vector3::z_axis(), FRAC_PI_4).into_inner() * pad_facing_x();
     let centre = Vector3::new(0.30 - R127 - k - 0.016 / SQRT_2, 0.002 / SQRT_2, 0.0);
     let c = paper_cylinder().contact_with_box(&DISTAL, &pose(rot, centre));
     assert!((c.distance - k).abs() < 1e-14, "{}", c.distance);
     assert!(close(&c.normal, &-Vector3::x(), 1e-12));
-    assert!(close(&c.point_box, &Vector3::new(0.30 - R127 - k, 0.0, 0.0225), 1e-14));
+    assert!(close(
+        &c.point_box,
+        &Vector3::new(0.30 - R127 - k, 0.0, 0.0225),
+        1e-14
+    ));
 }
 
 #[test]
@@ -104,14 +124,22 @@ fn pad_on_the_top_cap_and_overhanging_the_rim() {
     let c = cyl.contact_with_box(&DISTAL, &iso);
     assert!((c.distance - 0.001).abs() < 1e-14);
     assert!(close(&c.normal, &Vector3::z(), 1e-15));
-    assert!(close(&c.point_object, &Vector3::new(0.3025, 0.01, 0.25), 1e-14));
+    assert!(close(
+        &c.point_object,
+        &Vector3::new(0.3025, 0.01, 0.25),
+        1e-14
+    ));
     // Pad x ∈ [0.35, 0.395]: only x ≤ 0.3635 lies over the disk. The point
     // is the middle of the chord from the face point nearest the axis
     // (x = 0.35) to where it leaves the disk (x = 0.3635).
     let iso = pose(flat, Vector3::new(0.35, 0.0, 0.25 + 0.007 + 0.001));
     let c = cyl.contact_with_box(&DISTAL, &iso);
     assert!((c.distance - 0.001).abs() < 1e-14);
-    assert!(close(&c.point_object, &Vector3::new(0.35675, 0.0, 0.25), 1e-14));
+    assert!(close(
+        &c.point_object,
+        &Vector3::new(0.35675, 0.0, 0.25),
+        1e-14
+    ));
 }
 
 /// A box whose edge (link x axis, at y = z = 0) crosses the rim point
@@ -128,7 +156,10 @@ fn oblique_edge_over_rim(k: f64) -> (Object, Isometry3<f64>, LinkBox) {
         max: [0.02, 0.018, 0.014],
     };
     let cyl = cylinder([0.0; 3], [0.0, 0.0, 1.0], R127, 0.30);
-    let iso = pose(Matrix3::from_columns(&[u, p, q]), Vector3::new(R127, 0.0, 0.15) + k * w);
+    let iso = pose(
+        Matrix3::from_columns(&[u, p, q]),
+        Vector3::new(R127, 0.0, 0.15) + k * w,
+    );
     (cyl, iso, b)
 }
 
@@ -144,7 +175,11 @@ fn oblique_edge_against_the_rim_separated_and_penetrating() {
         assert!(close(&c.point_object, &rim, 1e-9));
         // Side and cap alone would say −14.5 mm: the rim is what matters.
         let brute = grid_min_sdf(&cyl, &b, &iso, 21);
-        assert!(if k > 0.0 { brute >= k - 1e-12 } else { brute < 0.0 });
+        assert!(if k > 0.0 {
+            brute >= k - 1e-12
+        } else {
+            brute < 0.0
+        });
     }
 }
 
@@ -175,15 +210,23 @@ fn approach(o: &Object, b: &LinkBox, start: Isometry3<f64>, dir: Vector3<f64>, e
     let s: Vec<f64> = (0..=100)
         .map(|i| {
             let lam = i as f64 * 1e-4;
-            let iso = Isometry3::from_parts(Translation3::from(lam * dir), Default::default()) * start;
+            let iso =
+                Isometry3::from_parts(Translation3::from(lam * dir), Default::default()) * start;
             o.contact_with_box(b, &iso).distance
         })
         .collect();
-    let changes = s.windows(2).filter(|w| (w[0] > 0.0) != (w[1] > 0.0)).count();
+    let changes = s
+        .windows(2)
+        .filter(|w| (w[0] > 0.0) != (w[1] > 0.0))
+        .count();
     assert_eq!(changes, 1, "{s:?}");
     for (i, v) in s.iter().enumerate() {
         let want = expected_zero - i as f64 * 1e-4;
-        assert!((v - want).abs() < 1e-12, "{} step {i}: {v} vs {want}", o.kind());
+        assert!(
+            (v - want).abs() < 1e-12,
+            "{} step {i}: {v} vs {want}",
+            o.kind()
+        );
     }
 }
 
@@ -200,7 +243,13 @@ fn approach_paths_cross_zero_once_and_linearly() {
         * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.2);
     let lowest = (0..8)
         .map(|k| {
-            let c = Vector3::from_fn(|i, _| if k >> i & 1 == 1 { DISTAL.max[i] } else { DISTAL.min[i] });
+            let c = Vector3::from_fn(|i, _| {
+                if k >> i & 1 == 1 {
+                    DISTAL.max[i]
+                } else {
+                    DISTAL.min[i]
+                }
+            });
             (tilt * c).z
         })
         .fold(f64::INFINITY, f64::min);
@@ -213,9 +262,18 @@ fn approach_paths_cross_zero_once_and_linearly() {
         center: [0.02, 0.0, 0.0],
         radius: 0.02,
     });
-    approach(&ball, &DISTAL, Isometry3::translation(0.0, 0.0, 0.027 + 0.006), down, 0.006);
+    approach(
+        &ball,
+        &DISTAL,
+        Isometry3::translation(0.0, 0.0, 0.027 + 0.006),
+        down,
+        0.006,
+    );
 
-    let start = pose(pad_facing_x(), Vector3::new(0.2365 - 0.007 - 0.003, 0.0, 0.1));
+    let start = pose(
+        pad_facing_x(),
+        Vector3::new(0.2365 - 0.007 - 0.003, 0.0, 0.1),
+    );
     approach(&paper_cylinder(), &DISTAL, start, Vector3::x(), 0.003);
 
     let (cyl, iso, b) = oblique_edge_over_rim(0.005);
@@ -228,42 +286,121 @@ fn approach_paths_cross_zero_once_and_linearly() {
         size: [0.2, 0.2, 0.1],
         orientation: Quat::IDENTITY,
     });
-    approach(&block, &DISTAL, Isometry3::translation(0.01, 0.02, 0.007 + 0.005), down, 0.005);
+    approach(
+        &block,
+        &DISTAL,
+        Isometry3::translation(0.01, 0.02, 0.007 + 0.005),
+        down,
+        0.005,
+    );
 }
 
 fn arb_pose(reach: f64) -> impl Strategy<Value = Isometry3<f64>> {
     let t = prop::array::uniform3(-reach..reach);
     let r = prop::array::uniform3(-3.2f64..3.2);
     (t, r).prop_map(|(t, r)| {
-        Isometry3::from_parts(Translation3::from(Vector3::from(t)), UnitQuaternion::from_scaled_axis(Vector3::from(r)))
+        Isometry3::from_parts(
+            Translation3::from(Vector3::from(t)),
+            UnitQuaternion::from_scaled_axis(Vector3::from(r)),
+        )
     })
 }
 
 /// The checks every contact must pass against the exact SDF on a grid.
-fn check_against_brute_force(o: &Object, iso: &Isometry3<f64>, exact_separated: bool) -> Result<(), TestCaseError> {
+fn check_against_brute_force(
+    o: &Object,
+    iso: &Isometry3<f64>,
+    exact_separated: bool,
+) -> Result<(), TestCaseError> {
     let c = o.contact_with_box(&DISTAL, iso);
     let n = 15;
     let (brute, band) = (grid_min_sdf(o, &DISTAL, iso, n), half_cell(&DISTAL, n));
     prop_assert!((c.normal.norm() - 1.0).abs() < 1e-12);
     prop_assert!((c.point_box - (c.point_object + c.distance * c.normal)).norm() < 1e-9);
     if brute < -1e-12 {
-        prop_assert!(c.distance < 0.0, "grid inside by {brute}, distance {}", c.distance);
+        prop_assert!(
+            c.distance < 0.0,
+            "grid inside by {brute}, distance {}",
+            c.distance
+        );
     }
     if c.distance > 0.0 {
-        prop_assert!(brute >= c.distance - 1e-12, "grid {brute} < distance {}", c.distance);
+        prop_assert!(
+            brute >= c.distance - 1e-12,
+            "grid {brute} < distance {}",
+            c.distance
+        );
     } else {
-        prop_assert!(brute <= band + 1e-12, "penetrating {} but grid {brute}", c.distance);
+        prop_assert!(
+            brute <= band + 1e-12,
+            "penetrating {} but grid {brute}",
+            c.distance
+        );
     }
     if exact_separated {
         prop_assert!(o.signed_distance(&c.point_object).abs() < 1e-9);
         if c.distance > 0.0 {
-            prop_assert!(brute <= c.distance + band + 1e-12, "grid {brute} ≫ distance {}", c.distance);
+            prop_assert!(
+                brute <= c.distance + band + 1e-12,
+                "grid {brute} ≫ distance {}",
+                c.distance
+            );
             prop_assert!((o.signed_distance(&c.point_box) - c.distance).abs() < 1e-9);
-            let local = iso.inverse_transform_point(&Point3::from(c.point_box)).coords;
+            let local = iso
+                .inverse_transform_point(&Point3::from(c.point_box))
+                .coords;
             prop_assert!(DISTAL.contains(&local, 1e-9));
         }
     }
     Ok(())
+}
+
+/// The support gap `g(d) = min_{x∈box} d·x − h(d)` of the box at `iso`
+/// against a convex object with support function `h`, from the box corners.
+fn support_gap(h: &dyn Fn(&Vector3<f64>) -> f64, iso: &Isometry3<f64>, d: &Vector3<f64>) -> f64 {
+    grid(&DISTAL, 2)
+        .map(|p| (iso * Point3::from(p)).coords.dot(d))
+        .fold(f64::INFINITY, f64::min)
+        - h(d)
+}
+
+/// The reported distance is the support gap along the reported normal, and
+/// no nearby direction has a larger gap (the normal is a local maximiser, as
+/// the exact signed distance `max_d g(d)` requires).
+fn check_local_max(
+    h: &dyn Fn(&Vector3<f64>) -> f64,
+    iso: &Isometry3<f64>,
+    c: &BoxContact,
+) -> Result<(), TestCaseError> {
+    let n = c.normal;
+    prop_assert!((support_gap(h, iso, &n) - c.distance).abs() < 1e-12);
+    let t1 = n.cross(&Vector3::new(0.3, 0.5, 0.8)).normalize();
+    let t2 = n.cross(&t1);
+    for eps in [1e-3, 1e-6] {
+        for k in 0..8 {
+            let phi = k as f64 * std::f64::consts::FRAC_PI_4;
+            let d = (n + eps * (phi.cos() * t1 + phi.sin() * t2)).normalize();
+            let g = support_gap(h, iso, &d);
+            prop_assert!(
+                g <= c.distance + 1e-12,
+                "gap {g} along {d:?} > distance {}",
+                c.distance
+            );
+        }
+    }
+    Ok(())
+}
+
+fn cylinder_support(
+    c: Vector3<f64>,
+    a: Vector3<f64>,
+    r: f64,
+    hl: f64,
+) -> impl Fn(&Vector3<f64>) -> f64 {
+    move |d: &Vector3<f64>| {
+        let along = d.dot(&a);
+        d.dot(&c) + hl * along.abs() + r * (d - along * a).norm()
+    }
 }
 
 proptest! {
@@ -283,6 +420,8 @@ proptest! {
     fn cylinder_matches_brute_force(iso in arb_pose(0.08)) {
         let o = cylinder([0.0, 0.01, 0.0], [1.0, 1.0, 1.0], 0.03, 0.06).validated("c").unwrap();
         check_against_brute_force(&o, &iso, true)?;
+        let h = cylinder_support(Vector3::new(0.0, 0.01, 0.0), Vector3::new(1.0, 1.0, 1.0).normalize(), 0.03, 0.03);
+        check_local_max(&h, &iso, &o.contact_with_box(&DISTAL, &iso))?;
     }
 
     #[test]
@@ -290,15 +429,12 @@ proptest! {
         let q = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.5, 0.9));
         let o = Object::Cuboid(Cuboid { name: None, friction: None, center: [0.0; 3], size: [0.06, 0.04, 0.03], orientation: Quat::from_unit(&q) });
         check_against_brute_force(&o, &iso, false)?;
+        // SAT is exact when penetrating: its axis maximises the gap locally.
+        let c = o.contact_with_box(&DISTAL, &iso);
+        if c.distance <= 0.0 {
+            let (half, axes) = (Vector3::new(0.03, 0.02, 0.015), q.to_rotation_matrix().into_inner());
+            let h = move |d: &Vector3<f64>| (0..3).map(|i| half[i] * d.dot(&axes.column(i)).abs()).sum::<f64>();
+            check_local_max(&h, &iso, &c)?;
+        }
     }
-}
-
-#[test]
-fn debug_case() {
-    let o = cylinder([0.0, 0.01, 0.0], [1.0, 1.0, 1.0], 0.03, 0.06).validated("c").unwrap();
-    let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(0.9189186015102964, -0.252404491208801, 0.30311809021565744, 0.0));
-    let iso = Isometry3::from_parts(Translation3::new(-0.049019028217299025, -0.054138976404323094, 0.02009541091115522), q);
-    let c = o.contact_with_box(&DISTAL, &iso);
-    let local = iso.inverse_transform_point(&Point3::from(c.point_box)).coords;
-    eprintln!("{c:?}\nlocal {local:?}\nsdf box {} sdf obj {}\nbrute {}", o.signed_distance(&c.point_box), o.signed_distance(&c.point_object), grid_min_sdf(&o, &DISTAL, &iso, 41));
 }
