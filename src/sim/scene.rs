@@ -180,6 +180,26 @@ mod tests {
     }
 
     #[test]
+    fn scenes_round_trip_through_toml() {
+        let mut s = Scene::default_scene();
+        s.objects.push(Object::Cuboid(crate::sim::objects::Cuboid {
+            name: Some("block".into()),
+            friction: Some(0.3),
+            center: [0.1, 0.2, 0.3],
+            size: [0.1, 0.2, 0.05],
+            orientation: Quat {
+                x: 0.0,
+                y: 0.6,
+                z: 0.0,
+                w: 0.8,
+            },
+        }));
+        let text = toml::to_string(&s).unwrap();
+        assert!(text.contains("kind = \"box\""), "{text}");
+        assert_eq!(Scene::from_toml(&text).unwrap(), s);
+    }
+
+    #[test]
     fn design_example_parses_with_defaults() {
         let s = Scene::from_toml(
             "[[objects]]\nkind = \"cylinder\"\ncenter = [0.30, 0.00, 0.10]\n\

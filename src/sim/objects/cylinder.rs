@@ -20,17 +20,21 @@
 //!   face–disk overlap: an approximation of the point, not of the distance).
 //! - **box faces** (d = ± each box axis): a box face against the rim.
 //! - **box edges against a rim**: for each of the 12 edges and 2 rims, the
-//!   edge point closest to the rim circle (16 samples, then golden section
-//!   to ~1e-14 of the edge), and the directions rim→edge and edge × tangent.
+//!   edge points locally closest to the rim circle (16 samples, then the
+//!   zero of the derivative around each sampled minimum), and the directions
+//!   rim→edge and edge × tangent there. Edges that cannot reach a rim (by a
+//!   bound from the other candidates, see `rim_reach`) are skipped, so a
+//!   contact away from the rims costs about a tenth of one near them.
 //!
 //! Exactness: when separated the closest pair is one of side, cap, face–rim,
-//! edge–rim or vertex–rim, so the distance is exact (the rim search to
-//! ~1e-13 m). When penetrating, the largest gap is the exact depth if the
+//! edge–rim or vertex–rim, so the distance is exact (the rim pairs to
+//! rounding). When penetrating, the largest gap is the exact depth if the
 //! minimal translation leaves through the side, a cap, a box face on the
-//! rim, or an edge under the rim whose rim-closest point is the binding one
-//! (shallow depths); otherwise it is a lower bound of the signed distance
-//! (the reported depth is too large). The value is continuous and exactly
-//! zero at touching.
+//! rim, or an edge under the rim at one of its locally closest points (the
+//! only smooth parts of the Minkowski difference); a deeper edge–rim
+//! configuration whose binding pair is not such a point would give a lower
+//! bound of the signed distance (too large a depth). The value is
+//! continuous and exactly zero at touching.
 
 use nalgebra::{Vector2, Vector3};
 use serde::{Deserialize, Serialize};
@@ -164,19 +168,19 @@ impl Cylinder {
     pub(crate) fn contact(&self, b: &PlacedBox) -> BoxContact {
         let f = Frame::new(self);
         let tol = TIE * b.scale().max(f.r);
-        let mut best = side(&f, b);
+        let mut found = vec![side(&f, b), cap(&f, b, 1.0), cap(&f, b, -1.0)];
+        for i in 0..3 {
+            found.push(along(&f, b, b.axis(i)));
+            found.push(along(&f, b, -b.axis(i)));
+        }
+        let mut best = found[0];
         let mut consider = |c: Candidate| {
             if c.value > best.value + tol {
                 best = c;
             }
         };
-        consider(cap(&f, b, 1.0));
-        consider(cap(&f, b, -1.0));
-        for i in 0..3 {
-            consider(along(&f, b, b.axis(i)));
-            consider(along(&f, b, -b.axis(i)));
-        }
-        for d in rim_directions(&f, b) {
+        found.iter().skip(1).for_each(|c| consider(*c));
+        for d in rim_directions(&f, b, rim_reach(self, b, &found)) {
             consider(along(&f, b, d));
             consider(along(&f, b, -d));
         }
@@ -383,21 +387,55 @@ fn disk_interval(f0: &Vector3<f64>, fd: &Vector3<f64>, r: f64) -> Option<(f64, f
     Some(((-hb - sq) / a, (-hb + sq) / a))
 }
 
-/// Candidate directions for box edges (and vertices) against the two rims.
-fn rim_directions(f: &Frame, b: &PlacedBox) -> Vec<Vector3<f64>> {
-    let mut dirs = Vec::with_capacity(96);
+/// How far from a rim circle the box may be and still have the rim decide
+/// the contact. If the rim binds, the box is `d(box, rim) = s` from it when
+/// separated (s ≤ U, any known box–cylinder point-pair distance: corners
+/// and the non-rim candidates whose box point is in the box) and within the
+/// depth `−s ≤ −max(non-rim gaps)` when penetrating.
+fn rim_reach(cyl: &Cylinder, b: &PlacedBox, found: &[Candidate]) -> f64 {
+    let corners = b.corners_world().map(|v| cyl.signed_distance(&v));
+    let pairs = found
+        .iter()
+        .filter(|c| c.value > 0.0 && inside(b, &(c.point_object + c.value * c.normal)))
+        .map(|c| c.value);
+    let upper = corners
+        .into_iter()
+        .chain(pairs)
+        .fold(f64::INFINITY, f64::min);
+    let best = found
+        .iter()
+        .map(|c| c.value)
+        .fold(f64::NEG_INFINITY, f64::max);
+    upper.max(-best)
+}
+
+fn inside(b: &PlacedBox, x: &Vector3<f64>) -> bool {
+    let l = b.to_local(x);
+    let eps = 1e-9 * b.scale();
+    (0..3).all(|i| l[i] >= b.lo[i] - eps && l[i] <= b.hi[i] + eps)
+}
+
+/// Candidate directions for box edges (and vertices) against the two rims,
+/// for the edges that may come within `reach` of a rim.
+fn rim_directions(f: &Frame, b: &PlacedBox, reach: f64) -> Vec<Vector3<f64>> {
+    let mut dirs = Vec::new();
     for (p, q) in b.edges_world() {
         for s in [1.0, -1.0] {
             let cr = f.c + s * f.hl * f.a;
-            let x = p + closest_to_rim(f, &cr, &p, &q) * (q - p);
-            let Some(rho) = f.flat(&x, &cr).try_normalize(TIE * f.r) else {
+            let near = f.dist2_to_rim(&((p + q) / 2.0), &cr).sqrt() - (q - p).norm() / 2.0;
+            if near > reach {
                 continue;
-            };
-            let rim = cr + f.r * rho;
-            let tangent = f.a.cross(&rho);
-            for d in [x - rim, (q - p).cross(&tangent)] {
-                if let Some(u) = d.try_normalize(1e-300) {
-                    dirs.push(u);
+            }
+            for t in closest_to_rim(f, &cr, &p, &q) {
+                let x = p + t * (q - p);
+                let Some(rho) = f.flat(&x, &cr).try_normalize(TIE * f.r) else {
+                    continue;
+                };
+                let tangent = f.a.cross(&rho);
+                for d in [x - cr - f.r * rho, (q - p).cross(&tangent)] {
+                    if let Some(u) = d.try_normalize(1e-300) {
+                        dirs.push(u);
+                    }
                 }
             }
         }
@@ -405,58 +443,72 @@ fn rim_directions(f: &Frame, b: &PlacedBox) -> Vec<Vector3<f64>> {
     dirs
 }
 
-/// The parameter t ∈ [0, 1] of the point of segment `[p, q]` closest to the
-/// rim circle at `cr`: 16 samples, golden section around the best, then
-/// bisection on the derivative, which pins the stationary point to rounding
-/// where the squared distance is too flat for the search alone.
-fn closest_to_rim(f: &Frame, cr: &Vector3<f64>, p: &Vector3<f64>, q: &Vector3<f64>) -> f64 {
+/// The parameters t ∈ [0, 1] of the points of segment `[p, q]` locally
+/// closest to the rim circle at `cr`: 16 samples; around each sampled local
+/// minimum the zero of the derivative (Illinois regula falsi), which pins
+/// the stationary point to rounding where the squared distance itself is
+/// too flat to resolve it; golden section where no sign change brackets it.
+fn closest_to_rim(f: &Frame, cr: &Vector3<f64>, p: &Vector3<f64>, q: &Vector3<f64>) -> Vec<f64> {
     const SAMPLES: usize = 16;
     let u = q - p;
     let g = |t: f64| f.dist2_to_rim(&(p + t * u), cr);
-    let mut k = 0;
-    let mut best = f64::INFINITY;
-    for i in 0..=SAMPLES {
-        let v = g(i as f64 / SAMPLES as f64);
-        if v < best {
-            (k, best) = (i, v);
-        }
-    }
     let step = 1.0 / SAMPLES as f64;
-    let tk = k as f64 * step;
-    let t = golden_min(&g, (tk - step).max(0.0), (tk + step).min(1.0));
-    let t = if g(t) < best { t } else { tk };
+    let v: Vec<f64> = (0..=SAMPLES).map(|i| g(i as f64 * step)).collect();
     // d/dt of |x − rim(x)|²/2 along the edge (the rim point is the closest).
     let slope = |t: f64| {
         let x = p + t * u;
         let rho = f.flat(&x, cr).try_normalize(0.0).unwrap_or(f.e1);
         u.dot(&(x - cr - f.r * rho))
     };
-    refine_stationary(&slope, t)
+    (0..=SAMPLES)
+        .filter(|&k| (k == 0 || v[k] <= v[k - 1]) && (k == SAMPLES || v[k] < v[k + 1]))
+        .map(|k| {
+            let tk = k as f64 * step;
+            let (lo, hi) = ((tk - step).max(0.0), (tk + step).min(1.0));
+            match stationary(&slope, lo, hi) {
+                Some(t) => t,
+                None => golden_min(&g, lo, hi),
+            }
+        })
+        .collect()
 }
 
-/// The zero of an increasing `slope` within 1e-6 of `t` on [0, 1] (an end
-/// when the slope already points inward there), or `t` when not bracketed.
-fn refine_stationary(slope: &impl Fn(f64) -> f64, t: f64) -> f64 {
-    let (mut lo, mut hi) = ((t - 1e-6).max(0.0), (t + 1e-6).min(1.0));
-    let (s_lo, s_hi) = (slope(lo), slope(hi));
-    if lo == 0.0 && s_lo >= 0.0 {
-        return 0.0;
+/// The minimiser on `[lo, hi]` given the increasing derivative `slope`: an
+/// end where the slope already points inward, else the zero of the slope
+/// (Illinois), or `None` when the slope does not change sign.
+fn stationary(slope: &impl Fn(f64) -> f64, lo: f64, hi: f64) -> Option<f64> {
+    let (mut a, mut b) = (lo, hi);
+    let (mut fa, mut fb) = (slope(a), slope(b));
+    if fa >= 0.0 {
+        return (a == 0.0).then_some(0.0);
     }
-    if hi == 1.0 && s_hi <= 0.0 {
-        return 1.0;
+    if fb <= 0.0 {
+        return (b == 1.0).then_some(1.0);
     }
-    if !(s_lo < 0.0 && s_hi > 0.0) {
-        return t;
-    }
-    for _ in 0..64 {
-        let m = (lo + hi) / 2.0;
-        if slope(m) < 0.0 {
-            lo = m;
+    let (mut c, mut side) = (a, 0);
+    for _ in 0..60 {
+        let next = ((a * fb - b * fa) / (fb - fa)).clamp(a, b);
+        let done = (next - c).abs() <= 1e-16;
+        c = next;
+        let fc = slope(c);
+        if fc == 0.0 || done {
+            break;
+        }
+        if fc < 0.0 {
+            (a, fa) = (c, fc);
+            if side == -1 {
+                fb /= 2.0;
+            }
+            side = -1;
         } else {
-            hi = m;
+            (b, fb) = (c, fc);
+            if side == 1 {
+                fa /= 2.0;
+            }
+            side = 1;
         }
     }
-    (lo + hi) / 2.0
+    Some(c)
 }
 
 /// Golden-section search for a minimum of `g` on `[lo, hi]`.

@@ -25,7 +25,7 @@
 //! |---|---|---|
 //! | plane | exact | exact |
 //! | sphere | exact | exact |
-//! | cylinder (finite) | exact (rim pairs to ~1e-13 m by a 1-D search) | exact on the side, the caps, a box face on the rim and (shallow) a box edge under the rim; otherwise the depth is an over-estimate |
+//! | cylinder (finite) | exact (rim pairs by a 1-D search, to rounding) | exact through the side, a cap, a box face on the rim or a box edge under the rim at a locally closest point; otherwise the depth is an over-estimate (see [`Cylinder`]) |
 //! | box | the separating-axis gap: a lower bound of the Euclidean gap, exact for face–vertex, face–face and edge–edge pairs | exact (SAT) |
 //!
 //! Contact points are midpoints of tied features (a pad lying flat on a table
