@@ -23,8 +23,7 @@
 //!   edge points locally closest to the rim circle (16 samples, then the
 //!   zero of the derivative around each sampled minimum), and the directions
 //!   rim→edge and edge × tangent there. Edges that cannot reach a rim (by a
-//!   bound from the other candidates, see `rim_reach`) are skipped, so a
-//!   contact away from the rims costs about a tenth of one near them.
+//!   bound from the other candidates, see `rim_reach`) are skipped.
 //!
 //! Exactness: when separated the closest pair is one of side, cap, face–rim,
 //! edge–rim or vertex–rim, so the distance is exact (the rim pairs to
