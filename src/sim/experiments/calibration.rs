@@ -37,7 +37,11 @@ pub struct Capture {
 }
 
 /// Records `duration` s of the calibration excitation of `joint` of finger 0.
-pub fn capture(config: &SimConfig, joint: usize, duration: f64) -> Result<Capture, ExperimentError> {
+pub fn capture(
+    config: &SimConfig,
+    joint: usize,
+    duration: f64,
+) -> Result<Capture, ExperimentError> {
     let model = HandModel::default_sdm();
     let scene = Scene {
         objects: Vec::new(),
@@ -50,8 +54,13 @@ pub fn capture(config: &SimConfig, joint: usize, duration: f64) -> Result<Captur
     let mut sim = SimHand::new(model, scene, config.clone());
     // Flexion toward the pad (−z of finger 0) with lateral and axial wobble:
     // a pull of 0.3 N toward the pad, then ±0.08–0.15 N about a 0.1 N bias.
-    let e = Excitation::calibration(config.seed, Vector3::new(0.0, 0.0, -0.3), [0.08, 0.15, 0.08], duration)
-        .with_bias(Vector3::new(0.0, 0.0, -0.1));
+    let e = Excitation::calibration(
+        config.seed,
+        Vector3::new(0.0, 0.0, -0.3),
+        [0.08, 0.15, 0.08],
+        duration,
+    )
+    .with_bias(Vector3::new(0.0, 0.0, -0.1));
     sim.set_excitation(0, Some(e));
     let per_joint: Vec<usize> = sim.model().fingers[0].links.iter().map(|_| 2).collect();
     let first: usize = per_joint[..joint].iter().sum();
@@ -104,7 +113,11 @@ pub struct CalibrationExperiment {
 }
 
 /// Captures, fits with automatic sync, and evaluates.
-pub fn run(config: &SimConfig, joint: usize, duration: f64) -> Result<CalibrationExperiment, ExperimentError> {
+pub fn run(
+    config: &SimConfig,
+    joint: usize,
+    duration: f64,
+) -> Result<CalibrationExperiment, ExperimentError> {
     let cap = capture(config, joint, duration)?;
     let input = CalibrationInput {
         features: FeatureSpec::Paper,
@@ -112,7 +125,11 @@ pub fn run(config: &SimConfig, joint: usize, duration: f64) -> Result<Calibratio
         ..CalibrationInput::new(cap.samples.clone(), cap.truth.clone())
     };
     let out = calibrate(&input)?;
-    let volts: Vec<f64> = cap.samples.iter().flat_map(|s| s.v.iter().copied()).collect();
+    let volts: Vec<f64> = cap
+        .samples
+        .iter()
+        .flat_map(|s| s.v.iter().copied())
+        .collect();
     let vs_truth = evaluate(&out.calibration, &volts, &cap.true_theta)?;
     Ok(CalibrationExperiment {
         joint,

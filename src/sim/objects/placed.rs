@@ -12,7 +12,7 @@ use crate::estimation::model::LinkBox;
 /// differ by less than `TIE × (largest box edge)` count as equally deep.
 pub(crate) const TIE: f64 = 1e-12;
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(crate) struct PlacedBox {
     pub rot: Matrix3<f64>,
     pub origin: Vector3<f64>,

@@ -355,6 +355,54 @@ fn check_against_brute_force(
     Ok(())
 }
 
+/// The support gap `g(d) = min_{x∈box} d·x − h(d)` of the box at `iso`
+/// against a convex object with support function `h`, from the box corners.
+fn support_gap(h: &dyn Fn(&Vector3<f64>) -> f64, iso: &Isometry3<f64>, d: &Vector3<f64>) -> f64 {
+    grid(&DISTAL, 2)
+        .map(|p| (iso * Point3::from(p)).coords.dot(d))
+        .fold(f64::INFINITY, f64::min)
+        - h(d)
+}
+
+/// The reported distance is the support gap along the reported normal, and
+/// no nearby direction has a larger gap (the normal is a local maximiser, as
+/// the exact signed distance `max_d g(d)` requires).
+fn check_local_max(
+    h: &dyn Fn(&Vector3<f64>) -> f64,
+    iso: &Isometry3<f64>,
+    c: &BoxContact,
+) -> Result<(), TestCaseError> {
+    let n = c.normal;
+    prop_assert!((support_gap(h, iso, &n) - c.distance).abs() < 1e-12);
+    let t1 = n.cross(&Vector3::new(0.3, 0.5, 0.8)).normalize();
+    let t2 = n.cross(&t1);
+    for eps in [1e-3, 1e-6] {
+        for k in 0..8 {
+            let phi = k as f64 * std::f64::consts::FRAC_PI_4;
+            let d = (n + eps * (phi.cos() * t1 + phi.sin() * t2)).normalize();
+            let g = support_gap(h, iso, &d);
+            prop_assert!(
+                g <= c.distance + 1e-12,
+                "gap {g} along {d:?} > distance {}",
+                c.distance
+            );
+        }
+    }
+    Ok(())
+}
+
+fn cylinder_support(
+    c: Vector3<f64>,
+    a: Vector3<f64>,
+    r: f64,
+    hl: f64,
+) -> impl Fn(&Vector3<f64>) -> f64 {
+    move |d: &Vector3<f64>| {
+        let along = d.dot(&a);
+        d.dot(&c) + hl * along.abs() + r * (d - along * a).norm()
+    }
+}
+
 proptest! {
     #[test]
     fn plane_matches_brute_force(iso in arb_pose(0.05)) {
@@ -372,6 +420,8 @@ proptest! {
     fn cylinder_matches_brute_force(iso in arb_pose(0.08)) {
         let o = cylinder([0.0, 0.01, 0.0], [1.0, 1.0, 1.0], 0.03, 0.06).validated("c").unwrap();
         check_against_brute_force(&o, &iso, true)?;
+        let h = cylinder_support(Vector3::new(0.0, 0.01, 0.0), Vector3::new(1.0, 1.0, 1.0).normalize(), 0.03, 0.03);
+        check_local_max(&h, &iso, &o.contact_with_box(&DISTAL, &iso))?;
     }
 
     #[test]
@@ -379,36 +429,12 @@ proptest! {
         let q = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.5, 0.9));
         let o = Object::Cuboid(Cuboid { name: None, friction: None, center: [0.0; 3], size: [0.06, 0.04, 0.03], orientation: Quat::from_unit(&q) });
         check_against_brute_force(&o, &iso, false)?;
+        // SAT is exact when penetrating: its axis maximises the gap locally.
+        let c = o.contact_with_box(&DISTAL, &iso);
+        if c.distance <= 0.0 {
+            let (half, axes) = (Vector3::new(0.03, 0.02, 0.015), q.to_rotation_matrix().into_inner());
+            let h = move |d: &Vector3<f64>| (0..3).map(|i| half[i] * d.dot(&axes.column(i)).abs()).sum::<f64>();
+            check_local_max(&h, &iso, &c)?;
+        }
     }
-}
-
-#[test]
-fn debug_case() {
-    let o = cylinder([0.0, 0.01, 0.0], [1.0, 1.0, 1.0], 0.03, 0.06)
-        .validated("c")
-        .unwrap();
-    let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
-        0.9189186015102964,
-        -0.252404491208801,
-        0.30311809021565744,
-        0.0,
-    ));
-    let iso = Isometry3::from_parts(
-        Translation3::new(
-            -0.049019028217299025,
-            -0.054138976404323094,
-            0.02009541091115522,
-        ),
-        q,
-    );
-    let c = o.contact_with_box(&DISTAL, &iso);
-    let local = iso
-        .inverse_transform_point(&Point3::from(c.point_box))
-        .coords;
-    eprintln!(
-        "{c:?}\nlocal {local:?}\nsdf box {} sdf obj {}\nbrute {}",
-        o.signed_distance(&c.point_box),
-        o.signed_distance(&c.point_object),
-        grid_min_sdf(&o, &DISTAL, &iso, 41)
-    );
 }
