@@ -101,7 +101,7 @@ fn sensors_at_rest_read_the_dipole_rest_voltage() {
     );
     let ideal = sim.ideal_volts(0, &[Vector3::zeros(), Vector3::zeros()]);
     let n = 500;
-    let mut sum = vec![0.0; 4];
+    let mut sum = [0.0; 4];
     for _ in 0..n {
         let s = sim.step().unwrap();
         for (acc, c) in sum.iter_mut().zip(s.counts[0].as_ref().unwrap()) {
