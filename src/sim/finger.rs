@@ -49,11 +49,19 @@ use crate::estimation::model::Finger;
 
 /// Residual tolerance of the equilibrium solves (N·m and m).
 const SOLVE_TOL: f64 = 1e-12;
+/// A solve that stalls below this residual is accepted (N·m and m): six
+/// orders below the 1e-6 N·m the physics checks demand.
+const ACCEPT_TOL: f64 = 1e-9;
 /// Penetration below which a contact is not started, m.
 const TOUCH_TOL: f64 = 1e-9;
 /// Objects farther than this from a link (by the cheap bound) are not
 /// queried exactly, m.
 const BROAD_PHASE_MARGIN: f64 = 0.005;
+/// A sliding contact moves to another point of the link when that point
+/// penetrates deeper than this, m.
+const REANCHOR_DEPTH: f64 = 2e-6;
+/// Re-anchorings tried within one sliding step.
+const MAX_REANCHOR: usize = 6;
 /// A stick solve leaving the finger's point farther than this from its
 /// anchor means sticking is impossible, m.
 const STICK_GAP_TOL: f64 = 1e-9;
@@ -94,6 +102,8 @@ pub struct FingerState {
     /// True joint deflections, rad, one rotation vector per link.
     pub theta: Vec<Vector3<f64>>,
     pub contact: Option<ActiveContact>,
+    /// The hand pose of the last step, for substepping.
+    last_hand: Option<Isometry3<f64>>,
 }
 
 /// The outcome of a step, for ground truth and physics checks.
@@ -104,6 +114,8 @@ pub struct StepReport {
     pub flexure_torques: Vec<Vector3<f64>>,
     /// Deepest penetration of any link into any object after the step, m.
     pub penetration: f64,
+    /// Substeps the step needed (1 unless a solve had to be retried).
+    pub substeps: usize,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -144,16 +156,60 @@ impl FingerState {
         FingerState {
             theta: vec![Vector3::zeros(); finger.links.len()],
             contact: None,
+            last_hand: None,
         }
     }
 
-    /// Advances one step of `loads.dt`.
+    /// Advances one step of `loads.dt`. When a solve fails (the contact
+    /// jumps between features of a box, say), the step is retried as 4 and
+    /// then 16 substeps with the hand moving linearly from its last pose.
     pub fn step(&mut self, finger: &Finger, loads: &Loads) -> Result<StepReport, SimError> {
         if !(loads.dt > 0.0 && loads.lag >= 0.0 && loads.tension.is_finite()) {
             return Err(SimError::BadInput(
                 "dt must be > 0, lag ≥ 0, tension finite".into(),
             ));
         }
+        let from = self.last_hand.unwrap_or(loads.hand);
+        let saved = (self.theta.clone(), self.contact);
+        let mut failure = None;
+        for n in [1, 4, 16] {
+            match self.substeps(finger, loads, &from, n) {
+                Ok(mut rep) => {
+                    self.last_hand = Some(loads.hand);
+                    rep.substeps = n;
+                    return Ok(rep);
+                }
+                Err(e) => {
+                    (self.theta, self.contact) = saved.clone();
+                    failure = Some(e);
+                }
+            }
+        }
+        Err(failure.unwrap_or_else(|| SimError::BadInput("no substeps".into())))
+    }
+
+    fn substeps(
+        &mut self,
+        finger: &Finger,
+        loads: &Loads,
+        from: &Isometry3<f64>,
+        n: usize,
+    ) -> Result<StepReport, SimError> {
+        let mut report = None;
+        for k in 1..=n {
+            let a = k as f64 / n as f64;
+            let hand = from.lerp_slerp(&loads.hand, a);
+            let sub = Loads {
+                hand,
+                dt: loads.dt / n as f64,
+                ..*loads
+            };
+            report = Some(self.single(finger, &sub)?);
+        }
+        report.ok_or_else(|| SimError::BadInput("no substeps".into()))
+    }
+
+    fn single(&mut self, finger: &Finger, loads: &Loads) -> Result<StepReport, SimError> {
         let prev = self.theta.clone();
         let solver = Solver {
             finger,
@@ -172,6 +228,7 @@ impl FingerState {
             contact,
             flexure_torques,
             penetration,
+            substeps: 1,
         })
     }
 }
@@ -261,7 +318,7 @@ impl Solver<'_> {
             return Ok(closed);
         }
         let x0 = flatten(start, &[]);
-        let x = newton::solve(x0, SOLVE_TOL, 30, |x| {
+        let x = newton::solve(x0, SOLVE_TOL, ACCEPT_TOL, 30, |x| {
             let th = unflatten(x, self.finger.links.len());
             let pose = self.pose(&th);
             DVector::from_vec(self.balance(&th, &pose, &[]))
@@ -463,9 +520,10 @@ impl Solver<'_> {
         normal: Vector3<f64>,
         friction_dir: Option<Vector3<f64>>,
     ) -> Result<Outcome, SimError> {
-        match self.slide_once(start, c, normal, friction_dir)? {
-            Some(done) => Ok(done),
-            None => self.release(start),
+        match self.slide_once(start, c, normal, friction_dir) {
+            Ok(Some(done)) => Ok(done),
+            Ok(None) => self.release(start),
+            Err(e) => Err(e),
         }
     }
 
@@ -473,7 +531,7 @@ impl Solver<'_> {
     fn slide_once(
         &self,
         start: &[Vector3<f64>],
-        c: ActiveContact,
+        mut c: ActiveContact,
         normal: Vector3<f64>,
         friction_dir: Option<Vector3<f64>>,
     ) -> Result<Option<Outcome>, SimError> {
@@ -482,36 +540,57 @@ impl Solver<'_> {
         let geometry = self.finger.links[c.link].geometry;
         let mu = self.loads.friction.get(c.object).copied().unwrap_or(0.5);
         let dir = normal + friction_dir.map_or(Vector3::zeros(), |t| t * mu);
-        let lambda0 = c.force.dot(&normal).max(0.0);
-        let x0 = flatten(start, &[lambda0]);
-        let x = newton::solve(x0, SOLVE_TOL, 40, |x| {
-            let th = unflatten(x, n_links);
-            let pose = self.pose(&th);
+        let mut lambda = c.force.dot(&normal).max(0.0);
+        let mut x0 = flatten(start, &[lambda]);
+        // The finger point in contact is held fixed during a solve (so the
+        // equations are smooth), and the solve repeated from the deepest
+        // point when another part of the link ends up deeper (an edge
+        // taking over from its neighbour, a face rolling).
+        for tries in 0..MAX_REANCHOR {
+            let material = c.material;
+            let x = newton::solve(x0.clone(), SOLVE_TOL, ACCEPT_TOL, 40, |x| {
+                let th = unflatten(x, n_links);
+                let pose = self.pose(&th);
+                let point = pose.to_world(c.link, &material);
+                let load = PointLoad {
+                    link: c.link,
+                    point,
+                    force: dir * x[3 * n_links],
+                };
+                let mut r = self.balance(&th, &pose, &[load]);
+                r.push(obj.signed_distance(&point));
+                DVector::from_vec(r)
+            })?;
+            lambda = x[3 * n_links];
+            if lambda <= 0.0 {
+                return Ok(None);
+            }
+            let theta = unflatten(&x, n_links);
+            let pose = self.pose(&theta);
             let q = obj.contact_with_box(&geometry, &pose.links[c.link].world_t_link);
-            let load = PointLoad {
-                link: c.link,
-                point: q.point_object,
-                force: dir * x[3 * n_links],
+            let switch = q.distance < -REANCHOR_DEPTH
+                && (pose.to_link(c.link, &q.point_box) - material).norm() > 1e-7;
+            if switch && tries + 1 < MAX_REANCHOR {
+                c.material = pose.to_link(c.link, &q.point_box);
+                x0 = x;
+                continue;
+            }
+            // Out of tries (a face lying flat, its corners taking turns):
+            // keep the last solution; its penetration is reported.
+            let point = pose.to_world(c.link, &material);
+            let contact = ActiveContact {
+                anchor: point,
+                material,
+                force: dir * lambda,
+                sliding: true,
+                ..c
             };
-            let mut r = self.balance(&th, &pose, &[load]);
-            r.push(q.distance);
-            DVector::from_vec(r)
-        })?;
-        let lambda = x[3 * n_links];
-        let theta = unflatten(&x, n_links);
-        if lambda <= 0.0 {
-            return Ok(None);
+            return Ok(Some((theta, Some(contact))));
         }
-        let pose = self.pose(&theta);
-        let q = obj.contact_with_box(&geometry, &pose.links[c.link].world_t_link);
-        let contact = ActiveContact {
-            anchor: q.point_object,
-            material: pose.to_link(c.link, &q.point_box),
-            force: dir * lambda,
-            sliding: true,
-            ..c
-        };
-        Ok(Some((theta, Some(contact))))
+        Err(SimError::Solve(NewtonError::NoConvergence {
+            iterations: MAX_REANCHOR,
+            residual: lambda,
+        }))
     }
 }
 

@@ -14,10 +14,13 @@ pub enum NewtonError {
 
 /// Solves `f(x) = 0` from `x0` until the max-norm of the residual is below
 /// `tol`. Each iteration takes a damped step: the step is halved until the
-/// residual norm decreases (at most 30 halvings).
+/// residual norm decreases (at most 30 halvings). When the iterations run
+/// out (or stall) with the residual still below `accept`, that point is
+/// returned: finite-difference Jacobians limit the last digits.
 pub fn solve<F>(
     mut x: DVector<f64>,
     tol: f64,
+    accept: f64,
     max_iter: usize,
     f: F,
 ) -> Result<DVector<f64>, NewtonError>
@@ -30,10 +33,12 @@ where
             return Ok(x);
         }
         let j = jacobian(&x, &r, &f);
-        let step = j
-            .lu()
-            .solve(&(-&r))
-            .ok_or(NewtonError::Singular { iteration })?;
+        let Some(step) = j.lu().solve(&(-&r)) else {
+            if r.amax() < accept {
+                return Ok(x);
+            }
+            return Err(NewtonError::Singular { iteration });
+        };
         let norm0 = r.norm();
         let mut alpha = 1.0;
         loop {
@@ -47,7 +52,7 @@ where
             alpha *= 0.5;
         }
     }
-    if r.amax() < tol {
+    if r.amax() < accept {
         return Ok(x);
     }
     Err(NewtonError::NoConvergence {
@@ -98,8 +103,14 @@ where
         };
         match accepted {
             Some((xt, rt)) => {
+                // Stalled: an inconsistent system has reached its least
+                // squares point (to the precision of the Jacobian).
+                let stalled = r.norm() - rt.norm() < 1e-9 * r.norm();
                 x = xt;
                 r = rt;
+                if stalled {
+                    break;
+                }
             }
             None => break,
         }
@@ -135,13 +146,13 @@ mod tests {
         let f = |v: &DVector<f64>| {
             DVector::from_vec(vec![v[0] * v[0] + v[1] * v[1] - 4.0, v[0] - v[1]])
         };
-        let x = solve(DVector::from_vec(vec![1.0, 0.5]), 1e-13, 50, f).unwrap();
+        let x = solve(DVector::from_vec(vec![1.0, 0.5]), 1e-13, 1e-13, 50, f).unwrap();
         assert!((x[0] - 2f64.sqrt()).abs() < 1e-12 && (x[1] - 2f64.sqrt()).abs() < 1e-12);
     }
 
     #[test]
     fn reports_singular_systems() {
         let f = |v: &DVector<f64>| DVector::from_vec(vec![v[0] + v[1] - 1.0, 2.0 * (v[0] + v[1])]);
-        assert!(solve(DVector::from_vec(vec![0.0, 0.0]), 1e-12, 20, f).is_err());
+        assert!(solve(DVector::from_vec(vec![0.0, 0.0]), 1e-12, 1e-12, 20, f).is_err());
     }
 }

@@ -6,6 +6,7 @@
 //! on simulator truth), and only then compares with the truth.
 
 pub mod calibration;
+pub mod trace;
 
 use crate::estimation::calibration::CalibrationError;
 use crate::sim::finger::SimError;
