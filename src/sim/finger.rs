@@ -457,7 +457,17 @@ impl Solver<'_> {
             r.extend_from_slice((point - c.anchor).as_slice());
             DVector::from_vec(r)
         };
-        let (x, r) = newton::least_squares(x0, 40, eval)?;
+        // A square system first (quadratic convergence); the damped least
+        // squares when it is singular or inconsistent (a single proximal
+        // joint: the lever force is undetermined, the point may be unable
+        // to stay put).
+        let (x, r) = match newton::solve(x0.clone(), SOLVE_TOL, ACCEPT_TOL, 20, &eval) {
+            Ok(x) => {
+                let r = eval(&x);
+                (x, r)
+            }
+            Err(_) => newton::least_squares(x0, 40, &eval)?,
+        };
         let f = Vector3::new(x[3 * n], x[3 * n + 1], x[3 * n + 2]);
         let gap = Vector3::new(r[3 * n], r[3 * n + 1], r[3 * n + 2]);
         Ok((unflatten(&x, n), f, gap))
@@ -528,6 +538,14 @@ impl Solver<'_> {
     }
 
     /// One sliding solve; `None` when the normal force would pull.
+    ///
+    /// The equations are kept smooth by holding one point fixed during the
+    /// solve: for an object edge or corner on a finger face, the object's
+    /// point, with the finger's face sliding over it (distance: the link
+    /// box's SDF there); otherwise the finger's point, sliding over the
+    /// object's surface (distance: the object's SDF). The solve is repeated
+    /// from the deepest point when another part of the link ends up deeper
+    /// (an edge taking over from its neighbour, a face rolling).
     fn slide_once(
         &self,
         start: &[Vector3<f64>],
@@ -542,23 +560,19 @@ impl Solver<'_> {
         let dir = normal + friction_dir.map_or(Vector3::zeros(), |t| t * mu);
         let mut lambda = c.force.dot(&normal).max(0.0);
         let mut x0 = flatten(start, &[lambda]);
-        // The finger point in contact is held fixed during a solve (so the
-        // equations are smooth), and the solve repeated from the deepest
-        // point when another part of the link ends up deeper (an edge
-        // taking over from its neighbour, a face rolling).
+        let mut held = self.held_point(start, &c);
         for tries in 0..MAX_REANCHOR {
-            let material = c.material;
             let x = newton::solve(x0.clone(), SOLVE_TOL, ACCEPT_TOL, 40, |x| {
                 let th = unflatten(x, n_links);
                 let pose = self.pose(&th);
-                let point = pose.to_world(c.link, &material);
+                let (point, gap) = held.locate(&pose, c.link, &geometry, obj);
                 let load = PointLoad {
                     link: c.link,
                     point,
                     force: dir * x[3 * n_links],
                 };
                 let mut r = self.balance(&th, &pose, &[load]);
-                r.push(obj.signed_distance(&point));
+                r.push(gap);
                 DVector::from_vec(r)
             })?;
             lambda = x[3 * n_links];
@@ -567,17 +581,20 @@ impl Solver<'_> {
             }
             let theta = unflatten(&x, n_links);
             let pose = self.pose(&theta);
+            let (point, _) = held.locate(&pose, c.link, &geometry, obj);
+            let material = pose.to_link(c.link, &point);
             let q = obj.contact_with_box(&geometry, &pose.links[c.link].world_t_link);
             let switch = q.distance < -REANCHOR_DEPTH
                 && (pose.to_link(c.link, &q.point_box) - material).norm() > 1e-7;
             if switch && tries + 1 < MAX_REANCHOR {
                 c.material = pose.to_link(c.link, &q.point_box);
+                c.anchor = q.point_object;
+                held = self.held_point(&theta, &c);
                 x0 = x;
                 continue;
             }
             // Out of tries (a face lying flat, its corners taking turns):
             // keep the last solution; its penetration is reported.
-            let point = pose.to_world(c.link, &material);
             let contact = ActiveContact {
                 anchor: point,
                 material,
@@ -592,6 +609,57 @@ impl Solver<'_> {
             residual: lambda,
         }))
     }
+
+    /// Which point a sliding solve holds fixed (see [`Solver::slide_once`]).
+    fn held_point(&self, theta: &[Vector3<f64>], c: &ActiveContact) -> Held {
+        let pose = self.pose(theta);
+        let obj = &self.loads.objects[c.object];
+        let iso = &pose.links[c.link].world_t_link;
+        let q = obj.contact_with_box(&self.finger.links[c.link].geometry, iso);
+        let on_finger_face =
+            (0..3).any(|i| (iso.rotation * Vector3::ith(i, 1.0)).dot(&q.normal).abs() > 1.0 - 1e-9);
+        let object_face = obj.normal_at(&q.point_object).dot(&q.normal) > 1.0 - 1e-6;
+        if on_finger_face && !object_face {
+            Held::Object(q.point_object)
+        } else {
+            Held::Finger(c.material)
+        }
+    }
+}
+
+/// The point a sliding solve keeps fixed.
+#[derive(Debug, Clone, Copy)]
+enum Held {
+    /// An object feature (world point) with the finger's face sliding on it.
+    Object(Vector3<f64>),
+    /// A finger feature (link-frame point) sliding on the object's surface.
+    Finger(Vector3<f64>),
+}
+
+impl Held {
+    /// The contact point (world) and the signed gap to drive to zero.
+    fn locate(
+        &self,
+        pose: &FingerPose,
+        link: usize,
+        geometry: &crate::estimation::model::LinkBox,
+        obj: &Object,
+    ) -> (Vector3<f64>, f64) {
+        match *self {
+            Held::Object(p) => (p, box_sdf(geometry, &pose.to_link(link, &p))),
+            Held::Finger(m) => {
+                let p = pose.to_world(link, &m);
+                (p, obj.signed_distance(&p))
+            }
+        }
+    }
+}
+
+/// Signed distance of a link-frame point from a link box (negative inside).
+fn box_sdf(b: &crate::estimation::model::LinkBox, p: &Vector3<f64>) -> f64 {
+    let d = Vector3::from_fn(|i, _| (b.min[i] - p[i]).max(p[i] - b.max[i]));
+    let outside = d.map(|v| v.max(0.0)).norm();
+    outside + d.max().min(0.0)
 }
 
 fn flatten(theta: &[Vector3<f64>], extra: &[f64]) -> DVector<f64> {

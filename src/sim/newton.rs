@@ -105,7 +105,7 @@ where
             Some((xt, rt)) => {
                 // Stalled: an inconsistent system has reached its least
                 // squares point (to the precision of the Jacobian).
-                let stalled = r.norm() - rt.norm() < 1e-9 * r.norm();
+                let stalled = r.norm() - rt.norm() < 1e-3 * r.norm();
                 x = xt;
                 r = rt;
                 if stalled {

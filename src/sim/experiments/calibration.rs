@@ -118,10 +118,31 @@ pub fn run(
     joint: usize,
     duration: f64,
 ) -> Result<CalibrationExperiment, ExperimentError> {
-    let cap = capture(config, joint, duration)?;
+    run_with_offset(config, joint, duration, None)
+}
+
+/// As [`run`]; with `known_offset` the tracker clock offset found in an
+/// earlier capture with the same tracker is applied instead of searching
+/// for it (a stiff distal joint moves too little for its own sync pulse).
+pub fn run_with_offset(
+    config: &SimConfig,
+    joint: usize,
+    duration: f64,
+    known_offset: Option<f64>,
+) -> Result<CalibrationExperiment, ExperimentError> {
+    let mut cap = capture(config, joint, duration)?;
+    let sync = match known_offset {
+        Some(dt) => {
+            for t in &mut cap.truth {
+                t.t += dt;
+            }
+            SyncMode::None
+        }
+        None => SyncMode::Auto,
+    };
     let input = CalibrationInput {
         features: FeatureSpec::Paper,
-        sync: SyncMode::Auto,
+        sync,
         ..CalibrationInput::new(cap.samples.clone(), cap.truth.clone())
     };
     let out = calibrate(&input)?;
@@ -137,7 +158,7 @@ pub fn run(
         hall_noise_v_rms: config.hall.noise_rms,
         tracker_noise_rad_rms: config.tracker.noise_rms,
         true_time_offset_s: cap.true_offset,
-        found_time_offset_s: out.report.time_offset_s,
+        found_time_offset_s: out.report.time_offset_s + known_offset.unwrap_or(0.0),
         vs_tracker: out.report.per_axis,
         vs_truth,
         paper_mean_deg: PAPER_MEAN_DEG,

@@ -6,6 +6,7 @@
 //! on simulator truth), and only then compares with the truth.
 
 pub mod calibration;
+pub mod localize;
 pub mod trace;
 
 use crate::estimation::calibration::CalibrationError;
