@@ -92,3 +92,49 @@ fn compute_rejects_malformed_json_with_a_message() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("finger"), "stderr: {err}");
 }
+
+fn handd_sim() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_handd-sim"))
+}
+
+#[test]
+fn sim_scene_check_names_the_bad_field() {
+    let dir = std::env::temp_dir().join(format!("handd-sim-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.toml");
+    let text = include_str!("../scenes/default.toml").replace("0.0635", "-0.0635");
+    std::fs::write(&path, text).unwrap();
+    let out = handd_sim()
+        .args(["scene", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("objects[0].radius"), "stderr: {err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn sim_run_streams_one_row_per_finger_and_sample() {
+    let out = handd_sim()
+        .args(["run", "--seconds", "0.002"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines[0], "t,finger,c0,c1,c2,c3");
+    assert_eq!(lines.len(), 1 + 2 * 4);
+    // Four 16-bit counts near the 2.5 V quiescent point (32767 ± a few volts' worth).
+    let counts: Vec<u32> = lines[1]
+        .split(',')
+        .skip(2)
+        .map(|c| c.parse().unwrap())
+        .collect();
+    assert_eq!(counts.len(), 4);
+    assert!(counts.iter().all(|&c| c > 1000 && c < 64535));
+}

@@ -1,0 +1,225 @@
+//! `handd-sim`: the simulated SDM hand on its own — the paper's experiments,
+//! scene checks, and raw sensor streams. All the work is in `handd::sim`;
+//! this file parses arguments, reads files and prints.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand, ValueEnum};
+
+use handd::estimation::model::HandModel;
+use handd::sim::experiments;
+use handd::sim::hand::{SimConfig, SimHand};
+use handd::sim::scene::Scene;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "handd-sim",
+    version,
+    about = "The simulated compliant hand: repeat the paper's experiments, check scenes, stream sensors."
+)]
+struct Cli {
+    /// Seed of every random process (noise, jitter, excitation).
+    #[arg(long, default_value_t = 1, global = true)]
+    seed: u64,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Repeat one of the paper's experiments and print the result beside
+    /// the paper's figures.
+    Experiment {
+        which: Which,
+        /// Print the full result as JSON instead of a summary.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Validate a scene file (TOML) and print it normalised.
+    Scene { file: PathBuf },
+    /// Run the hand at rest in a scene and write its sensor counts as CSV
+    /// (`t,finger,c0,c1,c2,c3`; empty counts for a lost sample).
+    Run {
+        /// Scene file; the paper's 127 mm cylinder by default.
+        #[arg(long)]
+        scene: Option<PathBuf>,
+        /// Simulated seconds.
+        #[arg(long, default_value_t = 1.0)]
+        seconds: f64,
+        /// Pace the steps to the wall clock instead of running flat out.
+        #[arg(long)]
+        realtime: bool,
+    },
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Which {
+    Calibration,
+    Trace,
+    Localize,
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("handd-sim: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    let config = SimConfig {
+        seed: cli.seed,
+        ..SimConfig::default()
+    };
+    match cli.command {
+        Command::Experiment { which, json } => experiment(which, json, &config),
+        Command::Scene { file } => {
+            let scene = load_scene(&file)?;
+            println!("{}", toml::to_string(&scene)?);
+            Ok(())
+        }
+        Command::Run {
+            scene,
+            seconds,
+            realtime,
+        } => {
+            let scene = match scene {
+                Some(p) => load_scene(&p)?,
+                None => Scene::default_scene(),
+            };
+            stream(scene, config, seconds, realtime)
+        }
+    }
+}
+
+fn load_scene(path: &PathBuf) -> Result<Scene> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    Scene::from_toml(&text).with_context(|| path.display().to_string())
+}
+
+fn stream(scene: Scene, config: SimConfig, seconds: f64, realtime: bool) -> Result<()> {
+    if !(seconds.is_finite() && seconds >= 0.0) {
+        anyhow::bail!("--seconds must be a non-negative number");
+    }
+    let period = Duration::from_secs_f64(1.0 / config.rate_hz);
+    let steps = (seconds * config.rate_hz).round() as u64;
+    let mut sim = SimHand::new(HandModel::default_sdm(), scene, config);
+    let mut out = std::io::BufWriter::new(std::io::stdout().lock());
+    writeln!(out, "t,finger,c0,c1,c2,c3")?;
+    let start = Instant::now();
+    for k in 0..steps {
+        let s = sim.step()?;
+        for (f, counts) in s.counts.iter().enumerate() {
+            let cells: Vec<String> = match counts {
+                Some(c) => c.iter().map(u16::to_string).collect(),
+                None => vec![String::new(); 4],
+            };
+            writeln!(out, "{:.3},{f},{}", s.t, cells.join(","))?;
+        }
+        if realtime {
+            let due = period * (k as u32 + 1);
+            if let Some(wait) = due.checked_sub(start.elapsed()) {
+                std::thread::sleep(wait);
+            }
+        }
+    }
+    out.flush()?;
+    Ok(())
+}
+
+fn experiment(which: Which, json: bool, config: &SimConfig) -> Result<()> {
+    match which {
+        Which::Calibration => {
+            let r = experiments::calibration::run(config, 0, 10.0)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+                return Ok(());
+            }
+            println!("calibration of the base joint, eq. 1–2 (paper features), 10 s capture");
+            println!(
+                "noise: hall {:.2} mV RMS, tracker {:.2}° RMS; clock offset true {:.4} s, found {:.4} s",
+                r.hall_noise_v_rms * 1e3,
+                r.tracker_noise_rad_rms.to_degrees(),
+                r.true_time_offset_s,
+                r.found_time_offset_s
+            );
+            println!(
+                "axis        range°  (paper)  mean°  (paper)  max°  (paper)   vs truth: mean°  max°"
+            );
+            for (i, name) in ["x twist", "y flexion", "z abduct."].iter().enumerate() {
+                let (a, t) = (&r.vs_tracker[i], &r.vs_truth[i]);
+                println!(
+                    "{name:<10} {:>6.1}  ({:>4.0})  {:>6.2}  ({:>4.2})  {:>5.2}  ({:>4.2})   {:>14.2}  {:>4.2}",
+                    a.range_deg,
+                    r.paper_range_deg[i],
+                    a.mean_abs_error_deg,
+                    r.paper_mean_deg[i],
+                    a.max_abs_error_deg,
+                    r.paper_max_deg[i],
+                    t.mean_abs_error_deg,
+                    t.max_abs_error_deg
+                );
+            }
+        }
+        Which::Trace => {
+            let r = experiments::trace::run(config, &experiments::trace::TracePlan::default())?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+                return Ok(());
+            }
+            println!("tracing: three jagged passes of finger 0 across the 127 mm cylinder");
+            println!(
+                "points {} of {} samples; detected contacts truly touching {:.1} %, touching detected {:.1} %",
+                r.n_points,
+                r.n_samples,
+                100.0 * r.detected_truly_touching,
+                100.0 * r.touching_detected
+            );
+            println!(
+                "fitted diameter: circle about the axis {:.2} mm, free cylinder {:.2} mm (axis off by {:.2}°); true 127.00 mm",
+                r.circle.diameter * 1e3,
+                r.cylinder.diameter * 1e3,
+                r.cylinder_axis_error_rad.to_degrees()
+            );
+            println!(
+                "traced points from the true surface: RMS {:.2} mm, max {:.2} mm",
+                r.rms_surface_distance_m * 1e3,
+                r.max_surface_distance_m * 1e3
+            );
+        }
+        Which::Localize => {
+            let r = experiments::localize::run(config)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+                return Ok(());
+            }
+            println!(
+                "localisation: approach along the distal pad normal, two ±4° perturbations, 3 readings"
+            );
+            let mm =
+                |v: Option<f64>| v.map_or("none".to_string(), |v| format!("{:.2} mm", v * 1e3));
+            println!(
+                "error of the best candidate ({}): {}",
+                r.best_faces.join(", "),
+                mm(r.error_m)
+            );
+            println!(
+                "with the true deflections instead of the sensors: {}",
+                mm(r.error_true_joints_m)
+            );
+            println!(
+                "true contact moved {:.2} mm on the object between readings",
+                r.contact_drift_m * 1e3
+            );
+        }
+    }
+    Ok(())
+}
