@@ -118,20 +118,20 @@ where
     Ok((x, r))
 }
 
+/// Forward-difference Jacobian (one evaluation per unknown, reusing `r`).
 fn jacobian<F>(x: &DVector<f64>, r: &DVector<f64>, f: &F) -> DMatrix<f64>
 where
     F: Fn(&DVector<f64>) -> DVector<f64>,
 {
     let n = x.len();
     let mut j = DMatrix::zeros(r.len(), n);
+    let mut xp = x.clone();
     for c in 0..n {
-        let h = 1e-7 * x[c].abs().max(1e-3);
-        let mut xp = x.clone();
-        xp[c] += h;
-        let mut xm = x.clone();
-        xm[c] -= h;
-        let d = (f(&xp) - f(&xm)) / (2.0 * h);
+        let h = 1e-8 * x[c].abs().max(1e-2);
+        xp[c] = x[c] + h;
+        let d = (f(&xp) - r) / h;
         j.set_column(c, &d);
+        xp[c] = x[c];
     }
     j
 }
