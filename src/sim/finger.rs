@@ -461,12 +461,12 @@ impl Solver<'_> {
         // squares when it is singular or inconsistent (a single proximal
         // joint: the lever force is undetermined, the point may be unable
         // to stay put).
-        let (x, r) = match newton::solve(x0.clone(), SOLVE_TOL, ACCEPT_TOL, 20, &eval) {
+        let (x, r) = match newton::solve(x0.clone(), SOLVE_TOL, ACCEPT_TOL, 20, eval) {
             Ok(x) => {
                 let r = eval(&x);
                 (x, r)
             }
-            Err(_) => newton::least_squares(x0, 40, &eval)?,
+            Err(_) => newton::least_squares(x0, 40, eval)?,
         };
         let f = Vector3::new(x[3 * n], x[3 * n + 1], x[3 * n + 2]);
         let gap = Vector3::new(r[3 * n], r[3 * n + 1], r[3 * n + 2]);
