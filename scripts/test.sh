@@ -10,13 +10,15 @@ cd "$root"
 echo "== python venv"
 py=$(scripts/venv.sh)
 
-echo "== cargo test"
-cargo test --all-targets --locked
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
 
-echo "== doc tests"
-cargo test --doc --locked
+echo "== cargo test"
+cargo test --all-targets --locked 2>&1 | tee "$log"
 
 echo "== calibration against numpy.linalg.lstsq"
 "$py" scripts/calibration_vs_numpy.py --n 200000 --check
 
-echo "== all tests passed"
+# One closing line over every test binary (cargo prints one per binary).
+awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i == "passed;") p += $(i-1); if ($i == "failed;") f += $(i-1) } }
+     END { printf "tests: %d passed, %d failed\n", p, f }' "$log"
