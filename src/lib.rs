@@ -4,6 +4,8 @@
 //!
 //! The parts of DESIGN.md §2, one folder each:
 //!
+//! - [`bus`] — the project's CAN frame type and the candump log format; the
+//!   bus backends build on them.
 //! - [`estimation`] — the paper's mathematics, pure (no I/O, no clock, no
 //!   async, no logging): hand model, kinematics, calibration, surface tracing,
 //!   contact localisation, force.
@@ -16,6 +18,7 @@
 //! rotations on the wire are `{x, y, z, w}` quaternions; joint deflections are
 //! rotation vectors in the joint's rest frame.
 
+pub mod bus;
 pub mod compute;
 pub mod estimation;
 pub mod sim;
