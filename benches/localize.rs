@@ -6,14 +6,12 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use handd::estimation::force::estimate_force;
+use handd::estimation::force::{equilibrium_deflections, estimate_force};
 use handd::estimation::kinematics::forward;
 use handd::estimation::localize::{LocalizeOptions, Reading, localize};
 use handd::estimation::model::{Finger, default_finger};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
-/// Deflections in equilibrium with force `f` at `c` (link frame of `link`):
-/// fixed-point iteration on θ = K⁻¹ Rᵀ (r × F) with the kinematics moving.
 fn equilibrium(
     finger: &Finger,
     hand: &Isometry3<f64>,
@@ -21,23 +19,7 @@ fn equilibrium(
     c: &Vector3<f64>,
     f: &Vector3<f64>,
 ) -> Vec<Vector3<f64>> {
-    let n = finger.links.len();
-    let mut th = vec![Vector3::zeros(); n];
-    for _ in 0..300 {
-        let pose = forward(finger, hand, &th).expect("joint count");
-        let cw = pose.to_world(link, c);
-        th = (0..n)
-            .map(|j| {
-                if j > link {
-                    return Vector3::zeros();
-                }
-                let k = finger.links[j].joint.stiffness_matrix();
-                let r = pose.rest_rotation(j).to_rotation_matrix().into_inner();
-                k.try_inverse().expect("stiffness") * r.transpose() * (cw - pose.pivot(j)).cross(f)
-            })
-            .collect();
-    }
-    th
+    equilibrium_deflections(finger, hand, link, c, f).expect("a valid finger and link")
 }
 
 /// A distal-pad contact at one object point from `n` hand orientations.

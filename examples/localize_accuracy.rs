@@ -14,6 +14,7 @@
 
 use std::time::Instant;
 
+use handd::estimation::force::equilibrium_deflections;
 use handd::estimation::kinematics::forward;
 use handd::estimation::localize::{LocalizeOptions, Reading, localize};
 use handd::estimation::model::{Face, FaceRef, Finger, default_finger};
@@ -61,8 +62,6 @@ impl Rng {
     }
 }
 
-/// Deflections in equilibrium with force `f` at `c` (link frame of `link`):
-/// fixed-point iteration on θ = K⁻¹ Rᵀ (r × F) with the kinematics moving.
 fn equilibrium(
     finger: &Finger,
     hand: &Isometry3<f64>,
@@ -70,28 +69,7 @@ fn equilibrium(
     c: &Vector3<f64>,
     f: &Vector3<f64>,
 ) -> Vec<Vector3<f64>> {
-    let n = finger.links.len();
-    let mut th = vec![Vector3::zeros(); n];
-    for _ in 0..400 {
-        let pose = forward(finger, hand, &th).expect("joint count");
-        let cw = pose.to_world(link, c);
-        let next: Vec<Vector3<f64>> = (0..n)
-            .map(|j| {
-                if j > link {
-                    return Vector3::zeros();
-                }
-                let k = finger.links[j].joint.stiffness_matrix();
-                let r = pose.rest_rotation(j).to_rotation_matrix().into_inner();
-                k.try_inverse().expect("stiffness") * r.transpose() * (cw - pose.pivot(j)).cross(f)
-            })
-            .collect();
-        let delta: f64 = next.iter().zip(&th).map(|(a, b)| (a - b).norm()).sum();
-        th = next;
-        if delta < 1e-15 {
-            break;
-        }
-    }
-    th
+    equilibrium_deflections(finger, hand, link, c, f).expect("a valid finger and link")
 }
 
 /// One random case: the readings and the true object point.

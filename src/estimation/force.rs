@@ -145,6 +145,56 @@ fn joint_map(
     JointMap { g, k_world }
 }
 
+/// The forward model of [`estimate_force`]: the deflections in equilibrium
+/// with force `force` (world, N) at the point `c_link` of link `link`, for
+/// the hand at `world_t_hand`. Joints distal to the link stay undeflected.
+///
+/// The kinematics move with θ, so this iterates θ ← K⁻¹ Rᵀ (r × F) from
+/// rest until the update is below 1e-15 rad (at most 400 times). It
+/// converges for loads that deflect the finger less than its stiffness
+/// resists — every compliant-finger case of interest (|r||F| ≪ K). Used to
+/// synthesise readings for tests, benchmarks and accuracy studies.
+pub fn equilibrium_deflections(
+    finger: &Finger,
+    world_t_hand: &nalgebra::Isometry3<f64>,
+    link: usize,
+    c_link: &Vector3<f64>,
+    force: &Vector3<f64>,
+) -> Result<Vec<Vector3<f64>>, ForceError> {
+    let n = finger.links.len();
+    if link >= n {
+        return Err(ForceError::NoSuchLink { link, links: n });
+    }
+    let mut th = vec![Vector3::zeros(); n];
+    for _ in 0..400 {
+        let pose = super::kinematics::forward(finger, world_t_hand, &th).map_err(|_| {
+            ForceError::JointCount {
+                expected: n,
+                got: th.len(),
+            }
+        })?;
+        let c = pose.to_world(link, c_link);
+        let next: Vec<_> = (0..n)
+            .map(|j| {
+                if j > link {
+                    return Vector3::zeros();
+                }
+                let k = finger.links[j].joint.stiffness_matrix();
+                let r = pose.rest_rotation(j).to_rotation_matrix().into_inner();
+                k.try_inverse().unwrap_or_else(Matrix3::zeros)
+                    * r.transpose()
+                    * (c - pose.pivot(j)).cross(force)
+            })
+            .collect();
+        let delta: f64 = next.iter().zip(&th).map(|(a, b)| (a - b).norm()).sum();
+        th = next;
+        if delta < 1e-15 {
+            break;
+        }
+    }
+    Ok(th)
+}
+
 /// Minimum-norm solution of the symmetric positive semi-definite system
 /// `M x = b` by eigen-decomposition. Returns the solution and, when exactly
 /// one direction is unobservable, that direction; `None` when two or more
@@ -185,8 +235,7 @@ pub(crate) mod tests {
     use proptest::prelude::*;
 
     /// Deflections in equilibrium with force `f` at `c_link` (link frame of
-    /// `link`), found by fixed-point iteration on θ = K⁻¹ Rᵀ (r × F): the
-    /// kinematics move with θ, so this is an independent forward model.
+    /// `link`); see [`equilibrium_deflections`].
     pub(crate) fn equilibrium(
         finger: &Finger,
         hand: &Isometry3<f64>,
@@ -194,28 +243,7 @@ pub(crate) mod tests {
         c_link: &Vector3<f64>,
         f: &Vector3<f64>,
     ) -> Vec<Vector3<f64>> {
-        let n = finger.links.len();
-        let mut th = vec![Vector3::zeros(); n];
-        for _ in 0..200 {
-            let pose = forward(finger, hand, &th).unwrap();
-            let c = pose.to_world(link, c_link);
-            let next: Vec<_> = (0..n)
-                .map(|j| {
-                    if j > link {
-                        return Vector3::zeros();
-                    }
-                    let k = finger.links[j].joint.stiffness_matrix();
-                    let r = pose.rest_rotation(j).to_rotation_matrix().into_inner();
-                    k.try_inverse().unwrap() * r.transpose() * (c - pose.pivot(j)).cross(f)
-                })
-                .collect();
-            let delta: f64 = next.iter().zip(&th).map(|(a, b)| (a - b).norm()).sum();
-            th = next;
-            if delta < 1e-16 {
-                break;
-            }
-        }
-        th
+        equilibrium_deflections(finger, hand, link, c_link, f).unwrap()
     }
 
     #[test]

@@ -363,22 +363,32 @@ impl Solver<'_> {
         self.deepest(&pose).map_or(0.0, |d| (-d.distance).max(0.0))
     }
 
-    fn free_or_new_contact(&self, start: &[Vector3<f64>]) -> Result<Outcome, SimError> {
+    /// The free finger and, when it penetrates something, the contact that
+    /// starts at its deepest point.
+    fn free_and_touch(
+        &self,
+        start: &[Vector3<f64>],
+    ) -> Result<(Vec<Vector3<f64>>, Option<ActiveContact>), SimError> {
         let theta = self.free(start)?;
         let pose = self.pose(&theta);
-        match self.deepest(&pose) {
-            Some(d) if d.distance < -TOUCH_TOL => {
-                let c = ActiveContact {
-                    object: d.object,
-                    link: d.link,
-                    anchor: d.point_object,
-                    material: pose.to_link(d.link, &d.point_box),
-                    force: Vector3::zeros(),
-                    sliding: false,
-                };
-                self.continue_contact(&theta, c)
-            }
-            _ => Ok((theta, None)),
+        let touch = self
+            .deepest(&pose)
+            .filter(|d| d.distance < -TOUCH_TOL)
+            .map(|d| ActiveContact {
+                object: d.object,
+                link: d.link,
+                anchor: d.point_object,
+                material: pose.to_link(d.link, &d.point_box),
+                force: Vector3::zeros(),
+                sliding: false,
+            });
+        Ok((theta, touch))
+    }
+
+    fn free_or_new_contact(&self, start: &[Vector3<f64>]) -> Result<Outcome, SimError> {
+        match self.free_and_touch(start)? {
+            (theta, Some(c)) => self.continue_contact(&theta, c),
+            (theta, None) => Ok((theta, None)),
         }
     }
 
@@ -499,25 +509,16 @@ impl Solver<'_> {
     /// The contact separates: the free finger, unless that penetrates some
     /// object, in which case a frictionless touch there is tried once.
     fn release(&self, start: &[Vector3<f64>]) -> Result<Outcome, SimError> {
-        let theta = self.free(start)?;
-        let pose = self.pose(&theta);
-        match self.deepest(&pose) {
-            Some(d) if d.distance < -TOUCH_TOL => {
-                let c = ActiveContact {
-                    object: d.object,
-                    link: d.link,
-                    anchor: d.point_object,
-                    material: pose.to_link(d.link, &d.point_box),
-                    force: Vector3::zeros(),
-                    sliding: true,
-                };
-                let normal = self.loads.objects[d.object].normal_at(&d.point_object);
+        match self.free_and_touch(start)? {
+            (theta, Some(c)) => {
+                let c = ActiveContact { sliding: true, ..c };
+                let normal = self.loads.objects[c.object].normal_at(&c.anchor);
                 match self.slide_once(start, c, normal, None)? {
                     Some(done) => Ok(done),
                     None => Ok((theta, None)),
                 }
             }
-            _ => Ok((theta, None)),
+            (theta, None) => Ok((theta, None)),
         }
     }
 

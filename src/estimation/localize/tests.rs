@@ -149,7 +149,11 @@ fn two_readings_give_a_segment_through_the_point() {
         for end in [s0, s1] {
             let q = pose.to_link(1, &end);
             assert!((q.z + 0.007).abs() < 1e-9, "reading {i}: {q:?}");
-            assert!(q.x > -1.001e-3 && q.x < 0.046 && q.y.abs() < 0.010);
+            // Clipped at the face extent plus the 1 mm tolerance (± rounding).
+            assert!(
+                q.x > -1.001e-3 && q.x < 0.046 && q.y.abs() < 0.010 + 1e-9,
+                "{q:?}"
+            );
         }
     }
     assert_eq!(loc.candidates.len() + loc.omitted, 144);
