@@ -6,6 +6,8 @@
 //!
 //! - [`bus`] — the project's CAN frame type and the candump log format; the
 //!   bus backends build on them.
+//! - [`hand`] — the hand's CAN wire protocol (`api/hand.dbc`): typed
+//!   messages, encode and decode, the bus-load budget.
 //! - [`estimation`] — the paper's mathematics, pure (no I/O, no clock, no
 //!   async, no logging): hand model, kinematics, calibration, surface tracing,
 //!   contact localisation, force.
@@ -21,4 +23,5 @@
 pub mod bus;
 pub mod compute;
 pub mod estimation;
+pub mod hand;
 pub mod sim;
