@@ -206,6 +206,11 @@ impl SimHand {
         &self.scene
     }
 
+    /// Sensor samples per second per finger.
+    pub fn rate_hz(&self) -> f64 {
+        self.config.rate_hz
+    }
+
     /// Sensor-clock time of the next step, s.
     pub fn time(&self) -> f64 {
         self.index as f64 / self.config.rate_hz

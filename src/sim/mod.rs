@@ -17,12 +17,14 @@
 //! | [`arm`] | scripted hand trajectories with jitter |
 //! | [`excitation`] | the calibration string: sync pulse, random tip forces |
 //! | [`hand`] | the whole hand stepped on a virtual clock, with faults |
+//! | [`firmware`] | the hand's side of the CAN protocol: frames out, commands in, heartbeat watchdog |
 //! | [`rng`] | the seeded generator |
 
 pub mod arm;
 pub mod excitation;
 pub mod experiments;
 pub mod finger;
+pub mod firmware;
 pub mod hall;
 pub mod hand;
 mod newton;
