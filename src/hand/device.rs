@@ -1,0 +1,336 @@
+//! What the host knows about the hand from the frames it receives: link
+//! health per sensor node, sample gaps, stale sensors, bus errors, and the
+//! hand's own state and fault codes.
+//!
+//! Pure: frames and their receive times (s, any monotonic clock) in, state
+//! out. The task that owns the bus feeds every received frame to
+//! [`DeviceState::on_frame`] and calls [`DeviceState::poll`] periodically
+//! (every millisecond or so) so that silence is noticed even when nothing
+//! arrives.
+//!
+//! - **Samples.** Each SYNC (counter u16) opens a sample; each finger's
+//!   SENSORS frame belongs to the latest SYNC. A finger with no frame for a
+//!   SYNC, or a jump in the SYNC counter, is a gap.
+//! - **Link health** per finger: the fraction of the SYNCs of the last
+//!   second for which its frame arrived (1.0 = perfect).
+//! - **Stale.** A finger whose last frame is older than
+//!   [`STALE_AFTER`] is stale; it is fresh again with its next frame.
+//! - **Bus.** Error frames are counted, frames that do not decode are
+//!   counted by reason, and a bus with no frame at all for
+//!   [`BUS_SILENT_AFTER`] is reported silent (bus-off or unplugged).
+
+use std::collections::VecDeque;
+
+use serde::Serialize;
+
+use super::protocol::{
+    ActuatorStatus, DecodeError, DeviceState as HandState, FaultCode, Message, decode,
+};
+use crate::bus::CanFrame;
+
+/// A finger with no sensor frame for this long is stale, s.
+pub const STALE_AFTER: f64 = 0.020;
+/// No frame at all for this long: the bus is silent, s.
+pub const BUS_SILENT_AFTER: f64 = 0.050;
+/// Window of the link-health fraction, s.
+const HEALTH_WINDOW: f64 = 1.0;
+
+/// One decoded sensor sample, ready for the pipeline.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    pub finger: u8,
+    /// The SYNC counter of the sample.
+    pub sync: u16,
+    /// Host receive time, s.
+    pub t: f64,
+    pub counts: [u16; 4],
+}
+
+/// Per-finger link state.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct NodeHealth {
+    /// Fraction of the last second's SYNCs with this finger's frame.
+    pub link_health: f64,
+    pub frames: u64,
+    /// Samples missed (no frame for a SYNC).
+    pub gaps: u64,
+    pub stale: bool,
+    /// Times the node went stale.
+    pub stale_events: u64,
+    #[serde(skip)]
+    last_seen: Option<f64>,
+    #[serde(skip)]
+    seen_this_sync: bool,
+    #[serde(skip)]
+    history: VecDeque<(f64, bool)>,
+}
+
+/// Bus-level counters.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct BusHealth {
+    pub frames: u64,
+    pub error_frames: u64,
+    pub undecodable: u64,
+    pub unknown_id: u64,
+    /// SYNC counter jumps (whole samples lost on the bus).
+    pub sync_gaps: u64,
+    pub silent: bool,
+    /// Times the bus went silent, and came back.
+    pub silent_events: u64,
+    pub recoveries: u64,
+}
+
+/// The host's view of the hand.
+#[derive(Debug, Clone, Serialize)]
+pub struct DeviceState {
+    pub nodes: Vec<NodeHealth>,
+    pub bus: BusHealth,
+    /// The hand's actuator state and fault code, from its status and
+    /// heartbeat frames.
+    pub hand_state: Option<String>,
+    pub hand_fault: Option<String>,
+    #[serde(skip)]
+    pub actuator: Option<ActuatorStatus>,
+    #[serde(skip)]
+    last_sync: Option<u16>,
+    #[serde(skip)]
+    last_frame: Option<f64>,
+}
+
+impl DeviceState {
+    pub fn new(fingers: usize) -> DeviceState {
+        DeviceState {
+            nodes: vec![NodeHealth::default(); fingers],
+            bus: BusHealth::default(),
+            hand_state: None,
+            hand_fault: None,
+            actuator: None,
+            last_sync: None,
+            last_frame: None,
+        }
+    }
+
+    /// Takes one received frame; returns the sensor sample it carried.
+    pub fn on_frame(&mut self, frame: &CanFrame, t: f64) -> Option<Sample> {
+        self.bus.frames += 1;
+        if self.bus.silent {
+            self.bus.silent = false;
+            self.bus.recoveries += 1;
+        }
+        self.last_frame = Some(t);
+        match decode(frame) {
+            Ok(Message::Sync { counter }) => {
+                self.on_sync(counter, t);
+                None
+            }
+            Ok(Message::Sensors { finger, counts }) => self.on_sensors(finger, counts, t),
+            Ok(Message::ActuatorStatus(s)) => {
+                self.hand_state = Some(format!("{:?}", s.state).to_lowercase());
+                self.actuator = Some(s);
+                None
+            }
+            Ok(Message::HandHeartbeat {
+                state, fault_code, ..
+            }) => {
+                self.hand_state = Some(format!("{state:?}").to_lowercase());
+                self.hand_fault = fault_name(fault_code);
+                None
+            }
+            Ok(Message::Fault { code, .. }) => {
+                self.hand_fault = fault_name(code);
+                None
+            }
+            Ok(_) => None,
+            Err(DecodeError::ErrorFrame { .. }) => {
+                self.bus.error_frames += 1;
+                None
+            }
+            Err(DecodeError::UnknownId { .. }) => {
+                self.bus.unknown_id += 1;
+                None
+            }
+            Err(_) => {
+                self.bus.undecodable += 1;
+                None
+            }
+        }
+    }
+
+    fn on_sync(&mut self, counter: u16, t: f64) {
+        // Close the previous sample: who missed it?
+        if self.last_sync.is_some() {
+            for n in &mut self.nodes {
+                if !n.seen_this_sync {
+                    n.gaps += 1;
+                }
+                n.history.push_back((t, n.seen_this_sync));
+                n.seen_this_sync = false;
+                while n
+                    .history
+                    .front()
+                    .is_some_and(|&(s, _)| t - s > HEALTH_WINDOW)
+                {
+                    n.history.pop_front();
+                }
+                let ok = n.history.iter().filter(|(_, seen)| *seen).count();
+                n.link_health = ok as f64 / n.history.len().max(1) as f64;
+            }
+        }
+        if let Some(prev) = self.last_sync {
+            let missed = u64::from(counter.wrapping_sub(prev).wrapping_sub(1));
+            if missed > 0 {
+                self.bus.sync_gaps += missed;
+                for n in &mut self.nodes {
+                    n.gaps += missed;
+                }
+            }
+        }
+        self.last_sync = Some(counter);
+    }
+
+    fn on_sensors(&mut self, finger: u8, counts: [u16; 4], t: f64) -> Option<Sample> {
+        let sync = self.last_sync?;
+        let n = self.nodes.get_mut(usize::from(finger))?;
+        n.frames += 1;
+        n.seen_this_sync = true;
+        n.last_seen = Some(t);
+        n.stale = false;
+        Some(Sample {
+            finger,
+            sync,
+            t,
+            counts,
+        })
+    }
+
+    /// Notices silence: stale nodes and a silent bus, as of time `t`.
+    pub fn poll(&mut self, t: f64) {
+        for n in &mut self.nodes {
+            let stale = n.last_seen.is_none_or(|s| t - s > STALE_AFTER);
+            if stale && !n.stale && n.last_seen.is_some() {
+                n.stale_events += 1;
+            }
+            n.stale = stale;
+        }
+        let silent = self.last_frame.is_none_or(|s| t - s > BUS_SILENT_AFTER);
+        if silent && !self.bus.silent && self.last_frame.is_some() {
+            self.bus.silent_events += 1;
+        }
+        self.bus.silent = silent;
+    }
+
+    /// Total sample gaps over all fingers.
+    pub fn gaps(&self) -> u64 {
+        self.nodes.iter().map(|n| n.gaps).sum()
+    }
+}
+
+fn fault_name(code: FaultCode) -> Option<String> {
+    (code != FaultCode::None).then(|| format!("{code:?}").to_lowercase())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::estimation::model::HandModel;
+    use crate::sim::firmware::Firmware;
+    use crate::sim::hand::{SimConfig, SimHand, Window};
+    use crate::sim::scene::Scene;
+
+    fn firmware() -> Firmware {
+        let scene = Scene {
+            objects: Vec::new(),
+            ..Scene::default_scene()
+        };
+        Firmware::new(
+            SimHand::new(HandModel::default_sdm(), scene, SimConfig::default()),
+            1,
+        )
+    }
+
+    /// Runs `ms` ticks, feeding frames to the device state at 1 ms spacing
+    /// and polling after each; returns the samples.
+    fn run(fw: &mut Firmware, dev: &mut DeviceState, from_ms: u64, ms: u64) -> Vec<Sample> {
+        let mut out = Vec::new();
+        for k in from_ms..from_ms + ms {
+            let t = k as f64 * 1e-3;
+            for f in fw.tick().unwrap() {
+                out.extend(dev.on_frame(&f, t));
+            }
+            dev.poll(t + 0.0005);
+        }
+        out
+    }
+
+    #[test]
+    fn clean_link_has_full_health_and_no_gaps() {
+        let (mut fw, mut dev) = (firmware(), DeviceState::new(4));
+        let samples = run(&mut fw, &mut dev, 0, 1500);
+        assert_eq!(samples.len(), 4 * 1500);
+        assert_eq!(dev.gaps(), 0);
+        assert!(
+            dev.nodes
+                .iter()
+                .all(|n| (n.link_health - 1.0).abs() < 1e-12 && !n.stale)
+        );
+        assert_eq!(dev.hand_state.as_deref(), Some("disabled"));
+    }
+
+    #[test]
+    fn silent_node_is_stale_within_50_ms_and_recovers() {
+        let (mut fw, mut dev) = (firmware(), DeviceState::new(4));
+        fw.hand_mut().faults_mut().silent.push((
+            2,
+            Window {
+                from: 0.200,
+                to: 0.400,
+            },
+        ));
+        run(&mut fw, &mut dev, 0, 200);
+        assert!(!dev.nodes[2].stale);
+        let mut stale_at = None;
+        for k in 200..400 {
+            run(&mut fw, &mut dev, k, 1);
+            if stale_at.is_none() && dev.nodes[2].stale {
+                stale_at = Some(k);
+            }
+        }
+        let k = stale_at.expect("reported stale");
+        assert!(k - 200 <= 50, "stale after {} ms", k - 200);
+        assert!(dev.nodes[2].gaps >= 199);
+        assert!(dev.nodes[2].link_health < 0.85);
+        run(&mut fw, &mut dev, 400, 5);
+        assert!(!dev.nodes[2].stale, "fresh again");
+        assert_eq!(dev.nodes[2].stale_events, 1);
+        assert_eq!(dev.nodes[0].gaps, 0);
+    }
+
+    #[test]
+    fn bus_off_is_reported_and_recovered_and_corruption_counted() {
+        let (mut fw, mut dev) = (firmware(), DeviceState::new(4));
+        fw.hand_mut().faults_mut().bus_off.push(Window {
+            from: 0.100,
+            to: 0.300,
+        });
+        run(&mut fw, &mut dev, 0, 200);
+        assert!(dev.bus.silent, "silent during bus-off");
+        run(&mut fw, &mut dev, 200, 200);
+        assert!(!dev.bus.silent);
+        assert_eq!((dev.bus.silent_events, dev.bus.recoveries), (1, 1));
+        assert_eq!(
+            dev.bus.sync_gaps, 200,
+            "the SYNC counter shows the lost samples"
+        );
+
+        let (mut fw, mut dev) = (firmware(), DeviceState::new(4));
+        fw.hand_mut().faults_mut().corrupt_probability = 0.05;
+        run(&mut fw, &mut dev, 0, 2000);
+        assert!(
+            dev.bus.undecodable + dev.bus.unknown_id > 20,
+            "{:?}",
+            dev.bus
+        );
+        dev.on_frame(&CanFrame::error(0x40, &[0; 8]).unwrap(), 2.0);
+        assert_eq!(dev.bus.error_frames, 1);
+    }
+}
