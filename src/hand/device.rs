@@ -23,9 +23,7 @@ use std::collections::VecDeque;
 
 use serde::Serialize;
 
-use super::protocol::{
-    ActuatorStatus, DecodeError, DeviceState as HandState, FaultCode, Message, decode,
-};
+use super::protocol::{ActuatorStatus, DecodeError, FaultCode, Message, decode};
 use crate::bus::CanFrame;
 
 /// A finger with no sensor frame for this long is stale, s.
