@@ -1,7 +1,8 @@
 //! The physically based simulated hand (DESIGN.md §4), which the daemon runs
 //! by default and every end-to-end test runs against.
 //!
-//! Pure and deterministic: no I/O, no clock (time is a step counter), and
+//! Pure and deterministic — except [`node`], the async loop that puts the
+//! firmware on a bus: no I/O, no clock (time is a step counter), and
 //! randomness only from seeded generators ([`rng`]), so the same seed gives
 //! the same sensor stream bit for bit. SI units; poses are world-frame
 //! [`nalgebra::Isometry3`]s. Nothing estimated may read what it knows: its
@@ -18,6 +19,7 @@
 //! | [`excitation`] | the calibration string: sync pulse, random tip forces |
 //! | [`hand`] | the whole hand stepped on a virtual clock, with faults |
 //! | [`firmware`] | the hand's side of the CAN protocol: frames out, commands in, heartbeat watchdog |
+//! | [`node`] | the firmware as a node on any [`crate::bus::Bus`], paced by tokio time |
 //! | [`rng`] | the seeded generator |
 
 pub mod arm;
@@ -28,6 +30,7 @@ pub mod firmware;
 pub mod hall;
 pub mod hand;
 mod newton;
+pub mod node;
 pub mod objects;
 pub mod rng;
 pub mod scene;

@@ -1,0 +1,59 @@
+//! The simulated hand as a node on a bus: the one async part of the
+//! simulator. Every sample period it runs the firmware one tick, sends the
+//! frames, and hands every frame the host sent to the firmware.
+//!
+//! Time comes from tokio: at real time under a normal runtime, and as fast
+//! as the host keeps up under a paused test clock (`tokio::time::pause`),
+//! so end-to-end tests run faster than real time and deterministically.
+
+use std::time::Duration;
+
+use tokio::time::{MissedTickBehavior, interval};
+
+use super::finger::SimError;
+use super::firmware::Firmware;
+use crate::bus::{Bus, BusError};
+
+/// Why the node stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum NodeError {
+    #[error("simulation: {0}")]
+    Sim(#[from] SimError),
+    #[error("bus: {0}")]
+    Bus(#[from] BusError),
+}
+
+/// Runs `firmware` on `bus` for `ticks` sample periods (forever with
+/// `None`), returning the firmware at the end.
+pub async fn run<B: Bus>(
+    mut firmware: Firmware,
+    mut bus: B,
+    ticks: Option<u64>,
+) -> Result<Firmware, NodeError> {
+    let period = Duration::from_secs_f64(1.0 / firmware.hand().rate_hz());
+    let mut clock = interval(period);
+    // A late tick is run at once and the schedule kept (no burst catch-up
+    // beyond what was missed).
+    clock.set_missed_tick_behavior(MissedTickBehavior::Burst);
+    let mut done = 0u64;
+    while ticks.is_none_or(|n| done < n) {
+        clock.tick().await;
+        for frame in firmware.tick()? {
+            bus.send(frame).await?;
+        }
+        // Whatever the host sent since the last tick.
+        loop {
+            tokio::select! {
+                biased;
+                r = bus.recv() => match r {
+                    Ok(rx) => firmware.receive(&rx.frame),
+                    Err(BusError::Lagged { .. }) => continue,
+                    Err(e) => return Err(e.into()),
+                },
+                () = tokio::task::yield_now() => break,
+            }
+        }
+        done += 1;
+    }
+    Ok(firmware)
+}
