@@ -1,7 +1,7 @@
 //! The bus as the rest of handd sees it: a small trait over frames, with
-//! an in-process backend (simulator and tests) and a candump-log replay
-//! backend. Kernel SocketCAN is the third backend (to come); it converts
-//! the kernel's frames to [`CanFrame`] at this same edge.
+//! an in-process backend (simulator and tests), a candump-log replay
+//! backend, and kernel SocketCAN ([`super::kernel`]), which converts the
+//! kernel's frames to [`CanFrame`] at its edge.
 //!
 //! Time: every received frame carries its receive time in seconds on the
 //! tokio clock (or, for replay, the log's own timeline), so tests can pause
@@ -34,6 +34,9 @@ pub enum BusError {
     /// The backend cannot send (a replayed log is read-only).
     #[error("this bus is read-only")]
     ReadOnly,
+    /// The interface failed (kernel CAN: the socket's error).
+    #[error("bus I/O: {0}")]
+    Io(String),
 }
 
 /// A CAN bus endpoint.
