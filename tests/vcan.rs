@@ -3,11 +3,13 @@
 //!
 //! ```sh
 //! CARGO_TARGET_X86_64_UNKNOWN_LINUX_GNU_RUNNER=$PWD/../shared/tools/vcan-vm-run.sh \
-//!     cargo test --features vcan_tests --test vcan
+//!     cargo test --features vcan_tests --test vcan -- --test-threads=1
 //! ```
 //!
 //! The host must see 1 kHz per finger without sequence gaps, and the frames
 //! it received, written as a candump log, must replay to the same samples.
+//! The tests share `vcan0` and see each other's frames: run them one at a
+//! time.
 #![cfg(feature = "vcan_tests")]
 
 use std::time::Duration;
@@ -62,7 +64,9 @@ async fn simulated_hand_on_vcan0_at_1khz() {
         f0.len(),
         dev.bus
     );
-    assert!(rate > 990.0 && rate < 1010.0, "{rate} Hz");
+    // Wall-clock rate inside an emulated (TCG) VM: 1 kHz within 5 %. No
+    // sample is lost either way (counts and SYNC gaps above).
+    assert!(rate > 950.0 && rate < 1050.0, "{rate} Hz");
 
     // The capture replays to the same samples.
     let mut replay = Replay::new(parse_log(&log).unwrap(), ReplaySpeed::AsFastAsPossible);
@@ -80,4 +84,29 @@ async fn simulated_hand_on_vcan0_at_1khz() {
         .map(|s| (s.finger, s.sync, s.counts))
         .collect();
     assert_eq!(replayed, live);
+}
+
+/// `handd-sim serve --can vcan0` as a separate process: the host sees the
+/// hand's protocol at 1 kHz per finger. (.ci/run copies the binary into the
+/// VM with `VCANVM_EXTRA`.)
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn handd_sim_serves_vcan0() {
+    let mut host = KernelCan::open("vcan0").expect("vcan0 in the VM");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_handd-sim"))
+        .args(["serve", "--can", "vcan0", "--seconds", "1.5"])
+        .spawn()
+        .expect("handd-sim runs");
+    let mut dev = DeviceState::new(4);
+    let mut n0 = 0usize;
+    while let Ok(Ok(rx)) = tokio::time::timeout(Duration::from_millis(800), host.recv()).await {
+        if dev.on_frame(&rx.frame, rx.t).is_some_and(|s| s.finger == 0) {
+            n0 += 1;
+        }
+    }
+    assert!(child.wait().unwrap().success());
+    assert!(
+        n0 >= 1490 && n0 <= 1500,
+        "{n0} samples of finger 0 in 1.5 s"
+    );
+    assert_eq!(dev.gaps(), 0, "{:?}", dev.bus);
 }

@@ -10,9 +10,12 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
 
+use handd::bus::KernelCan;
 use handd::estimation::model::HandModel;
 use handd::sim::experiments;
+use handd::sim::firmware::Firmware;
 use handd::sim::hand::{SimConfig, SimHand};
+use handd::sim::node;
 use handd::sim::scene::Scene;
 
 #[derive(Debug, Parser)]
@@ -41,6 +44,19 @@ enum Command {
     },
     /// Validate a scene file (TOML) and print it normalised.
     Scene { file: PathBuf },
+    /// Put the simulated hand on a CAN interface (e.g. `vcan0`), speaking
+    /// the hand's protocol in real time, until interrupted (or `--seconds`).
+    Serve {
+        /// The kernel CAN interface.
+        #[arg(long)]
+        can: String,
+        /// Scene file; the paper's 127 mm cylinder by default.
+        #[arg(long)]
+        scene: Option<PathBuf>,
+        /// Stop after this many simulated seconds.
+        #[arg(long)]
+        seconds: Option<f64>,
+    },
     /// Run the hand at rest in a scene and write its sensor counts as CSV
     /// (`t,finger,c0,c1,c2,c3`; empty counts for a lost sample).
     Run {
@@ -85,6 +101,17 @@ fn run(cli: Cli) -> Result<()> {
             println!("{}", toml::to_string(&scene)?);
             Ok(())
         }
+        Command::Serve {
+            can,
+            scene,
+            seconds,
+        } => {
+            let scene = match scene {
+                Some(p) => load_scene(&p)?,
+                None => Scene::default_scene(),
+            };
+            serve(&can, scene, config, seconds)
+        }
         Command::Run {
             scene,
             seconds,
@@ -103,6 +130,29 @@ fn load_scene(path: &PathBuf) -> Result<Scene> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     Scene::from_toml(&text).with_context(|| path.display().to_string())
+}
+
+fn serve(iface: &str, scene: Scene, config: SimConfig, seconds: Option<f64>) -> Result<()> {
+    if let Some(s) = seconds
+        && !(s.is_finite() && s >= 0.0)
+    {
+        anyhow::bail!("--seconds must be a non-negative number");
+    }
+    let ticks = seconds.map(|s| (s * config.rate_hz).round() as u64);
+    let seed = config.seed;
+    let runtime = tokio::runtime::Builder::new_current_thread()
+        .enable_all()
+        .build()?;
+    runtime.block_on(async {
+        let bus = KernelCan::open(iface)?;
+        let firmware = Firmware::new(SimHand::new(HandModel::default_sdm(), scene, config), seed);
+        eprintln!("handd-sim: the simulated hand is on {iface}");
+        tokio::select! {
+            r = node::run(firmware, bus, ticks) => { r?; }
+            _ = tokio::signal::ctrl_c() => eprintln!("handd-sim: interrupted"),
+        }
+        Ok(())
+    })
 }
 
 fn stream(scene: Scene, config: SimConfig, seconds: f64, realtime: bool) -> Result<()> {
