@@ -105,7 +105,7 @@ async fn handd_sim_serves_vcan0() {
     }
     assert!(child.wait().unwrap().success());
     assert!(
-        n0 >= 1490 && n0 <= 1500,
+        (1490..=1500).contains(&n0),
         "{n0} samples of finger 0 in 1.5 s"
     );
     assert_eq!(dev.gaps(), 0, "{:?}", dev.bus);
