@@ -1,53 +1,621 @@
 openapi: 3.1.0
 info:
-  title: handd stateless compute API
+  title: handd API
   version: 0.1.0
   license:
     name: MIT OR Apache-2.0
     identifier: MIT OR Apache-2.0
   description: |
-    The four stateless compute requests of handd (DESIGN.md §5): joint-sensor
-    calibration (paper §2, eq. 1–2), contact force (paper §5), contact
-    localisation (paper §4, algorithm 4.1.1) and surface tracing (paper §3).
-    Each takes recorded data in one JSON body and answers with one JSON body;
-    nothing is stored and no device is touched.
+    handd owns the CAN bus of a compliant robot hand (the SDM hand: flexure
+    joints read by hall-effect angle sensors, one tendon actuator) and turns
+    the sensor stream into joint deflections, contacts and contact forces
+    (DESIGN.md §5). This document describes every HTTP endpoint of the
+    daemon: health and metrics, the hand's state and commands, the hand
+    model, stored calibrations, jobs (calibration, tare, trace, localize,
+    grasp), the newest estimates and the four stateless computations on
+    recorded data. The WebSocket and Server-Sent-Event streams
+    (DESIGN.md §6) are not described here.
 
-    Today these bodies are answered on the command line by
+    The stateless compute bodies are also answered on the command line by
     `handd compute <kind> [FILE]` (`kind` one of `calibration`, `force`,
     `localize`, `trace`; the body is read from FILE or standard input, the
     answer printed on standard output; `--model FILE` or `HANDD_MODEL` sets
-    the default hand model). The daemon will serve the same bodies over HTTP
-    at the paths below. This document describes only these four endpoints.
+    the default hand model), with the same bodies as
+    `POST /v1/compute/<kind>`.
 
-    Conventions (DESIGN.md §1): SI units everywhere — metres (m), radians
-    (rad), newtons (N), newton-metres (N·m), seconds (s), volts (V). Some
-    answers add `*_deg` / `*_mm` copies beside the SI values, never instead
-    of them. Vectors are `[x, y, z]`; rotations are unit quaternions
-    `{"x","y","z","w"}`; a pose is `{"position", "orientation"}`; matrices
-    are arrays of rows. A joint deflection is a rotation vector θ in the
-    joint's rest frame (x along the link toward the tip = twist, y = flexion,
-    z = pad normal = abduction), rotation `exp([θ]×)`.
+    **Conventions** (DESIGN.md §1): JSON in and out. SI units everywhere —
+    metres (m), radians (rad), newtons (N), newton-metres (N·m), seconds
+    (s), volts (V). Some answers add `*_deg` / `*_mm` copies beside the SI
+    values, never instead of them. Vectors are `[x, y, z]`; rotations are
+    unit quaternions `{"x","y","z","w"}`; a pose is
+    `{"position", "orientation"}`; matrices are arrays of rows. A joint
+    deflection is a rotation vector θ in the joint's rest frame (x along the
+    link toward the tip = twist, y = flexion, z = pad normal = abduction),
+    rotation `exp([θ]×)`. Ids are positive integers; timestamps `*_at` are
+    Unix time, s. Non-finite numbers are refused (JSON cannot carry them).
+    In requests, `finger` is the finger's index in the model's `fingers`.
 
-    Every request may carry a `model` (a full hand model); without it the
-    default model is used (the daemon's current model; on the command line
-    the `--model` file or the built-in SDM-like hand). The calibration
-    request accepts a `model` and ignores it.
+    Every compute request may carry a `model` (a full hand model); without
+    it the daemon's current model is used (on the command line the
+    `--model` file or the built-in SDM-like hand). The calibration request
+    accepts a `model` and ignores it.
 
-    Errors are `{"error": {"code", "message"}}`. Status codes: **400** with
-    code `invalid_request` for a body that is malformed or inconsistent
-    (unknown or missing keys, wrong lengths, non-finite numbers, a finger or
-    link that does not exist, …); **422** with code `unsolvable` for a
-    well-formed body whose data admit no answer (a singular least-squares
-    fit, a failed clock sync, no excitation, a singular stiffness, a shape
-    fit that does not converge to a bounded shape). The command line prints
-    the same `code: message` on standard error and exits with status 1.
+    **Authentication.** Without a token the daemon listens on loopback only
+    and every endpoint is open to local clients. When a token is configured,
+    every request except `GET /v1/health` needs
+    `Authorization: Bearer <token>` (scheme `bearerAuth`); a missing or wrong
+    token is answered 401. Binding to a non-loopback address without a token
+    is refused at start-up.
+
+    **Errors** are `{"error": {"code", "message"}}`: `code` is stable and
+    machine-readable, `message` says what to fix. A 5xx is a bug.
+
+    | status | code | when |
+    |---|---|---|
+    | 400 | `invalid_request` | malformed JSON, wrong types, unknown or missing keys, non-finite numbers, bad values (a finger, joint or link that does not exist, …), a bad path or query parameter |
+    | 401 | `unauthorized` | missing or wrong token |
+    | 404 | `not_found`, `unknown_route` | unknown id; unknown route |
+    | 405 | `method_not_allowed` | the route exists, the method does not |
+    | 409 | `conflict`, `not_enabled`, `estopped`, `read_only`, `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm` | the daemon's state forbids the request |
+    | 413 | `payload_too_large` | body larger than the limit: 16 MiB for `/v1/compute/*` and `POST /v1/calibrations`, 1 MiB elsewhere |
+    | 415 | `unsupported_media_type` | a body that is not `application/json` |
+    | 422 | `unsolvable` | a well-formed body whose data admit no answer (a singular least-squares fit, a failed clock sync, no excitation, a singular stiffness, a shape fit that does not converge to a bounded shape) |
+
+    The command line prints the same `code: message` on standard error and
+    exits with status 1.
+
+    **Jobs** run on the daemon, one state machine each
+    (queued → running → succeeded | failed | cancelled), persisted; one
+    runs at a time (the hand has one arm and one tendon), the rest wait in
+    order. In simulation the simulated arm moves the hand and the simulated
+    tracker gives calibration truth; with real hardware a calibration job records
+    the sensors and waits for tracker data posted to
+    `POST /v1/jobs/{id}/truth`, the arm's controller feeds the hand pose
+    with `PUT /v1/hand/pose`, and trace and localize jobs, which drive the
+    arm, are refused (409 `needs_arm`; record the motion and use
+    `/v1/compute/*`). Motion jobs (calibration in simulation, trace,
+    localize, grasp) need the hand enabled and hold a lease: a motion job is
+    cancelled (message `lease expired`) when nobody renews it with
+    `GET /v1/jobs/{id}` or `POST /v1/jobs/{id}/renew` for `lease_s` seconds
+    (default 30 s), so a client that dies does not leave the hand moving.
 servers:
-  - url: http://127.0.0.1:8080
+  - url: http://127.0.0.1:7400
     description: a local daemon (loopback)
+security:
+  - bearerAuth: []
 tags:
+  - name: meta
+    description: Health, metrics, this document and its viewer.
+  - name: hand
+    description: The hand's state, commands and pose.
+  - name: model
+    description: The hand model (geometry, joints, stiffness, sensors).
+  - name: calibrations
+    description: Stored joint-sensor calibrations.
+  - name: jobs
+    description: Long-running operations on the hand (calibration, tare, trace, localize, grasp).
+  - name: estimates
+    description: The newest estimate of the live pipeline.
   - name: compute
     description: Stateless computations on recorded data.
 paths:
+  /v1/health:
+    get:
+      tags: [meta]
+      operationId: getHealth
+      summary: Liveness, version and bus source
+      description: Never needs a token.
+      security: []
+      responses:
+        '200':
+          description: The daemon is up.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+  /v1/hand:
+    get:
+      tags: [hand]
+      operationId: getHand
+      summary: The hand's state, bus health, fingers, active calibrations and actuator
+      responses:
+        '200':
+          $ref: '#/components/responses/Hand'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+  /v1/hand/enable:
+    post:
+      tags: [hand]
+      operationId: enableHand
+      summary: Enable the tendon motor
+      description: |
+        Asks the hand to enable its motor (motion jobs need it). Refused
+        while the hand is emergency-stopped (`estopped`; recover first) or
+        when the source cannot command the hand (`read_only`, replay).
+      responses:
+        '200':
+          $ref: '#/components/responses/Hand'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: The hand is emergency-stopped (`estopped`) or the source is read-only (`read_only`).
+  /v1/hand/disable:
+    post:
+      tags: [hand]
+      operationId: disableHand
+      summary: Disable the tendon motor
+      responses:
+        '200':
+          $ref: '#/components/responses/Hand'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+  /v1/hand/estop:
+    post:
+      tags: [hand]
+      operationId: estopHand
+      summary: Emergency stop
+      description: |
+        Always accepted: stops the motor at once, puts the hand in
+        `estopped` and cancels every running motion job. `recover` clears
+        it.
+      responses:
+        '200':
+          $ref: '#/components/responses/Hand'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+  /v1/hand/recover:
+    post:
+      tags: [hand]
+      operationId: recoverHand
+      summary: Clear an emergency stop or a fault
+      description: Clears `estopped` or `fault`; the hand comes back `disabled` (enable it again to move).
+      responses:
+        '200':
+          $ref: '#/components/responses/Hand'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+  /v1/hand/pose:
+    put:
+      tags: [hand]
+      operationId: putHandPose
+      summary: Feed the arm's current hand pose (real arms)
+      description: |
+        With real hardware the arm's controller sends `world_T_hand`, the
+        pose of the hand in world (m), as often as it can; the live pipeline
+        uses the newest one (its age is `hand_pose_age_s` in `GET /v1/hand`).
+        In simulation the simulated arm owns the pose and the request is
+        refused (409).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/PoseBody'
+            example:
+              position: [0.25, 0.0, 0.15]
+              orientation: {x: 0.0, y: 0.0, z: 0.0, w: 1.0}
+      responses:
+        '200':
+          description: The pose now in use.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HandPose'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: The simulated arm owns the pose (in simulation), or the source is read-only.
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+  /v1/model:
+    get:
+      tags: [model]
+      operationId: getModel
+      summary: The current hand model
+      responses:
+        '200':
+          $ref: '#/components/responses/Model'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+    put:
+      tags: [model]
+      operationId: putModel
+      summary: Replace the hand model
+      description: |
+        Validates and installs a whole hand model (DESIGN.md §1); the live
+        pipeline and the compute endpoints use it from then on. Refused
+        while a job is running (`busy`).
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/HandModel'
+      responses:
+        '200':
+          $ref: '#/components/responses/Model'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: A job is running (`busy`).
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+  /v1/calibrations:
+    get:
+      tags: [calibrations]
+      operationId: listCalibrations
+      summary: Every stored calibration
+      responses:
+        '200':
+          description: The stored calibrations, from calibration jobs and uploads.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CalibrationList'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+    post:
+      tags: [calibrations]
+      operationId: uploadCalibration
+      summary: Fit a calibration from an uploaded recording and store it
+      description: |
+        The body is a `POST /v1/compute/calibration` request plus the
+        `finger` and `joint` it calibrates. The fit is stored with
+        `source: upload`, not active; activate it with
+        `POST /v1/calibrations/{id}/activate`.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/CalibrationUpload'
+            examples:
+              paper_features:
+                $ref: '#/components/examples/CalibrationUpload'
+      responses:
+        '201':
+          description: The stored calibration (`active` false).
+          headers:
+            Location:
+              description: The calibration's URL, `/v1/calibrations/{id}`.
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/CalibrationRecord'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+        '422':
+          $ref: '#/components/responses/Unsolvable'
+  /v1/calibrations/{id}:
+    parameters:
+      - $ref: '#/components/parameters/CalibrationId'
+    get:
+      tags: [calibrations]
+      operationId: getCalibration
+      summary: One stored calibration
+      responses:
+        '200':
+          $ref: '#/components/responses/CalibrationRecord'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+  /v1/calibrations/{id}/activate:
+    parameters:
+      - $ref: '#/components/parameters/CalibrationId'
+    post:
+      tags: [calibrations]
+      operationId: activateCalibration
+      summary: Make a stored calibration the active one of its joint
+      description: |
+        The live pipeline applies it to its finger's joint from now on; the
+        joint's previously active calibration is deactivated. The choice
+        survives restarts.
+      responses:
+        '200':
+          $ref: '#/components/responses/CalibrationRecord'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: The calibration's finger or joint is not in the current model, or it does not fit its sensors (`conflict`).
+  /v1/jobs:
+    post:
+      tags: [jobs]
+      operationId: createJob
+      summary: Start a job
+      description: |
+        Queues a job and answers at once with its id; follow it with
+        `GET /v1/jobs/{id}` (which also renews a motion job's lease). Motion
+        jobs (calibration in simulation, trace, localize, grasp) need the
+        hand enabled (409 `not_enabled`). Unknown keys are refused.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/JobRequest'
+            examples:
+              calibration:
+                summary: Calibrate finger 0's base joint for 10 s and activate the fit
+                value: {kind: calibration, finger: 0, joint: 0, duration_s: 10, features: paper, activate: true, lease_s: 30}
+              tare:
+                summary: Rest voltages of every finger over 1 s
+                value: {kind: tare, duration_s: 1}
+              trace:
+                summary: Trace the 127 mm cylinder of the default scene three times
+                value: {kind: trace, finger: 0, target: {kind: cylinder, center: [0.3, 0.0, 0.1], axis: [0.0, 0.0, 1.0], radius: 0.0635}, passes: 3, depth: 0.015, speed: 0.04, lease_s: 30}
+              localize:
+                summary: Touch the cylinder's side moving along +y and localise the contact
+                value: {kind: localize, finger: 0, approach: {point: [0.3, -0.0635, 0.1], direction: [0.0, 1.0, 0.0]}, perturbations: 2, lease_s: 30}
+              grasp:
+                summary: Close the hand up to 5 N of tendon tension and hold for 2 s
+                value: {kind: grasp, tension_max: 5.0, speed: 0.005, hold_s: 2.0, lease_s: 30}
+      responses:
+        '202':
+          description: The job is queued.
+          headers:
+            Location:
+              description: The job's URL, `/v1/jobs/{id}`.
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobAccepted'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: |
+            The daemon's state forbids the job: a motion job while the hand
+            is not enabled (`not_enabled`) or emergency-stopped
+            (`estopped`); a trace or localize job without the simulated arm
+            (`needs_arm`); the job runner is not accepting jobs (`busy`).
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+    get:
+      tags: [jobs]
+      operationId: listJobs
+      summary: Jobs, newest first
+      parameters:
+        - name: status
+          in: query
+          required: false
+          description: Only jobs in this state.
+          schema:
+            $ref: '#/components/schemas/JobStatus'
+        - name: kind
+          in: query
+          required: false
+          description: Only jobs of this kind.
+          schema:
+            $ref: '#/components/schemas/JobKind'
+        - name: limit
+          in: query
+          required: false
+          description: At most this many jobs.
+          schema:
+            type: integer
+            minimum: 1
+            maximum: 1000
+            default: 100
+      responses:
+        '200':
+          description: The jobs that match, newest first.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobList'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+  /v1/jobs/{id}:
+    parameters:
+      - $ref: '#/components/parameters/JobId'
+    get:
+      tags: [jobs]
+      operationId: getJob
+      summary: One job (renews its lease)
+      description: Reading a running motion job renews its lease.
+      responses:
+        '200':
+          $ref: '#/components/responses/Job'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+  /v1/jobs/{id}/cancel:
+    parameters:
+      - $ref: '#/components/parameters/JobId'
+    post:
+      tags: [jobs]
+      operationId: cancelJob
+      summary: Cancel a queued or running job
+      description: A motion job stops the motion it started; the job ends `cancelled`.
+      responses:
+        '200':
+          $ref: '#/components/responses/Job'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: The job has already finished (`job_finished`).
+  /v1/jobs/{id}/renew:
+    parameters:
+      - $ref: '#/components/parameters/JobId'
+    post:
+      tags: [jobs]
+      operationId: renewJob
+      summary: Renew a job's lease
+      description: Restarts the `lease_s` countdown of a motion job (harmless for other jobs).
+      responses:
+        '200':
+          $ref: '#/components/responses/Job'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: The job has already finished (`job_finished`).
+  /v1/jobs/{id}/truth:
+    parameters:
+      - $ref: '#/components/parameters/JobId'
+    post:
+      tags: [jobs]
+      operationId: postJobTruth
+      summary: Tracker truth for a hardware calibration job
+      description: |
+        With real hardware a calibration job records the joint's sensors
+        for `duration_s` and then waits for the tracker's readings of the
+        same motion (tracker clock; the job finds the clock offset as
+        `sync: auto` does); posting them lets it fit and finish. It waits
+        at most 10 minutes.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/TruthUpload'
+            example:
+              truth:
+                - {"t": 0.0, "angles": [0.0, 0.0, 0.0]}
+                - {"t": 0.01, "angles": [0.0, -0.02, 0.0]}
+                - {"t": 0.02, "angles": [0.001, -0.04, 0.0]}
+                - {"t": 0.03, "angles": [0.001, -0.06, 0.001]}
+                - {"t": 0.04, "angles": [0.002, -0.08, 0.001]}
+                - {"t": 0.05, "angles": [0.002, -0.1, 0.001]}
+                - {"t": 0.06, "angles": [0.002, -0.08, 0.001]}
+                - {"t": 0.07, "angles": [0.001, -0.06, 0.001]}
+                - {"t": 0.08, "angles": [0.001, -0.04, 0.0]}
+                - {"t": 0.09, "angles": [0.0, -0.02, 0.0]}
+      responses:
+        '200':
+          $ref: '#/components/responses/Job'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: |
+            The job has finished (`job_finished`), or (`conflict`) it is
+            not running, is not a calibration job with real hardware (in
+            simulation the simulated tracker provides the truth), or has its
+            tracker data already.
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+  /v1/estimates/latest:
+    get:
+      tags: [estimates]
+      operationId: getLatestEstimates
+      summary: The newest estimate of every finger
+      description: |
+        The same estimate messages the streams carry (DESIGN.md §6), one
+        per finger in model order, `null` for a finger with none yet.
+      responses:
+        '200':
+          description: One estimate (or `null`) per finger.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/LatestEstimates'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+  /metrics:
+    get:
+      tags: [meta]
+      operationId: getMetrics
+      summary: Prometheus metrics
+      description: The Prometheus text exposition format (`text/plain; version=0.0.4`).
+      responses:
+        '200':
+          description: Counters and gauges of the bus, pipeline, jobs and HTTP server.
+          content:
+            text/plain:
+              schema:
+                type: string
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+  /openapi.yaml:
+    get:
+      tags: [meta]
+      operationId: getOpenapi
+      summary: This document
+      responses:
+        '200':
+          description: The OpenAPI 3.1 description of the daemon.
+          content:
+            application/yaml:
+              schema:
+                type: string
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+  /docs:
+    get:
+      tags: [meta]
+      operationId: getDocs
+      summary: Swagger UI for this document
+      description: The interactive viewer (swagger-ui); it redirects to `/docs/` and serves its files under it.
+      responses:
+        '200':
+          description: The viewer's page.
+          content:
+            text/html:
+              schema:
+                type: string
+        '303':
+          description: Redirect to `/docs/`.
+          headers:
+            Location:
+              description: '`/docs/`'
+              schema:
+                type: string
+        '401':
+          $ref: '#/components/responses/Unauthorized'
   /v1/compute/calibration:
     post:
       tags: [compute]
@@ -116,6 +684,12 @@ paths:
                 $ref: '#/components/schemas/CalibrationAnswer'
         '400':
           $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
         '422':
           $ref: '#/components/responses/Unsolvable'
   /v1/compute/force:
@@ -157,6 +731,12 @@ paths:
                 $ref: '#/components/schemas/ForceAnswer'
         '400':
           $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
         '422':
           $ref: '#/components/responses/Unsolvable'
   /v1/compute/localize:
@@ -202,6 +782,12 @@ paths:
                 $ref: '#/components/schemas/Localization'
         '400':
           $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
         '422':
           $ref: '#/components/responses/Unsolvable'
   /v1/compute/trace:
@@ -250,22 +836,111 @@ paths:
                 $ref: '#/components/schemas/TraceAnswer'
         '400':
           $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
         '422':
           $ref: '#/components/responses/Unsolvable'
 components:
+  securitySchemes:
+    bearerAuth:
+      type: http
+      scheme: bearer
+      description: |
+        The daemon's token (configured at start-up), sent as
+        `Authorization: Bearer <token>`. Needed by every request except
+        `GET /v1/health` when a token is configured; without one the daemon
+        listens on loopback only and needs none.
+  parameters:
+    JobId:
+      name: id
+      in: path
+      required: true
+      description: The job's id.
+      schema:
+        type: integer
+        format: int64
+        minimum: 1
+    CalibrationId:
+      name: id
+      in: path
+      required: true
+      description: The calibration's id.
+      schema:
+        type: integer
+        format: int64
+        minimum: 1
   responses:
     InvalidRequest:
       description: |
-        The body is malformed or inconsistent (code `invalid_request`); the
-        message names the offending field.
+        The request is malformed or inconsistent (code `invalid_request`);
+        the message names the offending field or parameter.
       content:
         application/json:
           schema:
-            $ref: '#/components/schemas/ErrorBody'
+            $ref: '#/components/schemas/Error'
           example:
             error:
               code: invalid_request
               message: 'joints: expected 2 rotation vectors (one per link), got 1'
+    Unauthorized:
+      description: A token is configured and the request has none or a wrong one (code `unauthorized`).
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: unauthorized
+              message: 'missing or wrong token: send Authorization: Bearer <token>'
+    NotFound:
+      description: No such id (code `not_found`).
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: not_found
+              message: 'job 42 does not exist'
+    Conflict:
+      description: |
+        The daemon's state forbids the request. The code says why:
+        `conflict`, `not_enabled`, `estopped`, `read_only`, `job_finished`,
+        `busy`, `not_calibrated`, `sim_only` or `needs_arm`.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: not_enabled
+              message: 'a trace job moves the hand: enable it first (POST /v1/hand/enable)'
+    PayloadTooLarge:
+      description: |
+        The body is larger than the limit (code `payload_too_large`): 16 MiB
+        for `/v1/compute/*` and `POST /v1/calibrations`, 1 MiB elsewhere.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: payload_too_large
+              message: 'the body is larger than 1048576 bytes'
+    UnsupportedMediaType:
+      description: The body is not `application/json` (code `unsupported_media_type`).
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: unsupported_media_type
+              message: 'expected Content-Type: application/json'
     Unsolvable:
       description: |
         The body is well formed but its data admit no answer (code
@@ -273,14 +948,82 @@ components:
       content:
         application/json:
           schema:
-            $ref: '#/components/schemas/ErrorBody'
+            $ref: '#/components/schemas/Error'
           example:
             error:
               code: unsolvable
               message: 'fit: the points are collinear (seen along the axis, for a circle fit)'
+    Hand:
+      description: The hand's state after the request.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Hand'
+    Model:
+      description: The current hand model.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/HandModel'
+    CalibrationRecord:
+      description: The stored calibration.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/CalibrationRecord'
+    Job:
+      description: The job.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Job'
+  examples:
+    CalibrationUpload:
+      summary: Finger 0, joint 0, two hall sensors, 16 samples at 100 Hz, clocks already aligned
+      value:
+        finger: 0
+        joint: 0
+        rest: [2.5, 2.5]
+        features: paper
+        sync: none
+        samples:
+          - {"t": 0.0, "v": [2.5, 2.6351]}
+          - {"t": 0.01, "v": [2.5958, 2.5964]}
+          - {"t": 0.02, "v": [2.6816, 2.5548]}
+          - {"t": 0.03, "v": [2.7483, 2.5114]}
+          - {"t": 0.04, "v": [2.7891, 2.4678]}
+          - {"t": 0.05, "v": [2.7996, 2.4251]}
+          - {"t": 0.06, "v": [2.7787, 2.3847]}
+          - {"t": 0.07, "v": [2.7286, 2.3479]}
+          - {"t": 0.08, "v": [2.6547, 2.3157]}
+          - {"t": 0.09, "v": [2.5645, 2.2891]}
+          - {"t": 0.1, "v": [2.4675, 2.2689]}
+          - {"t": 0.11, "v": [2.374, 2.2558]}
+          - {"t": 0.12, "v": [2.2937, 2.2502]}
+          - {"t": 0.13, "v": [2.2349, 2.2522]}
+          - {"t": 0.14, "v": [2.2039, 2.2618]}
+          - {"t": 0.15, "v": [2.204, 2.2786]}
+        truth:
+          - {"t": 0.0, "angles": [0.040653, 0.079235, -0.002519]}
+          - {"t": 0.01, "angles": [0.077791, 0.020791, 0.002955]}
+          - {"t": 0.02, "angles": [0.109547, -0.032567, 0.008014]}
+          - {"t": 0.03, "angles": [0.13073, -0.078547, 0.012188]}
+          - {"t": 0.04, "angles": [0.138228, -0.116211, 0.015109]}
+          - {"t": 0.05, "angles": [0.130458, -0.145373, 0.016534]}
+          - {"t": 0.06, "angles": [0.107479, -0.165254, 0.016374]}
+          - {"t": 0.07, "angles": [0.070635, -0.17441, 0.014703]}
+          - {"t": 0.08, "angles": [0.02283, -0.171555, 0.011761]}
+          - {"t": 0.09, "angles": [-0.031399, -0.156337, 0.007888]}
+          - {"t": 0.1, "angles": [-0.085934, -0.130568, 0.003531]}
+          - {"t": 0.11, "angles": [-0.134385, -0.098185, -0.00082]}
+          - {"t": 0.12, "angles": [-0.171827, -0.06442, -0.004695]}
+          - {"t": 0.13, "angles": [-0.195583, -0.034617, -0.007685]}
+          - {"t": 0.14, "angles": [-0.204815, -0.013099, -0.009474]}
+          - {"t": 0.15, "angles": [-0.199703, -0.002446, -0.009882]}
   schemas:
-    ErrorBody:
+    Error:
       type: object
+      description: Every error answer.
       additionalProperties: false
       required: [error]
       properties:
@@ -291,8 +1034,12 @@ components:
           properties:
             code:
               type: string
-              enum: [invalid_request, unsolvable]
-              description: Stable, machine-readable.
+              description: |
+                Stable, machine-readable: `invalid_request`, `unauthorized`,
+                `not_found`, `unknown_route`, `method_not_allowed`, `payload_too_large`,
+                `unsupported_media_type`, `unsolvable`, or for 409 `conflict`,
+                `not_enabled`, `estopped`, `read_only`, `job_finished`,
+                `busy`, `not_calibrated`, `sim_only`, `needs_arm`.
             message:
               type: string
               description: What is wrong and what to fix, for people.
@@ -994,3 +1741,755 @@ components:
           type: integer
           minimum: 0
           description: Points fitted.
+
+    # ---- meta ----
+    Health:
+      type: object
+      required: [status, version, uptime_s, source]
+      properties:
+        status:
+          type: string
+          const: ok
+        version:
+          type: string
+          description: The daemon's version, e.g. `0.1.0`.
+        uptime_s:
+          type: number
+          minimum: 0
+          description: Time since start-up, s.
+        source:
+          $ref: '#/components/schemas/Source'
+    Source:
+      type: string
+      enum: [sim, can, replay]
+      description: |
+        Where the bus comes from: `sim` the simulated hand on the in-process
+        bus, `can` a SocketCAN interface (real hardware or `handd-sim` on a
+        vcan), `replay` a recorded candump log (read-only).
+
+    # ---- hand ----
+    Hand:
+      type: object
+      description: The host's view of the hand.
+      required: [state, fault, enabled, source, bus, fingers, actuator, hand_pose,
+                 hand_pose_age_s, sample_rate_hz]
+      properties:
+        state:
+          type: string
+          enum: [disabled, enabled, estopped, fault, unknown]
+          description: The hand's actuator state as it reports it (`unknown` before its first status frame).
+        fault:
+          type: [string, 'null']
+          description: The hand's fault, or `null`.
+        enabled:
+          type: boolean
+          description: Whether the host requests the motor enabled.
+        source:
+          $ref: '#/components/schemas/Source'
+        bus:
+          $ref: '#/components/schemas/BusHealth'
+        fingers:
+          type: array
+          description: One entry per finger of the model, in order.
+          items: {$ref: '#/components/schemas/FingerStatus'}
+        actuator:
+          description: The tendon actuator's newest status, or `null` before the first one.
+          oneOf:
+            - $ref: '#/components/schemas/ActuatorStatus'
+            - type: 'null'
+        hand_pose:
+          $ref: '#/components/schemas/Pose'
+          description: '`world_T_hand` in use (m): from the simulated arm, or the newest `PUT /v1/hand/pose`.'
+        hand_pose_age_s:
+          type: [number, 'null']
+          minimum: 0
+          description: Age of `hand_pose`, s; `null` when no pose was ever received.
+        sample_rate_hz:
+          type: number
+          minimum: 0
+          description: Measured sensor sample rate, Hz (1000 nominal).
+    BusHealth:
+      type: object
+      description: Bus-level counters since start-up.
+      required: [frames, error_frames, undecodable, unknown_id, sync_gaps, silent,
+                 silent_events, recoveries, bus_off_events]
+      properties:
+        frames: {type: integer, minimum: 0, description: Frames received.}
+        error_frames: {type: integer, minimum: 0, description: CAN error frames seen.}
+        undecodable: {type: integer, minimum: 0, description: Frames with a known id that did not decode.}
+        unknown_id: {type: integer, minimum: 0, description: Frames with an id outside the protocol.}
+        sync_gaps: {type: integer, minimum: 0, description: SYNC counter jumps (whole samples lost on the bus).}
+        silent: {type: boolean, description: No frame for 50 ms (bus-off or unplugged).}
+        silent_events: {type: integer, minimum: 0, description: Times the bus went silent.}
+        recoveries: {type: integer, minimum: 0, description: Times the bus came back.}
+        bus_off_events: {type: integer, minimum: 0, description: Times the controller went bus-off.}
+        error:
+          type: [string, 'null']
+          description: The bus backend's last error (e.g. the interface went down), or `null`.
+        ended:
+          type: boolean
+          description: The bus ended (a replayed log ran out).
+    FingerStatus:
+      type: object
+      required: [index, name, link_health, frames, gaps, stale, stale_events, calibrations, contact]
+      properties:
+        index: {type: integer, minimum: 0, description: Index in the model's `fingers`.}
+        name: {type: string}
+        link_health:
+          type: number
+          minimum: 0
+          maximum: 1
+          description: Fraction of the last second's SYNCs that brought this finger's frame.
+        frames: {type: integer, minimum: 0, description: Sensor frames received.}
+        gaps: {type: integer, minimum: 0, description: Samples missed (no frame for a SYNC).}
+        stale: {type: boolean, description: No frame for 20 ms.}
+        stale_events: {type: integer, minimum: 0, description: Times the finger went stale.}
+        calibrations:
+          type: array
+          description: The active calibration's id per joint, `null` for an uncalibrated joint.
+          items:
+            type: [integer, 'null']
+            minimum: 1
+        contact: {type: boolean, description: Whether the newest estimate is in contact.}
+    ActuatorStatus:
+      type: object
+      required: [position, current, temperature, state, faults]
+      properties:
+        position: {type: number, description: Tendon travel, m (0 = slack).}
+        current: {type: number, description: Motor current, A.}
+        temperature: {type: number, description: Motor temperature, °C.}
+        state:
+          type: string
+          enum: [disabled, enabled, estopped, fault]
+          description: The actuator's state as it reports it.
+        faults:
+          type: array
+          description: Active fault bits by name (e.g. `overcurrent`, `host_heartbeat_lost`, `estop`).
+          items: {type: string}
+    PoseBody:
+      type: object
+      additionalProperties: false
+      description: '`world_T_hand`: the hand''s pose in world, m; the quaternion must be unit within 1e-3.'
+      required: [position, orientation]
+      properties:
+        position:
+          $ref: '#/components/schemas/Vec3'
+          description: m.
+        orientation:
+          $ref: '#/components/schemas/Quat'
+    HandPose:
+      type: object
+      required: [hand_pose]
+      properties:
+        hand_pose:
+          $ref: '#/components/schemas/Pose'
+
+    # ---- calibrations ----
+    CalibrationList:
+      type: object
+      required: [calibrations]
+      properties:
+        calibrations:
+          type: array
+          items: {$ref: '#/components/schemas/CalibrationRecord'}
+    CalibrationRecord:
+      type: object
+      description: A stored calibration of one joint, `θ = A · φ(V − V_rest)`, and the report of its fit.
+      required: [id, finger, joint, created_at, source, job_id, active, features, matrix, rest, report]
+      properties:
+        id: {type: integer, minimum: 1}
+        finger: {type: integer, minimum: 0, description: Index of the finger in the model's `fingers`.}
+        joint: {type: integer, minimum: 0, description: Index of the joint (= link) in the finger.}
+        created_at: {type: number, description: 'Unix time, s.'}
+        source:
+          type: string
+          enum: [job, upload]
+          description: Fitted by a calibration job or from an uploaded recording.
+        job_id:
+          type: [integer, 'null']
+          minimum: 1
+          description: The calibration job that made it, or `null` for an upload.
+        active:
+          type: boolean
+          description: Whether the live pipeline applies it to its joint.
+        features:
+          type: array
+          items: {type: string}
+          description: Feature names in column order.
+        matrix:
+          type: array
+          description: A, 3 rows (θx, θy, θz) of one coefficient per feature, rad per feature unit.
+          minItems: 3
+          maxItems: 3
+          items:
+            type: array
+            items: {type: number}
+        rest:
+          type: array
+          items: {type: number}
+          description: Rest voltages, V, one per sensor.
+        report:
+          $ref: '#/components/schemas/CalibrationAnswer'
+    CalibrationUpload:
+      type: object
+      additionalProperties: false
+      description: |
+        A `POST /v1/compute/calibration` request and the joint it
+        calibrates. Sample and truth times must be finite and strictly
+        increasing; every sample has as many voltages as the joint has
+        sensors.
+      required: [finger, joint, samples, truth]
+      properties:
+        finger:
+          type: integer
+          minimum: 0
+          description: Index of the finger in the model's `fingers`.
+        joint:
+          type: integer
+          minimum: 0
+          description: Index of the joint (= link) in the finger.
+        samples:
+          type: array
+          minItems: 1
+          items: {$ref: '#/components/schemas/VoltageSample'}
+        truth:
+          type: array
+          minItems: 2
+          items: {$ref: '#/components/schemas/TruthSample'}
+        rest:
+          type: [array, 'null']
+          items: {type: number}
+          description: Rest voltages, V, one per sensor; when absent, the mean over the first `rest_window_s` of the samples.
+        features:
+          $ref: '#/components/schemas/FeatureSpec'
+        sync:
+          type: string
+          enum: [none, auto]
+          default: none
+          description: |
+            `none`: offset 0 s. `auto`: find the clock offset between the two
+            streams from the sharp deflection at the start of the recording
+            (the paper's string pull) by cross-correlation.
+        rest_window_s:
+          type: number
+          exclusiveMinimum: 0
+          default: 0.2
+          description: Length of the rest window at the start of the samples, s.
+        sync_window_s:
+          type: number
+          exclusiveMinimum: 0
+          default: 3.0
+          description: Span at the start of the recording searched for the sync pulse, s.
+        max_offset_s:
+          type: number
+          exclusiveMinimum: 0
+          default: 1.0
+          description: 'Bound on |clock offset| searched by `sync: auto`, s.'
+        sync_step_s:
+          type: number
+          exclusiveMinimum: 0
+          default: 0.001
+          description: Grid step of the sync cross-correlation, s; at most half of `max_offset_s` and of `sync_window_s`.
+        model:
+          $ref: '#/components/schemas/HandModel'
+          description: Accepted for uniformity with the compute request and ignored.
+
+    # ---- jobs ----
+    JobKind:
+      type: string
+      enum: [calibration, tare, trace, localize, grasp]
+    JobStatus:
+      type: string
+      enum: [queued, running, succeeded, failed, cancelled]
+    LeaseSeconds:
+      type: number
+      minimum: 1
+      maximum: 3600
+      default: 30
+      description: |
+        Motion jobs only: the job is cancelled (message `lease expired`)
+        when neither `GET /v1/jobs/{id}` nor `POST /v1/jobs/{id}/renew`
+        arrives for this long, s.
+    JobRequest:
+      description: A job to start, by `kind`. Unknown keys are refused.
+      oneOf:
+        - $ref: '#/components/schemas/CalibrationJobRequest'
+        - $ref: '#/components/schemas/TareJobRequest'
+        - $ref: '#/components/schemas/TraceJobRequest'
+        - $ref: '#/components/schemas/LocalizeJobRequest'
+        - $ref: '#/components/schemas/GraspJobRequest'
+      discriminator:
+        propertyName: kind
+        mapping:
+          calibration: '#/components/schemas/CalibrationJobRequest'
+          tare: '#/components/schemas/TareJobRequest'
+          trace: '#/components/schemas/TraceJobRequest'
+          localize: '#/components/schemas/LocalizeJobRequest'
+          grasp: '#/components/schemas/GraspJobRequest'
+    CalibrationJobRequest:
+      type: object
+      additionalProperties: false
+      description: |
+        Calibrates one joint's sensors (paper §2, eq. 1–2) and stores the
+        fit as a calibration record (`source: job`). In simulation the
+        simulated arm excites the finger (a sharp string pull for the clock
+        sync, then random tip forces) for `duration_s` while the simulated
+        tracker measures the joint's true deflection; a motion job. With
+        real hardware the job records the sensors for `duration_s` while
+        the operator moves the finger, then waits for the tracker's data on
+        `POST /v1/jobs/{id}/truth`. Result: `CalibrationJobResult`.
+      required: [kind, finger, joint]
+      properties:
+        kind: {type: string, const: calibration}
+        finger:
+          type: integer
+          minimum: 0
+          description: Index of the finger in the model's `fingers`.
+        joint:
+          type: integer
+          minimum: 0
+          description: Index of the joint (= link) in the finger.
+        duration_s:
+          type: number
+          minimum: 3
+          maximum: 120
+          default: 10
+          description: Length of the recording, s (the sync pull comes at 0.5 s).
+        features:
+          $ref: '#/components/schemas/FeatureSpec'
+        activate:
+          type: boolean
+          default: false
+          description: Activate the new calibration when the job succeeds.
+        lease_s:
+          $ref: '#/components/schemas/LeaseSeconds'
+      examples:
+        - {kind: calibration, finger: 0, joint: 0, duration_s: 10, features: paper, activate: false, lease_s: 30}
+    TareJobRequest:
+      type: object
+      additionalProperties: false
+      description: |
+        With the fingers in free air and still, the mean hall voltages of
+        every joint of one finger (or of every finger) over `duration_s`
+        become its rest voltages (`V_rest` of eq. 1), replacing the
+        calibration's own, so that sensor drift does not read as
+        deflection. Fails (`not_at_rest`) when a joint's voltages vary by
+        more than 10 mV (standard deviation). Not a motion job. Result:
+        `TareJobResult`.
+      required: [kind]
+      properties:
+        kind: {type: string, const: tare}
+        finger:
+          type: integer
+          minimum: 0
+          description: Index of the finger in the model's `fingers`; every finger when omitted.
+        duration_s:
+          type: number
+          minimum: 0.1
+          maximum: 60
+          default: 1
+          description: Averaging time, s.
+      examples:
+        - {kind: tare, finger: 0, duration_s: 1}
+    TraceJobRequest:
+      type: object
+      additionalProperties: false
+      description: |
+        Traces an object's surface (paper §3). The simulated arm sweeps the
+        fingertip in `passes` arcs about the guessed axis (at heights spread
+        ±40 mm along it, ±`sweep` about it), the undeflected tip `depth`
+        inside the guessed surface, so the compliant finger bends and stays
+        in contact while the guess is off by less than `depth`. The contact
+        detector picks the samples in contact, the tip through the chain of
+        calibrated deflections gives the surface points (world, m), and a
+        circle about the guessed axis (and a free cylinder) is fitted to
+        them. A motion job; it needs the simulated arm (409 `needs_arm`
+        with real hardware: record the pass and use `POST /v1/compute/trace`).
+        Result: `TraceJobResult`.
+      required: [kind, finger, target]
+      properties:
+        kind: {type: string, const: trace}
+        finger:
+          type: integer
+          minimum: 0
+          description: Index of the finger in the model's `fingers`; it needs a `tip`.
+        target:
+          $ref: '#/components/schemas/CylinderTarget'
+        passes:
+          type: integer
+          minimum: 1
+          maximum: 10
+          default: 3
+          description: Number of arcs across the object.
+        depth:
+          type: number
+          exclusiveMinimum: 0
+          exclusiveMaximum: 0.05
+          default: 0.015
+          description: How far the undeflected tip runs inside the guessed surface, m; below the radius.
+        speed:
+          type: number
+          minimum: 0.001
+          maximum: 0.2
+          default: 0.04
+          description: Tip speed along the arcs, m/s.
+        sweep:
+          type: number
+          minimum: 0.05
+          maximum: 1.5
+          default: 0.6
+          description: Half the angle swept about the axis, rad.
+        lease_s:
+          $ref: '#/components/schemas/LeaseSeconds'
+      examples:
+        - {kind: trace, finger: 0, target: {kind: cylinder, center: [0.3, 0.0, 0.1], axis: [0.0, 0.0, 1.0], radius: 0.0635}, passes: 3, depth: 0.015, speed: 0.04, lease_s: 30}
+    CylinderTarget:
+      type: object
+      additionalProperties: false
+      description: A guess of the object to trace, world frame.
+      required: [kind, center, axis, radius]
+      properties:
+        kind:
+          type: string
+          enum: [cylinder]
+        center:
+          $ref: '#/components/schemas/Vec3'
+          description: A point on the cylinder's axis, m.
+        axis:
+          $ref: '#/components/schemas/Vec3'
+          description: Axis direction (dimensionless, non-zero).
+        radius:
+          type: number
+          minimum: 0.002
+          maximum: 1
+          description: Guessed radius, m.
+    LocalizeJobRequest:
+      type: object
+      additionalProperties: false
+      description: |
+        Localises a contact on the finger (paper §4). The simulated arm
+        keeps the hand's orientation and puts the centre of the last link's
+        pad 20 mm before `approach.point`, moves along `approach.direction`
+        at 5 mm/s (at most 60 mm) until the base joint's averaged
+        deflection shows contact, presses 3 mm further, then tilts the hand
+        by ±`tilt`, ±2·`tilt`, … about its y axis, one reading (hand pose
+        and mean joint deflections) per hold, and runs algorithm 4.1.1 on
+        the readings. Afterwards the live estimate uses the found point
+        while the contact lasts. A motion job; it needs the simulated arm
+        (409 `needs_arm` with real hardware: record the readings and use
+        `POST /v1/compute/localize`). Result: `LocalizeJobResult`.
+      required: [kind, finger, approach]
+      properties:
+        kind: {type: string, const: localize}
+        finger:
+          type: integer
+          minimum: 0
+          description: Index of the finger in the model's `fingers`.
+        approach:
+          $ref: '#/components/schemas/Approach'
+        perturbations:
+          type: integer
+          minimum: 2
+          maximum: 8
+          default: 2
+          description: Readings taken in contact, each after a tilt of the hand.
+        tilt:
+          type: number
+          minimum: 0.01
+          maximum: 0.3
+          default: 0.0698
+          description: Tilt step of the perturbations, rad (default 4°).
+        faces:
+          type: array
+          minItems: 1
+          description: Faces to consider, as `"<link>:<face>"`; the pads when absent.
+          items:
+            type: string
+            pattern: '^.+:[+-][xyz]$'
+        lease_s:
+          $ref: '#/components/schemas/LeaseSeconds'
+      examples:
+        - {kind: localize, finger: 0, approach: {point: [0.3, -0.0635, 0.1], direction: [0.0, 1.0, 0.0]}, perturbations: 2, lease_s: 30}
+    Approach:
+      type: object
+      additionalProperties: false
+      description: The straight line along which the hand brings the finger to the object, world frame.
+      required: [point, direction]
+      properties:
+        point:
+          $ref: '#/components/schemas/Vec3'
+          description: The point to touch, m (finite).
+        direction:
+          $ref: '#/components/schemas/Vec3'
+          description: Direction of motion (dimensionless, non-zero).
+    GraspJobRequest:
+      type: object
+      additionalProperties: false
+      description: |
+        Closes the hand by pulling the tendon at `speed` until the tension
+        reaches `tension_max` (within the model's actuator limits), holds
+        for `hold_s` and releases. A motion job. Result: `GraspJobResult`.
+      required: [kind]
+      properties:
+        kind: {type: string, const: grasp}
+        tension_max:
+          type: number
+          exclusiveMinimum: 0
+          description: Tendon tension to stop at, N.
+        speed:
+          type: number
+          exclusiveMinimum: 0
+          description: Tendon pull speed, m/s.
+        hold_s:
+          type: [number, 'null']
+          minimum: 0
+          description: How long to hold the grasp before releasing, s; `null` holds until the job is cancelled or its lease expires.
+        lease_s:
+          $ref: '#/components/schemas/LeaseSeconds'
+      examples:
+        - {kind: grasp, tension_max: 5.0, speed: 0.005, hold_s: 2.0, lease_s: 30}
+    JobAccepted:
+      type: object
+      required: [id, status]
+      properties:
+        id: {type: integer, minimum: 1}
+        status:
+          type: string
+          const: queued
+    JobList:
+      type: object
+      required: [jobs]
+      properties:
+        jobs:
+          type: array
+          description: Newest first.
+          items: {$ref: '#/components/schemas/Job'}
+    Job:
+      type: object
+      required: [id, kind, status, params, progress, message, result, error,
+                 created_at, started_at, finished_at]
+      properties:
+        id: {type: integer, minimum: 1}
+        kind:
+          $ref: '#/components/schemas/JobKind'
+        status:
+          $ref: '#/components/schemas/JobStatus'
+        params:
+          type: object
+          description: The request's parameters (defaults filled in).
+        progress:
+          type: number
+          minimum: 0
+          maximum: 1
+          description: Fraction done.
+        message:
+          type: [string, 'null']
+          description: What the job is doing, or why it stopped (e.g. `lease expired`), for people.
+        result:
+          type: [object, 'null']
+          description: |
+            When `succeeded`, the result of its kind (`CalibrationJobResult`,
+            `TareJobResult`, `TraceJobResult`, `LocalizeJobResult`,
+            `GraspJobResult`), else `null`.
+        error:
+          description: When `failed`, the error, else `null`.
+          oneOf:
+            - type: object
+              required: [code, message]
+              properties:
+                code: {type: string}
+                message: {type: string}
+            - type: 'null'
+        created_at: {type: number, description: 'Unix time, s.'}
+        started_at: {type: [number, 'null'], description: 'Unix time, s; `null` while queued.'}
+        finished_at: {type: [number, 'null'], description: 'Unix time, s; `null` until the job ends.'}
+    TruthUpload:
+      type: object
+      additionalProperties: false
+      required: [truth]
+      properties:
+        truth:
+          type: array
+          minItems: 10
+          description: Tracker readings of the joint's deflection (at least 10), times strictly increasing (tracker clock).
+          items: {$ref: '#/components/schemas/TruthSample'}
+    CalibrationJobResult:
+      type: object
+      description: '`result` of a calibration job.'
+      required: [calibration_id, activated, report]
+      properties:
+        calibration_id: {type: integer, minimum: 1, description: The stored calibration record.}
+        activated: {type: boolean}
+        report:
+          $ref: '#/components/schemas/CalibrationAnswer'
+    TareJobResult:
+      type: object
+      description: '`result` of a tare job.'
+      required: [rest, rest_pose]
+      properties:
+        rest:
+          type: array
+          description: The new rest voltages, one entry per joint.
+          items:
+            type: object
+            required: [finger, joint, volts, volts_std]
+            properties:
+              finger: {type: integer, minimum: 0}
+              joint: {type: integer, minimum: 0}
+              volts:
+                type: array
+                items: {type: number}
+                description: Mean rest voltage per sensor, V.
+              volts_std:
+                type: array
+                items: {type: number}
+                description: Standard deviation per sensor, V.
+              drift:
+                $ref: '#/components/schemas/Vec3'
+                description: The mean deflection the old rest voltages read, rad.
+        rest_pose:
+          type: array
+          description: Per tared finger, its tip at rest in the hand frame, m (`null` without a tip).
+          items:
+            type: object
+            required: [finger, tip_hand]
+            properties:
+              finger: {type: integer, minimum: 0}
+              tip_hand:
+                oneOf:
+                  - $ref: '#/components/schemas/Vec3'
+                  - type: 'null'
+    TraceJobResult:
+      type: object
+      description: '`result` of a trace job.'
+      required: [points, fit, cylinder_fit, diameter, diameter_mm, n_samples, n_contacts]
+      properties:
+        points:
+          type: array
+          description: Traced surface points, world, m.
+          items: {$ref: '#/components/schemas/Vec3'}
+        fit:
+          $ref: '#/components/schemas/ShapeFit'
+          description: The circle fitted about the guessed axis.
+        cylinder_fit:
+          description: A free cylinder fitted to the points (the guessed axis as start), or `null` when it fails.
+          oneOf:
+            - $ref: '#/components/schemas/ShapeFit'
+            - type: 'null'
+        diameter: {type: number, description: Fitted diameter, m.}
+        diameter_mm: {type: number, description: '`diameter` in mm.'}
+        n_samples: {type: integer, minimum: 0, description: Samples recorded.}
+        n_contacts: {type: integer, minimum: 0, description: Samples in contact.}
+    LocalizeJobResult:
+      description: '`result` of a localize job: the compute/localize answer (points in world, m) and the readings it used.'
+      allOf:
+        - $ref: '#/components/schemas/Localization'
+        - type: object
+          required: [readings, held]
+          properties:
+            readings:
+              type: array
+              description: The readings taken (hand pose, mean joint deflections).
+              items: {$ref: '#/components/schemas/Reading'}
+            held:
+              description: The best point, now held for the live estimate, in its link's frame (m), or `null`.
+              oneOf:
+                - type: object
+                  required: [link, point_link]
+                  properties:
+                    link: {type: string}
+                    point_link: {$ref: '#/components/schemas/Vec3'}
+                - type: 'null'
+    GraspJobResult:
+      type: object
+      description: '`result` of a grasp job.'
+      required: [contacts, tension, position]
+      properties:
+        contacts:
+          type: array
+          description: Indices of the fingers in contact at the end of the closing.
+          items: {type: integer, minimum: 0}
+        tension: {type: number, description: Tendon tension reached, N.}
+        position: {type: number, description: Tendon travel reached, m.}
+
+    # ---- estimates ----
+    LatestEstimates:
+      type: object
+      required: [estimates]
+      properties:
+        estimates:
+          type: array
+          description: One per finger of the model, `null` for a finger without an estimate yet.
+          items:
+            oneOf:
+              - $ref: '#/components/schemas/Estimate'
+              - type: 'null'
+    Estimate:
+      type: object
+      description: One estimate of one finger, as the live pipeline streams it.
+      required: [t, seq, finger, sync, joints, volts, contact, contact_point, force,
+                 force_magnitude, unobservable, quality]
+      properties:
+        t: {type: number, description: 'Sample time on the hand''s clock, anchored to the host clock, s.'}
+        seq: {type: integer, minimum: 0, description: Estimates of this finger since start; consecutive unless a sample was lost on the bus.}
+        finger: {type: integer, minimum: 0}
+        sync: {type: integer, minimum: 0, description: The SYNC counter of the sample.}
+        joints:
+          type: array
+          description: One rotation vector per joint (rad), in link order.
+          items: {$ref: '#/components/schemas/RotationVector'}
+        volts:
+          type: array
+          description: Sensor voltages, V.
+          items: {type: number}
+        contact:
+          type: string
+          enum: [none, contact]
+        contact_point:
+          description: Where the contact is, or `null` without contact.
+          oneOf:
+            - $ref: '#/components/schemas/ContactPoint'
+            - type: 'null'
+        force:
+          type: [array, 'null']
+          description: Force of the object on the finger, world, N; `null` without contact.
+          items: {type: number}
+          minItems: 3
+          maxItems: 3
+        force_magnitude:
+          type: [number, 'null']
+          minimum: 0
+          description: '|force|, N.'
+        unobservable:
+          type: [array, 'null']
+          description: Unit axis (world) along which the force is unobservable, or `null`.
+          items: {type: number}
+          minItems: 3
+          maxItems: 3
+        quality:
+          $ref: '#/components/schemas/EstimateQuality'
+    ContactPoint:
+      type: object
+      required: [link, face, source, point_link, point_world]
+      properties:
+        link: {type: string, description: The contacted link's name.}
+        face:
+          type: [string, 'null']
+          description: The contacted face (`+x` … `-z`), or `null` when unknown.
+        source:
+          type: string
+          enum: [tip, localized]
+          description: '`tip`: the link''s tip assumed (tracing); `localized`: found by localisation.'
+        point_link:
+          $ref: '#/components/schemas/Vec3'
+          description: The point in the link's frame, m.
+        point_world:
+          $ref: '#/components/schemas/Vec3'
+          description: The point in world, m.
+    EstimateQuality:
+      type: object
+      required: [calibration_missing, stale, single_contact_assumed]
+      properties:
+        calibration_missing: {type: boolean, description: A joint of the finger has no active calibration (its deflection reads zero).}
+        stale: {type: boolean, description: The finger's sensor node is stale.}
+        single_contact_assumed: {type: boolean, description: 'The estimate assumes a single contact on the finger (always true of this method, paper §5).'}

@@ -15,13 +15,27 @@
 //!   serde types over [`estimation`]; the HTTP API and the `handd compute`
 //!   command share them.
 //! - [`sim`] — the physically based simulated hand.
+//! - [`pipeline`] — samples to estimates at the sensor rate: calibrated
+//!   deflections, contact, contact point, force.
+//! - [`jobs`] — calibration, tare, trace, localize and grasp as persisted,
+//!   cancellable state machines.
+//! - [`api`] — the HTTP API (axum) of DESIGN.md §5.
+//! - [`daemon`] — configuration, start-up, the task that owns the bus, and
+//!   the arm/tracker the jobs drive.
+//! - [`store`] — persistence in SQLite (§7): calibrations, jobs, tares,
+//!   settings; transactional, migrated on open.
 //!
 //! Units are SI everywhere (metres, radians, newtons, seconds, volts);
 //! rotations on the wire are `{x, y, z, w}` quaternions; joint deflections are
 //! rotation vectors in the joint's rest frame.
 
+pub mod api;
 pub mod bus;
 pub mod compute;
+pub mod daemon;
 pub mod estimation;
 pub mod hand;
+pub mod jobs;
+pub mod pipeline;
 pub mod sim;
+pub mod store;

@@ -22,6 +22,59 @@ use handd::estimation::model::HandModel;
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    #[command(flatten)]
+    daemon: DaemonArgs,
+}
+
+/// Without a command, `handd` runs the daemon: the HTTP API (and later the
+/// dashboard) on 127.0.0.1:7400 with the simulated hand on the in-process
+/// bus and the default scene.
+#[derive(Debug, clap::Args)]
+struct DaemonArgs {
+    /// Address to listen on. Anything but loopback needs --token.
+    #[arg(long, env = "HANDD_LISTEN", value_name = "ADDR:PORT")]
+    listen: Option<std::net::SocketAddr>,
+    /// Bearer token every request but GET /v1/health must carry (at least
+    /// 16 characters).
+    #[arg(long, env = "HANDD_TOKEN", hide_env_values = true)]
+    token: Option<String>,
+    /// Use the hand on this SocketCAN interface (can0, vcan0) instead of the
+    /// simulated hand.
+    #[arg(
+        long,
+        env = "HANDD_CAN",
+        value_name = "IFACE",
+        conflicts_with = "replay"
+    )]
+    can: Option<String>,
+    /// Replay a candump log (`candump -l`) as the bus, read-only.
+    #[arg(long, env = "HANDD_REPLAY", value_name = "FILE")]
+    replay: Option<PathBuf>,
+    /// Replay as fast as possible instead of at the recorded speed.
+    #[arg(long, requires = "replay")]
+    replay_fast: bool,
+    /// Scene of the simulated hand (TOML; objects, mount, friction, seed).
+    #[arg(long, env = "HANDD_SCENE", value_name = "FILE")]
+    scene: Option<PathBuf>,
+    /// Hand model (JSON or TOML); stored and used from then on. Without it,
+    /// the model stored by the last PUT /v1/model or --model, else the
+    /// built-in one.
+    #[arg(long = "hand-model", env = "HANDD_HAND_MODEL", value_name = "FILE")]
+    hand_model: Option<PathBuf>,
+    /// Directory of the database (calibrations, jobs) [default:
+    /// $XDG_DATA_HOME/handd or ~/.local/share/handd].
+    #[arg(long, env = "HANDD_DATA_DIR", value_name = "DIR")]
+    data_dir: Option<PathBuf>,
+    /// Configuration file (TOML) with the same keys as these options.
+    #[arg(long, env = "HANDD_CONFIG", value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Seed of the simulated hand.
+    #[arg(long, env = "HANDD_SEED")]
+    seed: Option<u64>,
+    /// Log as JSON lines instead of text (the level comes from RUST_LOG,
+    /// default info).
+    #[arg(long)]
+    log_json: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -86,14 +139,49 @@ fn main() -> ExitCode {
     }
 }
 
+fn run_daemon(args: DaemonArgs) -> Result<()> {
+    use handd::daemon::config::{Config, FileConfig, Overrides};
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,tower_http=warn"));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr);
+    if args.log_json {
+        builder.json().init();
+    } else {
+        builder.init();
+    }
+    let file = match &args.config {
+        Some(p) => FileConfig::load(p)?,
+        None => FileConfig::default(),
+    };
+    let config = Config::settle(
+        Overrides {
+            listen: args.listen,
+            token: args.token,
+            can: args.can,
+            replay: args.replay,
+            replay_fast: args.replay_fast,
+            scene: args.scene,
+            model: args.hand_model,
+            data_dir: args.data_dir,
+            seed: args.seed,
+        },
+        file,
+    )?;
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("starting the runtime")?;
+    rt.block_on(async {
+        let state = handd::daemon::start(config).await?;
+        handd::daemon::serve(state).await
+    })
+}
+
 fn run(cli: Cli) -> Result<()> {
     match cli.command {
-        None => {
-            use clap::CommandFactory;
-            Cli::command().print_help()?;
-            println!();
-            Ok(())
-        }
+        None => run_daemon(cli.daemon),
         Some(Command::Model { action }) => match action {
             ModelAction::Default { format } => print_model(&HandModel::default_sdm(), format),
             ModelAction::Check { file, format } => print_model(&load_model(&file)?, format),

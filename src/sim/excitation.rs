@@ -64,6 +64,14 @@ impl Excitation {
 
     /// The same excitation with a constant `bias` force during the random
     /// part (so the perturbation explores one side of a sensor's range).
+    /// The same excitation starting `t0` s later (absolute time).
+    pub fn starting_at(mut self, t0: f64) -> Excitation {
+        self.pulse_at += t0;
+        self.random_from += t0;
+        self.random_to += t0;
+        self
+    }
+
     pub fn with_bias(mut self, bias: Vector3<f64>) -> Excitation {
         self.bias = bias;
         self

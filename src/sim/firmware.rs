@@ -26,6 +26,7 @@
 use super::finger::SimError;
 use super::hand::SimHand;
 use super::rng::SimRng;
+use super::tracker::TrackerReport;
 use crate::bus::CanFrame;
 use crate::hand::protocol::{
     ActuatorCommand, ActuatorFaults, ActuatorStatus, DeviceState, EstopSource, FaultCode, Message,
@@ -62,6 +63,8 @@ pub struct Firmware {
     sync_counter: u16,
     status_counter: u8,
     corrupt_rng: SimRng,
+    /// The tracker's report of the last tick, if it made one.
+    last_tracker: Option<TrackerReport>,
     /// Frames received that did not decode, or decoded to a hand→host
     /// message (the hand ignores them).
     pub ignored_frames: u64,
@@ -84,6 +87,7 @@ impl Firmware {
             sync_counter: 0,
             status_counter: 0,
             corrupt_rng: SimRng::fork(seed, "corrupt"),
+            last_tracker: None,
             ignored_frames: 0,
         }
     }
@@ -103,6 +107,17 @@ impl Firmware {
     /// Tendon tension now, N.
     pub fn tension(&self) -> f64 {
         self.actuator.tension
+    }
+
+    /// Tendon travel now, m.
+    pub fn tendon_position(&self) -> f64 {
+        self.actuator.position
+    }
+
+    /// The tracker report made during the last tick (the tracker is a
+    /// separate instrument: it does not speak on the CAN bus).
+    pub fn take_tracker(&mut self) -> Option<TrackerReport> {
+        self.last_tracker.take()
     }
 
     /// A frame from the host.
@@ -162,6 +177,7 @@ impl Firmware {
         self.run_actuator(dt);
         self.hand.set_tension(self.actuator.tension);
         let step = self.hand.step()?;
+        self.last_tracker = step.tracker;
         out.push(encode(&Message::Sync {
             counter: self.sync_counter,
         }));

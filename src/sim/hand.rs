@@ -243,6 +243,11 @@ impl SimHand {
         }
     }
 
+    /// Moves the tracker to the link of `joint` of `finger`.
+    pub fn set_tracked(&mut self, finger: usize, joint: usize) {
+        self.config.tracked = (finger, joint);
+    }
+
     pub fn faults_mut(&mut self) -> &mut Faults {
         &mut self.config.faults
     }

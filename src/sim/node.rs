@@ -57,3 +57,66 @@ pub async fn run<B: Bus>(
     }
     Ok(firmware)
 }
+
+/// The firmware shared between the node loop and whoever drives the
+/// simulated arm and tracker (the daemon's jobs). The lock is held for one
+/// tick at a time.
+pub type SharedFirmware = std::sync::Arc<std::sync::Mutex<Firmware>>;
+
+/// What the node reports besides its CAN frames: the instruments that are
+/// not on the bus.
+#[derive(Debug, Clone)]
+pub struct NodeTaps {
+    /// The arm's reported hand pose after every tick, with the tick's
+    /// sensor-clock time.
+    pub pose: tokio::sync::watch::Sender<(f64, nalgebra::Isometry3<f64>)>,
+    /// Every tracker report.
+    pub tracker: tokio::sync::broadcast::Sender<super::tracker::TrackerReport>,
+}
+
+/// Locks the shared firmware, recovering from a poisoned lock (a panic
+/// elsewhere must not stop the hand).
+pub fn lock(fw: &SharedFirmware) -> std::sync::MutexGuard<'_, Firmware> {
+    fw.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// As [`run`], forever, on firmware shared with the caller; the arm pose
+/// and tracker reports go to `taps`.
+pub async fn run_shared<B: Bus>(
+    firmware: SharedFirmware,
+    mut bus: B,
+    taps: NodeTaps,
+) -> Result<(), NodeError> {
+    let rate = lock(&firmware).hand().rate_hz();
+    let mut clock = interval(Duration::from_secs_f64(1.0 / rate));
+    clock.set_missed_tick_behavior(MissedTickBehavior::Burst);
+    loop {
+        clock.tick().await;
+        let (frames, pose, report) = {
+            let mut fw = lock(&firmware);
+            let frames = fw.tick()?;
+            let hand = fw.hand();
+            let pose = (hand.time(), hand.hand_pose());
+            (frames, pose, fw.take_tracker())
+        };
+        taps.pose.send_replace(pose);
+        if let Some(r) = report {
+            // Nobody listening is fine.
+            let _ = taps.tracker.send(r);
+        }
+        for frame in frames {
+            bus.send(frame).await?;
+        }
+        loop {
+            tokio::select! {
+                biased;
+                r = bus.recv() => match r {
+                    Ok(rx) => lock(&firmware).receive(&rx.frame),
+                    Err(BusError::Lagged { .. }) => continue,
+                    Err(e) => return Err(e.into()),
+                },
+                () = tokio::task::yield_now() => break,
+            }
+        }
+    }
+}

@@ -1,0 +1,182 @@
+//! The HTTP API of DESIGN.md §5 (axum), described by `openapi.yaml`.
+//!
+//! Every error is `{"error": {"code", "message"}}`: 4xx for anything the
+//! client can fix, never a stack trace; a panic in a handler becomes a 500
+//! with a generic message (a bug, logged). Bodies are JSON only, size
+//! limited; with a token configured every request but `GET /v1/health`
+//! needs it.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`error`] | the error body, JSON body extraction with clear messages |
+//! | [`auth`] | bearer-token check (constant time) |
+//! | [`hand`] | `/v1/hand*`, `/v1/model`, `/v1/estimates/latest`, `/v1/health` |
+//! | [`records`] | `/v1/calibrations*`, `/v1/jobs*` |
+//! | [`compute`] | the stateless `/v1/compute/*` |
+//! | [`metrics`] | `/metrics` (Prometheus text) |
+
+pub mod auth;
+pub mod compute;
+pub mod error;
+pub mod hand;
+pub mod metrics;
+pub mod records;
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use tower_http::catch_panic::CatchPanicLayer;
+use tower_http::timeout::TimeoutLayer;
+
+use crate::daemon::State;
+use crate::daemon::config::SMALL_BODY;
+pub use error::{ApiError, parse_value};
+
+/// Every route served, as `(method, path)` in OpenAPI's path syntax; the
+/// route-drift test checks it against `openapi.yaml` and the router.
+pub const ROUTES: &[(&str, &str)] = &[
+    ("get", "/v1/health"),
+    ("get", "/v1/hand"),
+    ("post", "/v1/hand/enable"),
+    ("post", "/v1/hand/disable"),
+    ("post", "/v1/hand/estop"),
+    ("post", "/v1/hand/recover"),
+    ("put", "/v1/hand/pose"),
+    ("get", "/v1/model"),
+    ("put", "/v1/model"),
+    ("get", "/v1/calibrations"),
+    ("post", "/v1/calibrations"),
+    ("get", "/v1/calibrations/{id}"),
+    ("post", "/v1/calibrations/{id}/activate"),
+    ("get", "/v1/jobs"),
+    ("post", "/v1/jobs"),
+    ("get", "/v1/jobs/{id}"),
+    ("post", "/v1/jobs/{id}/cancel"),
+    ("post", "/v1/jobs/{id}/renew"),
+    ("post", "/v1/jobs/{id}/truth"),
+    ("get", "/v1/estimates/latest"),
+    ("post", "/v1/compute/calibration"),
+    ("post", "/v1/compute/force"),
+    ("post", "/v1/compute/localize"),
+    ("post", "/v1/compute/trace"),
+    ("get", "/metrics"),
+    ("get", "/openapi.yaml"),
+    ("get", "/docs"),
+];
+
+/// The OpenAPI document, as served.
+pub const OPENAPI_YAML: &str = include_str!("../../openapi.yaml");
+
+/// Longest any request may take (a large compute body), s.
+const REQUEST_TIMEOUT: Duration = Duration::from_secs(60);
+
+pub type AppState = Arc<State>;
+
+/// The whole API.
+pub fn router(state: AppState) -> Router {
+    let big = state.config.max_body;
+    let small = DefaultBodyLimit::max(SMALL_BODY);
+    let large = DefaultBodyLimit::max(big);
+    let api = Router::new()
+        .route("/v1/health", get(hand::health))
+        .route("/v1/hand", get(hand::get_hand))
+        .route("/v1/hand/enable", post(hand::enable))
+        .route("/v1/hand/disable", post(hand::disable))
+        .route("/v1/hand/estop", post(hand::estop))
+        .route("/v1/hand/recover", post(hand::recover))
+        .route("/v1/hand/pose", axum::routing::put(hand::put_pose))
+        .route("/v1/model", get(hand::get_model).put(hand::put_model))
+        .route("/v1/estimates/latest", get(hand::latest_estimates))
+        .route(
+            "/v1/calibrations",
+            get(records::list_calibrations).post(records::create_calibration),
+        )
+        .route("/v1/calibrations/{id}", get(records::get_calibration))
+        .route(
+            "/v1/calibrations/{id}/activate",
+            post(records::activate_calibration),
+        )
+        .route(
+            "/v1/jobs",
+            get(records::list_jobs).post(records::create_job),
+        )
+        .route("/v1/jobs/{id}", get(records::get_job))
+        .route("/v1/jobs/{id}/cancel", post(records::cancel_job))
+        .route("/v1/jobs/{id}/renew", post(records::renew_job))
+        .route("/v1/jobs/{id}/truth", post(records::post_truth))
+        .route("/metrics", get(metrics::metrics))
+        .route("/openapi.yaml", get(openapi))
+        .layer(small);
+    let compute = Router::new()
+        .route("/v1/compute/calibration", post(compute::calibration))
+        .route("/v1/compute/force", post(compute::force))
+        .route("/v1/compute/localize", post(compute::localize))
+        .route("/v1/compute/trace", post(compute::trace))
+        .layer(large);
+    let docs: Router<AppState> = utoipa_swagger_ui::SwaggerUi::new("/docs")
+        .config(utoipa_swagger_ui::Config::from("/openapi.yaml"))
+        .into();
+    Router::new()
+        .merge(api)
+        .merge(compute)
+        .merge(docs)
+        .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            auth::require_token,
+        ))
+        .layer(axum::middleware::from_fn_with_state(
+            state.clone(),
+            metrics::count,
+        ))
+        .layer(TimeoutLayer::with_status_code(
+            StatusCode::REQUEST_TIMEOUT,
+            REQUEST_TIMEOUT,
+        ))
+        .layer(CatchPanicLayer::custom(panic_response))
+        .layer(tower_http::trace::TraceLayer::new_for_http())
+        .with_state(state)
+}
+
+async fn openapi() -> Response {
+    (
+        [(
+            header::CONTENT_TYPE,
+            HeaderValue::from_static("application/yaml"),
+        )],
+        OPENAPI_YAML,
+    )
+        .into_response()
+}
+
+async fn not_found() -> ApiError {
+    ApiError::new(
+        StatusCode::NOT_FOUND,
+        "unknown_route",
+        "no such endpoint; see /openapi.yaml or /docs",
+    )
+}
+
+async fn method_not_allowed() -> ApiError {
+    ApiError::new(
+        StatusCode::METHOD_NOT_ALLOWED,
+        "method_not_allowed",
+        "this endpoint does not take that method; see /openapi.yaml",
+    )
+}
+
+fn panic_response(_: Box<dyn std::any::Any + Send + 'static>) -> Response {
+    tracing::error!("a request handler panicked (a bug)");
+    ApiError::new(
+        StatusCode::INTERNAL_SERVER_ERROR,
+        "internal",
+        "internal error (a bug in handd; the daemon keeps running)",
+    )
+    .into_response()
+}

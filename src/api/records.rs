@@ -1,0 +1,312 @@
+//! Calibrations and jobs: the stored records.
+
+use axum::Json;
+use axum::extract::State;
+use axum::http::{HeaderValue, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+use serde::Deserialize;
+use serde_json::{Value, json};
+
+use super::error::{Id, JsonBody, Query};
+use super::{ApiError, AppState, parse_value};
+use crate::compute;
+use crate::daemon::link::{Command, unix_now};
+use crate::estimation::calibration::{Calibration, FeatureSet, TruthSample};
+use crate::jobs::{Refusal, SubmitError};
+use crate::store::{CalibrationRecord, CalibrationSource, JobFilter, JobStatus, NewCalibration};
+
+pub async fn list_calibrations(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
+    let all = s.store.calibrations()?;
+    Ok(Json(json!({"calibrations": all})))
+}
+
+pub async fn get_calibration(
+    State(s): State<AppState>,
+    Id(id): Id,
+) -> Result<Json<Value>, ApiError> {
+    let c = s
+        .store
+        .calibration(id)?
+        .ok_or_else(|| ApiError::not_found("calibration", id))?;
+    Ok(Json(serde_json::to_value(c).unwrap_or(Value::Null)))
+}
+
+/// `POST /v1/calibrations`: a compute/calibration body plus `finger` and
+/// `joint`; fitted, stored, not active.
+pub async fn create_calibration(
+    State(s): State<AppState>,
+    JsonBody(mut body): JsonBody,
+) -> Result<Response, ApiError> {
+    let obj = body
+        .as_object_mut()
+        .ok_or_else(|| ApiError::invalid("the body must be a JSON object"))?;
+    let index = |obj: &mut serde_json::Map<String, Value>, key: &str| -> Result<usize, ApiError> {
+        let v = obj
+            .remove(key)
+            .ok_or_else(|| ApiError::invalid(format!("{key} is required")))?;
+        v.as_u64()
+            .map(|x| x as usize)
+            .ok_or_else(|| ApiError::invalid(format!("{key} must be a non-negative integer")))
+    };
+    let finger = index(obj, "finger")?;
+    let joint = index(obj, "joint")?;
+    let model = s.model();
+    let Some(f) = model.fingers.get(finger) else {
+        return Err(ApiError::invalid(format!(
+            "finger {finger} does not exist (the model has {} fingers)",
+            model.fingers.len()
+        )));
+    };
+    if joint >= f.links.len() {
+        return Err(ApiError::invalid(format!(
+            "joint {joint} does not exist (finger {finger} has {} joints)",
+            f.links.len()
+        )));
+    }
+    let answer = tokio::task::spawn_blocking(move || {
+        let req = compute::calibration_request(body)?;
+        compute::calibration(&req)
+    })
+    .await
+    .map_err(|_| {
+        ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            "the fit failed (a bug)",
+        )
+    })??;
+    let cal = &answer.calibration;
+    let rec = s.store.insert_calibration(&NewCalibration {
+        finger,
+        joint,
+        created_at: unix_now(),
+        source: CalibrationSource::Upload,
+        job_id: None,
+        features: cal.features().names(),
+        matrix: cal.matrix_rows(),
+        rest: cal.rest().to_vec(),
+        report: serde_json::to_value(&answer).unwrap_or(Value::Null),
+    })?;
+    let location = format!("/v1/calibrations/{}", rec.id);
+    let mut r = (StatusCode::CREATED, Json(rec)).into_response();
+    if let Ok(v) = HeaderValue::from_str(&location) {
+        r.headers_mut().insert(header::LOCATION, v);
+    }
+    Ok(r)
+}
+
+fn to_calibration(c: &CalibrationRecord) -> Result<Calibration, String> {
+    let f = FeatureSet::from_names(&c.features).map_err(|e| e.to_string())?;
+    Calibration::new(f, &c.matrix, c.rest.clone()).map_err(|e| e.to_string())
+}
+
+pub async fn activate_calibration(
+    State(s): State<AppState>,
+    Id(id): Id,
+) -> Result<Json<Value>, ApiError> {
+    let c = s
+        .store
+        .calibration(id)?
+        .ok_or_else(|| ApiError::not_found("calibration", id))?;
+    let model = s.model();
+    let links = model.fingers.get(c.finger).map(|f| f.links.len());
+    if links.is_none_or(|n| c.joint >= n) {
+        return Err(ApiError::conflict(
+            "conflict",
+            format!(
+                "calibration {id} is for finger {} joint {}, which the current model lacks",
+                c.finger, c.joint
+            ),
+        ));
+    }
+    let cal = to_calibration(&c).map_err(|e| ApiError::conflict("conflict", e))?;
+    let rec = s.store.activate_calibration(id)?;
+    s.link
+        .send(Command::Calibration {
+            finger: c.finger,
+            joint: c.joint,
+            calibration: Some(cal),
+        })
+        .await
+        .map_err(|e| {
+            ApiError::new(
+                StatusCode::SERVICE_UNAVAILABLE,
+                "unavailable",
+                e.to_string(),
+            )
+        })?;
+    Ok(Json(serde_json::to_value(rec).unwrap_or(Value::Null)))
+}
+
+/// Re-sends the active calibrations to the link (after a model change).
+pub async fn reload_calibrations(s: &AppState) -> Result<(), ApiError> {
+    let model = s.model();
+    for c in s.store.active_calibrations()? {
+        let fits = model
+            .fingers
+            .get(c.finger)
+            .is_some_and(|f| c.joint < f.links.len());
+        if !fits {
+            continue;
+        }
+        if let Ok(cal) = to_calibration(&c) {
+            let _ = s
+                .link
+                .send(Command::Calibration {
+                    finger: c.finger,
+                    joint: c.joint,
+                    calibration: Some(cal),
+                })
+                .await;
+        }
+    }
+    Ok(())
+}
+
+fn refusal(r: Refusal) -> ApiError {
+    if r.conflict {
+        ApiError::conflict(r.code, r.message)
+    } else {
+        ApiError::invalid(r.message)
+    }
+}
+
+pub async fn create_job(
+    State(s): State<AppState>,
+    JsonBody(body): JsonBody,
+) -> Result<Response, ApiError> {
+    if !body.is_object() {
+        return Err(ApiError::invalid(
+            "the body must be a JSON object with a \"kind\"",
+        ));
+    }
+    let rec = s.jobs.submit(body).map_err(|e| match e {
+        SubmitError::Refused(r) => refusal(r),
+        SubmitError::Store(e) => ApiError::from(e),
+    })?;
+    let mut r = (
+        StatusCode::ACCEPTED,
+        Json(json!({"id": rec.id, "status": rec.status})),
+    )
+        .into_response();
+    if let Ok(v) = HeaderValue::from_str(&format!("/v1/jobs/{}", rec.id)) {
+        r.headers_mut().insert(header::LOCATION, v);
+    }
+    Ok(r)
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobQuery {
+    status: Option<JobStatus>,
+    kind: Option<String>,
+    limit: Option<usize>,
+}
+
+const KINDS: [&str; 5] = ["calibration", "tare", "trace", "localize", "grasp"];
+
+pub async fn list_jobs(
+    State(s): State<AppState>,
+    Query(q): Query<JobQuery>,
+) -> Result<Json<Value>, ApiError> {
+    if let Some(k) = &q.kind {
+        if !KINDS.contains(&k.as_str()) {
+            return Err(ApiError::invalid(format!("kind must be one of {KINDS:?}")));
+        }
+    }
+    if q.limit.is_some_and(|l| !(1..=1000).contains(&l)) {
+        return Err(ApiError::invalid("limit must be between 1 and 1000"));
+    }
+    let jobs = s.store.jobs(&JobFilter {
+        status: q.status,
+        kind: q.kind,
+        limit: q.limit,
+    })?;
+    Ok(Json(json!({"jobs": jobs})))
+}
+
+pub async fn get_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+    // Reading a running job is also renewing its lease.
+    s.jobs.renew(id);
+    let j = s
+        .store
+        .job(id)?
+        .ok_or_else(|| ApiError::not_found("job", id))?;
+    Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)))
+}
+
+pub async fn cancel_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+    let j = s
+        .store
+        .job(id)?
+        .ok_or_else(|| ApiError::not_found("job", id))?;
+    if j.status.is_final() {
+        return Err(ApiError::conflict(
+            "job_finished",
+            format!("job {id} has already {}", j.status.as_str()),
+        ));
+    }
+    s.jobs.cancel(id, "cancelled by a client")?;
+    // A running job stops within a few milliseconds; report its end.
+    let until = tokio::time::Instant::now() + std::time::Duration::from_secs(2);
+    loop {
+        let j = s
+            .store
+            .job(id)?
+            .ok_or_else(|| ApiError::not_found("job", id))?;
+        if j.status.is_final() || tokio::time::Instant::now() >= until {
+            return Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)));
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+    }
+}
+
+pub async fn renew_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+    let j = s
+        .store
+        .job(id)?
+        .ok_or_else(|| ApiError::not_found("job", id))?;
+    if j.status.is_final() {
+        return Err(ApiError::conflict(
+            "job_finished",
+            format!("job {id} has already {}", j.status.as_str()),
+        ));
+    }
+    s.jobs.renew(id);
+    Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)))
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TruthBody {
+    truth: Vec<TruthSample>,
+}
+
+pub async fn post_truth(
+    State(s): State<AppState>,
+    Id(id): Id,
+    JsonBody(body): JsonBody,
+) -> Result<Json<Value>, ApiError> {
+    let t: TruthBody = parse_value(body).map_err(ApiError::invalid)?;
+    if t.truth.len() < 10 {
+        return Err(ApiError::invalid("truth needs at least 10 samples"));
+    }
+    if t.truth
+        .iter()
+        .any(|x| !x.t.is_finite() || x.angles.iter().any(|a| !a.is_finite()))
+    {
+        return Err(ApiError::invalid("truth times and angles must be finite"));
+    }
+    let j = s
+        .store
+        .job(id)?
+        .ok_or_else(|| ApiError::not_found("job", id))?;
+    if j.status.is_final() {
+        return Err(ApiError::conflict(
+            "job_finished",
+            format!("job {id} has already {}", j.status.as_str()),
+        ));
+    }
+    s.jobs.post_truth(id, t.truth).map_err(refusal)?;
+    Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)))
+}

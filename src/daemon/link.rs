@@ -1,0 +1,562 @@
+//! The one task that owns the bus (DESIGN.md §2): frames in → device state
+//! → pipeline → estimates out; commands in → limits → frames out; the host
+//! heartbeat. Everything else talks to it through [`LinkHandle`].
+//!
+//! Faults never end the task: undecodable and unknown frames are counted by
+//! the device state; a failing interface (bus-off, a vanished device) is
+//! reported and the read retried with back-off; a replayed log that ends
+//! leaves the daemon serving what it saw.
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, RwLock};
+use std::time::Duration;
+
+use nalgebra::Isometry3;
+use serde::Serialize;
+use tokio::sync::{broadcast, mpsc, oneshot, watch};
+use tokio_util::sync::CancellationToken;
+
+use crate::bus::{Bus, BusError, CanFrame};
+use crate::estimation::calibration::Calibration;
+use crate::estimation::model::{ActuatorLimits, HandModel};
+use crate::hand::device::DeviceState;
+use crate::hand::protocol::{
+    ActuatorCommand, ActuatorStatus, DeviceState as HandState, EstopSource, Message, Setpoint,
+    encode,
+};
+use crate::pipeline::{Estimate, HeldContact, Pipeline, PipelineConfig};
+
+/// Host heartbeat period, s (the hand stops the motor after 60 ms without).
+pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(20);
+/// The actuator command is repeated this often while enabled.
+const COMMAND_REPEAT: Duration = Duration::from_millis(100);
+/// Stale-sensor and silent-bus checks.
+const POLL_PERIOD: Duration = Duration::from_millis(5);
+/// Estimates buffered for slow subscribers before they lag.
+pub const ESTIMATE_QUEUE: usize = 16384;
+
+/// What can be asked of the link.
+#[derive(Debug)]
+pub enum Command {
+    Enable(oneshot::Sender<Result<(), LinkError>>),
+    Disable,
+    Estop(EstopSource),
+    Recover,
+    /// A tendon setpoint; clamped to the model's limits before it leaves.
+    Setpoint(Setpoint, oneshot::Sender<Result<Setpoint, LinkError>>),
+    Calibration {
+        finger: usize,
+        joint: usize,
+        calibration: Option<Calibration>,
+    },
+    Rest {
+        finger: usize,
+        joint: usize,
+        rest: Option<Vec<f64>>,
+    },
+    HoldContact {
+        finger: usize,
+        held: Option<HeldContact>,
+    },
+    Model(HandModel),
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LinkError {
+    #[error("the bus is a replayed log: nothing can be sent to the hand")]
+    ReadOnly,
+    #[error("the hand is emergency-stopped: recover first")]
+    Estopped,
+    #[error("the hand is not enabled")]
+    NotEnabled,
+    #[error("the link task has stopped")]
+    Gone,
+}
+
+/// The host side of the actuator.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct HostActuator {
+    /// The host asks for the motor to be enabled.
+    pub enabled: bool,
+    /// An emergency stop was sent and not yet recovered from.
+    pub estopped: bool,
+    #[serde(skip)]
+    pub setpoint: Setpoint,
+}
+
+/// What the rest of the daemon reads about the link, refreshed by the task.
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    pub device: DeviceState,
+    pub host: HostActuator,
+    pub actuator: Option<ActuatorStatus>,
+    /// The bus interface failed and has not recovered.
+    pub bus_error: Option<String>,
+    pub bus_off_events: u64,
+    /// A replayed log has ended.
+    pub ended: bool,
+}
+
+/// Counters for `/metrics`.
+#[derive(Debug, Default)]
+pub struct LinkCounters {
+    pub frames: AtomicU64,
+    pub estimates: AtomicU64,
+    pub estimate_drops: AtomicU64,
+    pub frames_sent: AtomicU64,
+    pub send_errors: AtomicU64,
+}
+
+/// Shared with the task.
+#[derive(Debug)]
+pub struct Live {
+    pub snapshot: RwLock<Snapshot>,
+    pub latest: RwLock<Vec<Option<Arc<Estimate>>>>,
+    pub counters: LinkCounters,
+    pub read_only: bool,
+    /// The hand pose, with the time it was set (s, monotonic since start).
+    pub pose: watch::Sender<(f64, Isometry3<f64>)>,
+    running: AtomicBool,
+}
+
+/// A handle on the link.
+#[derive(Debug, Clone)]
+pub struct LinkHandle {
+    tx: mpsc::Sender<Command>,
+    pub live: Arc<Live>,
+    pub estimates: broadcast::Sender<Arc<Estimate>>,
+}
+
+impl LinkHandle {
+    pub async fn send(&self, c: Command) -> Result<(), LinkError> {
+        self.tx.send(c).await.map_err(|_| LinkError::Gone)
+    }
+
+    pub async fn enable(&self) -> Result<(), LinkError> {
+        let (tx, rx) = oneshot::channel();
+        self.send(Command::Enable(tx)).await?;
+        rx.await.map_err(|_| LinkError::Gone)?
+    }
+
+    pub async fn setpoint(&self, sp: Setpoint) -> Result<Setpoint, LinkError> {
+        let (tx, rx) = oneshot::channel();
+        self.send(Command::Setpoint(sp, tx)).await?;
+        rx.await.map_err(|_| LinkError::Gone)?
+    }
+
+    pub fn snapshot(&self) -> Snapshot {
+        self.live
+            .snapshot
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    }
+
+    pub fn latest(&self) -> Vec<Option<Arc<Estimate>>> {
+        self.live
+            .latest
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    }
+
+    pub fn is_running(&self) -> bool {
+        self.live.running.load(Ordering::Relaxed)
+    }
+}
+
+/// Starts the link task on `bus`.
+pub fn spawn<B: Bus + 'static>(
+    bus: B,
+    model: HandModel,
+    config: PipelineConfig,
+    read_only: bool,
+    pose: watch::Sender<(f64, Isometry3<f64>)>,
+    shutdown: CancellationToken,
+) -> Result<(LinkHandle, tokio::task::JoinHandle<()>), crate::pipeline::PipelineError> {
+    let pipeline = Pipeline::new(model.clone(), config)?;
+    let n = model.fingers.len();
+    let (tx, rx) = mpsc::channel(1024);
+    let (estimates, _) = broadcast::channel(ESTIMATE_QUEUE);
+    let live = Arc::new(Live {
+        snapshot: RwLock::new(Snapshot {
+            device: DeviceState::new(n),
+            host: HostActuator {
+                enabled: false,
+                estopped: false,
+                setpoint: Setpoint::Disabled,
+            },
+            actuator: None,
+            bus_error: None,
+            bus_off_events: 0,
+            ended: false,
+        }),
+        latest: RwLock::new(vec![None; n]),
+        counters: LinkCounters::default(),
+        read_only,
+        pose,
+        running: AtomicBool::new(true),
+    });
+    let handle = LinkHandle {
+        tx,
+        live: live.clone(),
+        estimates: estimates.clone(),
+    };
+    let task = Task {
+        bus,
+        rx,
+        live,
+        estimates,
+        pipeline,
+        device: DeviceState::new(n),
+        limits: model.actuator,
+        host: HostActuator {
+            enabled: false,
+            estopped: false,
+            setpoint: Setpoint::Disabled,
+        },
+        seq: 0,
+        heartbeat: 0,
+        bus_error: None,
+        bus_off_events: 0,
+        ended: false,
+        epoch: tokio::time::Instant::now(),
+    };
+    let join = tokio::spawn(task.run(shutdown));
+    Ok((handle, join))
+}
+
+struct Task<B> {
+    bus: B,
+    rx: mpsc::Receiver<Command>,
+    live: Arc<Live>,
+    estimates: broadcast::Sender<Arc<Estimate>>,
+    pipeline: Pipeline,
+    device: DeviceState,
+    limits: ActuatorLimits,
+    host: HostActuator,
+    seq: u8,
+    heartbeat: u8,
+    bus_error: Option<String>,
+    bus_off_events: u64,
+    ended: bool,
+    epoch: tokio::time::Instant,
+}
+
+impl<B: Bus> Task<B> {
+    async fn run(mut self, shutdown: CancellationToken) {
+        let mut heartbeat = tokio::time::interval(HEARTBEAT_PERIOD);
+        heartbeat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        let mut repeat = tokio::time::interval(COMMAND_REPEAT);
+        repeat.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        let mut poll = tokio::time::interval(POLL_PERIOD);
+        poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
+        let mut retry_at: Option<tokio::time::Instant> = None;
+        let unix0 = unix_now();
+        loop {
+            let reading = !self.ended && retry_at.is_none();
+            tokio::select! {
+                biased;
+                () = shutdown.cancelled() => break,
+                c = self.rx.recv() => match c {
+                    Some(c) => self.command(c).await,
+                    None => break,
+                },
+                r = self.bus.recv(), if reading => match r {
+                    // Stamped on receipt with the task's clock, so that the
+                    // stale checks below compare like with like.
+                    Ok(rx) => self.frame(&rx.frame, self.now(unix0)),
+                    Err(BusError::Lagged { missed }) => {
+                        tracing::warn!(missed, "bus receiver lagged");
+                    }
+                    Err(BusError::Closed) => {
+                        tracing::info!("the bus closed (end of the replayed log)");
+                        self.ended = true;
+                        self.publish_snapshot();
+                    }
+                    Err(e) => {
+                        self.bus_off_events += 1;
+                        tracing::error!(error = %e, "bus failed; retrying in 100 ms");
+                        self.bus_error = Some(e.to_string());
+                        retry_at = Some(tokio::time::Instant::now() + Duration::from_millis(100));
+                        self.publish_snapshot();
+                    }
+                },
+                () = sleep_until(retry_at) => {
+                    retry_at = None;
+                }
+                _ = heartbeat.tick() => {
+                    if !self.live.read_only {
+                        self.heartbeat = self.heartbeat.wrapping_add(1);
+                        let hb = encode(&Message::HostHeartbeat { counter: self.heartbeat });
+                        self.transmit(hb).await;
+                    }
+                }
+                _ = repeat.tick() => {
+                    if self.host.enabled && !self.live.read_only {
+                        self.send_setpoint().await;
+                    }
+                }
+                _ = poll.tick() => {
+                    if !self.ended {
+                        self.device.poll(self.now(unix0));
+                    }
+                    self.publish_snapshot();
+                }
+            }
+        }
+        // Leave the hand safe on the way out.
+        if !self.live.read_only {
+            let _ = self
+                .bus
+                .send(encode(&Message::ActuatorCommand(
+                    ActuatorCommand::disabled(self.seq),
+                )))
+                .await;
+        }
+        self.live.running.store(false, Ordering::Relaxed);
+    }
+
+    /// Unix time now, s, on a monotonic clock anchored at start.
+    fn now(&self, unix0: f64) -> f64 {
+        unix0 + self.epoch.elapsed().as_secs_f64()
+    }
+
+    fn frame(&mut self, frame: &CanFrame, t: f64) {
+        self.live.counters.frames.fetch_add(1, Ordering::Relaxed);
+        if self.bus_error.take().is_some() {
+            tracing::info!("bus recovered");
+        }
+        let Some(sample) = self.device.on_frame(frame, t) else {
+            return;
+        };
+        let fi = usize::from(sample.finger);
+        let stale = self.device.nodes.get(fi).is_some_and(|n| n.stale);
+        let hand = self.live.pose.borrow().1;
+        let Some(e) = self.pipeline.process(&sample, &hand, stale) else {
+            return;
+        };
+        let e = Arc::new(e);
+        if let Some(slot) = self
+            .live
+            .latest
+            .write()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .get_mut(fi)
+        {
+            *slot = Some(e.clone());
+        }
+        self.live.counters.estimates.fetch_add(1, Ordering::Relaxed);
+        // No subscriber is fine.
+        let _ = self.estimates.send(e);
+    }
+}
+
+impl<B: Bus> Task<B> {
+    async fn command(&mut self, c: Command) {
+        match c {
+            Command::Enable(reply) => {
+                let r = if self.live.read_only {
+                    Err(LinkError::ReadOnly)
+                } else if self.host.estopped {
+                    Err(LinkError::Estopped)
+                } else {
+                    self.host.enabled = true;
+                    // Hold the tendon where it is.
+                    let position = self
+                        .device
+                        .actuator
+                        .map_or(0, |a| i32::from(a.position_um).max(0));
+                    self.host.setpoint = clamp(Setpoint::PositionUm(position), &self.limits);
+                    self.send_setpoint().await;
+                    Ok(())
+                };
+                let _ = reply.send(r);
+            }
+            Command::Disable => {
+                self.host.enabled = false;
+                self.host.setpoint = Setpoint::Disabled;
+                self.send_disabled().await;
+            }
+            Command::Recover => {
+                self.host.enabled = false;
+                self.host.estopped = false;
+                self.host.setpoint = Setpoint::Disabled;
+                self.send_disabled().await;
+            }
+            Command::Estop(source) => {
+                self.host.enabled = false;
+                self.host.estopped = true;
+                self.host.setpoint = Setpoint::Disabled;
+                if !self.live.read_only {
+                    // Twice: a lost frame must not lose the stop.
+                    for _ in 0..2 {
+                        self.transmit(encode(&Message::Estop { source })).await;
+                    }
+                }
+                tracing::warn!(?source, "emergency stop");
+            }
+            Command::Setpoint(sp, reply) => {
+                let r = if self.live.read_only {
+                    Err(LinkError::ReadOnly)
+                } else if self.host.estopped {
+                    Err(LinkError::Estopped)
+                } else if !self.host.enabled {
+                    Err(LinkError::NotEnabled)
+                } else {
+                    self.host.setpoint = clamp(sp, &self.limits);
+                    self.send_setpoint().await;
+                    Ok(self.host.setpoint)
+                };
+                let _ = reply.send(r);
+            }
+            Command::Calibration {
+                finger,
+                joint,
+                calibration,
+            } => {
+                if let Err(e) = self.pipeline.set_calibration(finger, joint, calibration) {
+                    tracing::warn!(error = %e, "calibration not applied");
+                }
+            }
+            Command::Rest {
+                finger,
+                joint,
+                rest,
+            } => {
+                if let Err(e) = self.pipeline.set_rest(finger, joint, rest) {
+                    tracing::warn!(error = %e, "tare not applied");
+                }
+            }
+            Command::HoldContact { finger, held } => self.pipeline.hold_contact(finger, held),
+            Command::Model(model) => {
+                let config = *self.pipeline.config();
+                match Pipeline::new(model.clone(), config) {
+                    Ok(p) => {
+                        self.limits = model.actuator;
+                        self.pipeline = p;
+                        let n = model.fingers.len();
+                        self.device = DeviceState::new(n);
+                        *self
+                            .live
+                            .latest
+                            .write()
+                            .unwrap_or_else(std::sync::PoisonError::into_inner) = vec![None; n];
+                    }
+                    Err(e) => tracing::error!(error = %e, "model not applied"),
+                }
+            }
+        }
+        self.publish_snapshot();
+    }
+
+    async fn send_setpoint(&mut self) {
+        if self.host.setpoint == Setpoint::Disabled {
+            return self.send_disabled().await;
+        }
+        self.seq = self.seq.wrapping_add(1);
+        let c = ActuatorCommand {
+            setpoint: clamp(self.host.setpoint, &self.limits),
+            enable: true,
+            seq: self.seq,
+        };
+        self.transmit(encode(&Message::ActuatorCommand(c))).await;
+    }
+
+    async fn send_disabled(&mut self) {
+        if self.live.read_only {
+            return;
+        }
+        self.seq = self.seq.wrapping_add(1);
+        let c = ActuatorCommand::disabled(self.seq);
+        self.transmit(encode(&Message::ActuatorCommand(c))).await;
+    }
+
+    async fn transmit(&mut self, frame: CanFrame) {
+        match self.bus.send(frame).await {
+            Ok(()) => {
+                self.live
+                    .counters
+                    .frames_sent
+                    .fetch_add(1, Ordering::Relaxed);
+            }
+            Err(e) => {
+                self.live
+                    .counters
+                    .send_errors
+                    .fetch_add(1, Ordering::Relaxed);
+                tracing::debug!(error = %e, "send failed");
+            }
+        }
+    }
+
+    fn publish_snapshot(&self) {
+        let mut s = self
+            .live
+            .snapshot
+            .write()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        s.device = self.device.clone();
+        s.host = self.host;
+        s.actuator = self.device.actuator;
+        s.bus_error = self.bus_error.clone();
+        s.bus_off_events = self.bus_off_events;
+        s.ended = self.ended;
+    }
+}
+
+/// A setpoint inside the model's actuator limits.
+pub fn clamp(sp: Setpoint, limits: &ActuatorLimits) -> Setpoint {
+    match sp {
+        Setpoint::Disabled => Setpoint::Disabled,
+        Setpoint::PositionUm(um) => {
+            let lo = (limits.position_min * 1e6).ceil();
+            let hi = (limits.position_max * 1e6).floor();
+            Setpoint::PositionUm(f64::from(um).clamp(lo, hi.max(lo)) as i32)
+        }
+        Setpoint::CurrentMa(ma) => {
+            let hi = (limits.current_max * 1e3).floor();
+            Setpoint::CurrentMa(f64::from(ma).clamp(0.0, hi.max(0.0)) as i32)
+        }
+    }
+}
+
+async fn sleep_until(at: Option<tokio::time::Instant>) {
+    match at {
+        Some(t) => tokio::time::sleep_until(t).await,
+        None => std::future::pending().await,
+    }
+}
+
+/// Seconds since the Unix epoch.
+pub fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// Whether the hand reports a state that allows motion.
+pub fn hand_allows_motion(s: &Snapshot) -> bool {
+    s.host.enabled && !s.host.estopped && s.actuator.is_some_and(|a| a.state == HandState::Enabled)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn setpoints_are_clamped_to_the_model_limits() {
+        let l = ActuatorLimits::default();
+        assert_eq!(
+            clamp(Setpoint::PositionUm(1_000_000), &l),
+            Setpoint::PositionUm((l.position_max * 1e6) as i32)
+        );
+        assert_eq!(clamp(Setpoint::PositionUm(-5), &l), Setpoint::PositionUm(0));
+        assert_eq!(
+            clamp(Setpoint::CurrentMa(99_999), &l),
+            Setpoint::CurrentMa((l.current_max * 1e3) as i32)
+        );
+        assert_eq!(clamp(Setpoint::CurrentMa(-3), &l), Setpoint::CurrentMa(0));
+        assert_eq!(clamp(Setpoint::Disabled, &l), Setpoint::Disabled);
+    }
+}

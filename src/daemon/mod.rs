@@ -1,0 +1,345 @@
+//! The daemon: configuration, start-up and the wiring of the parts
+//! (DESIGN.md §2, §8).
+//!
+//! [`start`] opens the store, picks the hand model, starts the bus backend
+//! (the simulated hand on the in-process bus, SocketCAN, or a replayed log)
+//! and the [`link`] task that owns it, restores the active calibrations and
+//! tares, starts the job runner and returns the shared [`State`] the HTTP
+//! API serves. [`serve`] runs the API until a signal.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`config`] | command line, environment, TOML file |
+//! | [`link`] | the task owning the bus: pipeline, heartbeat, commands, limits |
+//! | [`rig`] | the arm and tracker jobs drive (the simulator's, or the client's) |
+
+pub mod config;
+pub mod link;
+pub mod rig;
+
+use std::net::SocketAddr;
+use std::sync::{Arc, RwLock};
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use nalgebra::Isometry3;
+use tokio::sync::{broadcast, watch};
+use tokio_util::sync::CancellationToken;
+
+use crate::bus::{InProcessBus, Replay, ReplaySpeed};
+use crate::estimation::calibration::{Calibration, FeatureSet};
+use crate::estimation::model::HandModel;
+use crate::jobs::{Jobs, Services};
+use crate::pipeline::PipelineConfig;
+use crate::sim::firmware::Firmware;
+use crate::sim::hand::{SimConfig, SimHand};
+use crate::sim::node::{NodeTaps, SharedFirmware};
+use crate::sim::scene::Scene;
+use crate::store::Store;
+use config::{Config, Source};
+use link::{Command, LinkHandle, unix_now};
+use rig::{Rig, SimRig};
+
+/// The SQLite file in the data directory.
+pub const DATABASE_FILE: &str = "handd.sqlite";
+
+/// Everything the API serves from.
+#[derive(Debug)]
+pub struct State {
+    pub config: Config,
+    pub store: Arc<Store>,
+    pub link: LinkHandle,
+    pub rig: Rig,
+    pub jobs: Jobs,
+    pub model: Arc<RwLock<HandModel>>,
+    pub started: Instant,
+    pub started_at: f64,
+    pub shutdown: CancellationToken,
+    pub http: crate::api::metrics::HttpCounters,
+    /// The simulated hand's firmware, for the simulator-only test hooks.
+    pub sim: Option<SharedFirmware>,
+}
+
+impl State {
+    pub fn model(&self) -> HandModel {
+        self.model
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    }
+}
+
+fn load_model_file(path: &std::path::Path) -> Result<HandModel> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let m = match path.extension().and_then(|e| e.to_str()) {
+        Some("toml") => HandModel::from_toml(&text),
+        Some("json") => HandModel::from_json(&text),
+        _ => bail!(
+            "{}: a model file must end in .json or .toml",
+            path.display()
+        ),
+    };
+    m.with_context(|| path.display().to_string())
+}
+
+/// Starts every part; the API is not yet listening.
+pub async fn start(config: Config) -> Result<Arc<State>> {
+    let shutdown = CancellationToken::new();
+    std::fs::create_dir_all(&config.data_dir)
+        .with_context(|| format!("creating the data directory {}", config.data_dir.display()))?;
+    let db = config.data_dir.join(DATABASE_FILE);
+    let store = Arc::new(Store::open(&db).with_context(|| format!("opening {}", db.display()))?);
+    let started_at = unix_now();
+    let failed = store.fail_interrupted_jobs(started_at)?;
+    if failed > 0 {
+        tracing::warn!(
+            jobs = failed,
+            "jobs interrupted by the last stop were marked failed"
+        );
+    }
+    let model = match &config.model {
+        Some(p) => {
+            let m = load_model_file(p)?;
+            store.set_setting("model", &serde_json::to_value(&m)?)?;
+            m
+        }
+        None => match store.setting("model")? {
+            Some(v) => HandModel::from_json(&v.to_string())
+                .context("the hand model stored in the database is invalid")?,
+            None => HandModel::default_sdm(),
+        },
+    };
+    let (pose_tx, _) = watch::channel((0.0, Isometry3::identity()));
+    let pipeline = PipelineConfig {
+        detection: crate::estimation::surface::TraceOptions {
+            thresholds: [LIVE_THRESHOLD_DEG.to_radians(); 3],
+            ..Default::default()
+        },
+        ..PipelineConfig::default()
+    };
+    let (link, rig, sim) = match &config.source {
+        Source::Sim => {
+            let scene = match &config.scene {
+                Some(p) => {
+                    let text = std::fs::read_to_string(p)
+                        .with_context(|| format!("reading {}", p.display()))?;
+                    Scene::from_toml(&text).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?
+                }
+                None => Scene::default_scene(),
+            };
+            let sim_config = SimConfig {
+                seed: config.seed,
+                ..SimConfig::default()
+            };
+            let hand = SimHand::new(model.clone(), scene, sim_config);
+            pose_tx.send_replace((0.0, hand.hand_pose()));
+            let fw: SharedFirmware =
+                Arc::new(std::sync::Mutex::new(Firmware::new(hand, config.seed)));
+            let bus = InProcessBus::new();
+            let node_end = bus.endpoint();
+            let host_end = bus.endpoint();
+            let (tracker_tx, _) = broadcast::channel(1024);
+            let (sim_pose_tx, sim_pose_rx) = watch::channel((0.0, Isometry3::identity()));
+            let unix0 = unix_now();
+            let taps = NodeTaps {
+                pose: sim_pose_tx,
+                tracker: tracker_tx.clone(),
+            };
+            // The arm's pose reaches the pipeline as a real arm's would.
+            {
+                let mut rx = sim_pose_rx.clone();
+                let pose_tx = pose_tx.clone();
+                let stop = shutdown.clone();
+                tokio::spawn(async move {
+                    loop {
+                        tokio::select! {
+                            () = stop.cancelled() => break,
+                            r = rx.changed() => {
+                                if r.is_err() { break; }
+                                let p = *rx.borrow_and_update();
+                                pose_tx.send_replace(p);
+                            }
+                        }
+                    }
+                });
+            }
+            let node_fw = fw.clone();
+            let stop = shutdown.clone();
+            tokio::spawn(async move {
+                tokio::select! {
+                    () = stop.cancelled() => {}
+                    r = crate::sim::node::run_shared(node_fw, node_end, taps) => {
+                        if let Err(e) = r {
+                            tracing::error!(error = %e, "the simulated hand stopped");
+                        }
+                    }
+                }
+            });
+            let (link, _) = link::spawn(
+                host_end,
+                model.clone(),
+                pipeline,
+                false,
+                pose_tx,
+                shutdown.clone(),
+            )?;
+            let rig = Rig::Sim(Arc::new(SimRig::new(
+                fw.clone(),
+                sim_pose_rx,
+                tracker_tx,
+                unix0,
+            )));
+            (link, rig, Some(fw))
+        }
+        Source::Can(iface) => {
+            let bus = crate::bus::KernelCan::open(iface)
+                .map_err(|e| anyhow::anyhow!("opening CAN interface {iface}: {e}"))?;
+            let (link, _) = link::spawn(
+                bus,
+                model.clone(),
+                pipeline,
+                false,
+                pose_tx,
+                shutdown.clone(),
+            )?;
+            (link, Rig::External, None)
+        }
+        Source::Replay { file, fast } => {
+            let text = std::fs::read_to_string(file)
+                .with_context(|| format!("reading {}", file.display()))?;
+            let entries = crate::bus::candump::parse_log(&text)
+                .map_err(|(line, e)| anyhow::anyhow!("{} line {line}: {e}", file.display()))?;
+            let speed = if *fast {
+                ReplaySpeed::AsFastAsPossible
+            } else {
+                ReplaySpeed::Recorded
+            };
+            let (link, _) = link::spawn(
+                Replay::new(entries, speed),
+                model.clone(),
+                pipeline,
+                true,
+                pose_tx,
+                shutdown.clone(),
+            )?;
+            (link, Rig::External, None)
+        }
+    };
+    // Restore the active calibrations and the newest tares.
+    for c in store.active_calibrations()? {
+        match FeatureSet::from_names(&c.features)
+            .map_err(|e| e.to_string())
+            .and_then(|f| Calibration::new(f, &c.matrix, c.rest.clone()).map_err(|e| e.to_string()))
+        {
+            Ok(cal) => {
+                link.send(Command::Calibration {
+                    finger: c.finger,
+                    joint: c.joint,
+                    calibration: Some(cal),
+                })
+                .await?;
+            }
+            Err(e) => {
+                tracing::error!(calibration = c.id, error = %e, "stored calibration unusable")
+            }
+        }
+    }
+    for t in store.latest_tares()? {
+        link.send(Command::Rest {
+            finger: t.finger,
+            joint: t.joint,
+            rest: Some(t.volts.clone()),
+        })
+        .await?;
+    }
+    let model = Arc::new(RwLock::new(model));
+    let jobs = Jobs::start(
+        Services {
+            store: store.clone(),
+            link: link.clone(),
+            rig: rig.clone(),
+            model: model.clone(),
+            seed: config.seed,
+            started_at,
+        },
+        config.default_lease_s,
+        shutdown.clone(),
+    );
+    Ok(Arc::new(State {
+        config,
+        store,
+        link,
+        rig,
+        jobs,
+        model,
+        started: Instant::now(),
+        started_at,
+        shutdown,
+        http: Default::default(),
+        sim,
+    }))
+}
+
+/// Contact-detection thresholds of the live estimates, degrees per axis on
+/// the 10-sample average of the base joint: 5× the calibration's typical
+/// 0.3° error, so that a light touch shows and noise does not. (The trace
+/// job uses the paper's larger tracing thresholds on its own.)
+pub const LIVE_THRESHOLD_DEG: f64 = 1.5;
+
+/// Binds, serves until SIGINT/SIGTERM, then stops the parts in order.
+pub async fn serve(state: Arc<State>) -> Result<()> {
+    let addr: SocketAddr = state.config.listen;
+    let listener = tokio::net::TcpListener::bind(addr)
+        .await
+        .with_context(|| format!("listening on {addr}"))?;
+    let local = listener.local_addr()?;
+    tracing::info!(%local, source = state.config.source.name(), "handd listening");
+    // The line tests and scripts wait for.
+    println!("handd listening on http://{local}");
+    let app = crate::api::router(state.clone());
+    let stop = state.shutdown.clone();
+    let signals = async move {
+        shutdown_signal().await;
+        tracing::info!("stopping");
+        stop.cancel();
+    };
+    let stop2 = state.shutdown.clone();
+    axum::serve(
+        listener,
+        app.into_make_service_with_connect_info::<SocketAddr>(),
+    )
+    .with_graceful_shutdown(async move {
+        tokio::select! {
+            () = signals => {}
+            () = stop2.cancelled() => {}
+        }
+    })
+    .await?;
+    // Let the link send its last disable.
+    tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    Ok(())
+}
+
+async fn shutdown_signal() {
+    let ctrl_c = tokio::signal::ctrl_c();
+    #[cfg(unix)]
+    {
+        let mut term =
+            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                Ok(s) => s,
+                Err(_) => {
+                    let _ = ctrl_c.await;
+                    return;
+                }
+            };
+        tokio::select! {
+            _ = ctrl_c => {}
+            _ = term.recv() => {}
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = ctrl_c.await;
+    }
+}

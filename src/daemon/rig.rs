@@ -1,0 +1,172 @@
+//! The instruments beside the hand that jobs drive: the arm that moves the
+//! hand and the tracker that gives calibration truth.
+//!
+//! With the simulated hand they are the simulator's arm and tracker, reached
+//! outside the CAN bus as a real arm controller and tracker would be. With
+//! real hardware the arm belongs to the client: its pose arrives through
+//! `PUT /v1/hand/pose`, and tracker recordings are posted to the job.
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use nalgebra::{Isometry3, Vector3};
+use tokio::sync::{broadcast, watch};
+use tokio_util::sync::CancellationToken;
+
+use crate::sim::arm::Trajectory;
+use crate::sim::excitation::Excitation;
+use crate::sim::node::{SharedFirmware, lock};
+use crate::sim::tracker::TrackerReport;
+
+/// The simulator's arm and tracker.
+#[derive(Debug, Clone)]
+pub struct SimRig {
+    firmware: SharedFirmware,
+    pose: watch::Receiver<(f64, Isometry3<f64>)>,
+    tracker: broadcast::Sender<TrackerReport>,
+    /// Unix time of the simulator's time 0, s: the tracker's clock is the
+    /// simulator's plus its own offset, on this origin.
+    unix0: f64,
+}
+
+/// Why a motion stopped early.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum MotionError {
+    #[error("cancelled")]
+    Cancelled,
+}
+
+impl SimRig {
+    pub fn new(
+        firmware: SharedFirmware,
+        pose: watch::Receiver<(f64, Isometry3<f64>)>,
+        tracker: broadcast::Sender<TrackerReport>,
+        unix0: f64,
+    ) -> SimRig {
+        SimRig {
+            firmware,
+            pose,
+            tracker,
+            unix0,
+        }
+    }
+
+    /// The arm's hand pose now.
+    pub fn hand_pose(&self) -> Isometry3<f64> {
+        self.pose.borrow().1
+    }
+
+    /// Simulator time now, s.
+    pub fn time(&self) -> f64 {
+        lock(&self.firmware).hand().time()
+    }
+
+    /// Follows `trajectory` (time 0 = now) to its end, or stops the arm
+    /// where it is when `cancel` fires.
+    pub async fn follow(
+        &self,
+        trajectory: Trajectory,
+        cancel: &CancellationToken,
+    ) -> Result<(), MotionError> {
+        let duration = trajectory.duration();
+        lock(&self.firmware).hand_mut().set_trajectory(trajectory);
+        tokio::select! {
+            () = tokio::time::sleep(Duration::from_secs_f64(duration.max(0.0))) => Ok(()),
+            () = cancel.cancelled() => {
+                self.halt();
+                Err(MotionError::Cancelled)
+            }
+        }
+    }
+
+    /// Moves in a straight line to `to` at `speed` m/s (at least `min_s`).
+    pub async fn move_to(
+        &self,
+        to: Isometry3<f64>,
+        speed: f64,
+        cancel: &CancellationToken,
+    ) -> Result<(), MotionError> {
+        let from = self.hand_pose();
+        let d = (to.translation.vector - from.translation.vector).norm();
+        let angle = from.rotation.angle_to(&to.rotation);
+        let t = (d / speed.max(1e-6)).max(angle / 0.5).max(0.05);
+        self.follow(Trajectory::hold(from).then(to, t), cancel)
+            .await
+    }
+
+    /// Stops the arm where it is and removes any string excitation.
+    pub fn halt(&self) {
+        let mut fw = lock(&self.firmware);
+        let here = fw.hand().hand_pose();
+        let hand = fw.hand_mut();
+        hand.set_trajectory(Trajectory::hold(here));
+        for f in 0..hand.model().fingers.len() {
+            hand.set_excitation(f, None);
+        }
+    }
+
+    /// The calibration string on a fingertip: a sharp pull, then random
+    /// pulls for `duration` s, starting now; the tracker moves to the link.
+    pub fn excite_for_calibration(&self, finger: usize, joint: usize, seed: u64, duration: f64) {
+        let mut fw = lock(&self.firmware);
+        let hand = fw.hand_mut();
+        let now = hand.time();
+        hand.set_tracked(finger, joint);
+        // As in the calibration experiment: a 0.3 N pull toward the pad,
+        // then ±0.08–0.15 N about a 0.1 N bias.
+        let e = Excitation::calibration(
+            seed,
+            Vector3::new(0.0, 0.0, -0.3),
+            [0.08, 0.15, 0.08],
+            duration,
+        )
+        .with_bias(Vector3::new(0.0, 0.0, -0.1))
+        .starting_at(now);
+        hand.set_excitation(finger, Some(e));
+    }
+
+    pub fn stop_excitation(&self, finger: usize) {
+        lock(&self.firmware).hand_mut().set_excitation(finger, None);
+    }
+
+    /// Tracker reports from now on, stamped on the tracker's own clock
+    /// (Unix origin).
+    pub fn tracker(&self) -> TrackerFeed {
+        TrackerFeed {
+            rx: self.tracker.subscribe(),
+            unix0: self.unix0,
+        }
+    }
+}
+
+/// A subscription to the tracker.
+#[derive(Debug)]
+pub struct TrackerFeed {
+    rx: broadcast::Receiver<TrackerReport>,
+    unix0: f64,
+}
+
+impl TrackerFeed {
+    /// The next report, `None` when the tracker is gone. Reports lost to a
+    /// slow reader are skipped.
+    pub async fn next(&mut self) -> Option<TrackerReport> {
+        loop {
+            match self.rx.recv().await {
+                Ok(mut r) => {
+                    r.t += self.unix0;
+                    return Some(r);
+                }
+                Err(broadcast::error::RecvError::Lagged(_)) => continue,
+                Err(broadcast::error::RecvError::Closed) => return None,
+            }
+        }
+    }
+}
+
+/// The arm, whoever moves it.
+#[derive(Debug, Clone)]
+pub enum Rig {
+    Sim(Arc<SimRig>),
+    /// A real arm: the client moves it and reports the pose.
+    External,
+}

@@ -1,0 +1,321 @@
+//! The localize job (paper §4): approach along a direction until contact is
+//! detected, press a little, perturb the hand at least twice, and run
+//! algorithm 4.1.1 on the readings. Afterwards the live estimate uses the
+//! found point, held in its link's frame while the contact lasts.
+//!
+//! The approach keeps the hand's orientation and translates it so that the
+//! centre of the last link's pad starts 20 mm before `approach.point`, then
+//! moves along `approach.direction` at 5 mm/s (at most 60 mm) until the
+//! 10-sample average of the base joint's deflection exceeds 1.5° on any
+//! axis; it presses 3 mm further. Each reading is the mean of the last
+//! 100 ms of a 1.2 s hold; the perturbations tilt the hand by ±4°, ±8°, …
+//! about its y axis through the last joint's pivot. By default only the
+//! pads are considered (the paper's advice: skip the faces that cannot
+//! touch given the approach).
+
+use std::time::Duration;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use serde::Deserialize;
+use serde_json::json;
+
+use super::{Ctx, Done, Refusal, Stop, check_finger, check_vec};
+use crate::daemon::link::Command;
+use crate::daemon::rig::Rig;
+use crate::estimation::geometry::to_array;
+use crate::estimation::kinematics::forward;
+use crate::estimation::localize::{self, LocalizeOptions, Reading};
+use crate::estimation::model::{FaceRef, Finger, HandModel};
+use crate::estimation::surface::{ContactDetector, TraceOptions};
+use crate::pipeline::HeldContact;
+use crate::sim::arm::Trajectory;
+
+const STANDOFF: f64 = 0.020;
+const APPROACH_SPEED: f64 = 0.005;
+const APPROACH_MAX: f64 = 0.060;
+const PRESS: f64 = 0.003;
+const HOLD_S: f64 = 1.2;
+const READ_S: f64 = 0.1;
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Approach {
+    pub point: [f64; 3],
+    pub direction: [f64; 3],
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Params {
+    pub finger: usize,
+    pub approach: Approach,
+    #[serde(default = "default_perturbations")]
+    pub perturbations: usize,
+    /// Tilt of each perturbation, rad.
+    #[serde(default = "default_tilt")]
+    pub tilt: f64,
+    /// Faces to consider (`"<link>:<face>"`); the pads by default.
+    pub faces: Option<Vec<String>>,
+    pub lease_s: Option<f64>,
+}
+
+fn default_perturbations() -> usize {
+    2
+}
+fn default_tilt() -> f64 {
+    4f64.to_radians()
+}
+
+impl Params {
+    pub fn validate(&self, model: &HandModel, rig: &Rig) -> Result<(), Refusal> {
+        check_finger(model, self.finger)?;
+        check_vec("approach.point", &self.approach.point, false)?;
+        check_vec("approach.direction", &self.approach.direction, true)?;
+        if !(2..=8).contains(&self.perturbations) {
+            return Err(Refusal::invalid(
+                "perturbations must be between 2 and 8 (the method needs at least two)",
+            ));
+        }
+        if !(self.tilt.is_finite() && (0.01..=0.3).contains(&self.tilt)) {
+            return Err(Refusal::invalid("tilt must be between 0.01 and 0.3 rad"));
+        }
+        let finger = &model.fingers[self.finger];
+        if let Some(faces) = &self.faces {
+            if faces.is_empty() {
+                return Err(Refusal::invalid("faces must not be empty"));
+            }
+            for f in faces {
+                if finger.face_ref(f).is_none() {
+                    return Err(Refusal::invalid(format!(
+                        "faces: {f:?} is not a face of finger {} (\"<link>:<face>\", face one of +x -x +y -y +z -z)",
+                        self.finger
+                    )));
+                }
+            }
+        }
+        if matches!(rig, Rig::External) {
+            return Err(Refusal::conflict(
+                "needs_arm",
+                "localize jobs drive the arm, which only the simulated hand has in this daemon; \
+                 with a real arm, record the readings and POST them to /v1/compute/localize",
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn faces(finger: &Finger, p: &Params) -> Vec<FaceRef> {
+    match &p.faces {
+        Some(names) => names.iter().filter_map(|n| finger.face_ref(n)).collect(),
+        None => finger
+            .links
+            .iter()
+            .enumerate()
+            .map(|(link, l)| FaceRef { link, face: l.pad })
+            .collect(),
+    }
+}
+
+pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
+    let rig = ctx.sim()?;
+    let finger = ctx.model.fingers[p.finger].clone();
+    let n = finger.links.len();
+    let active = ctx.services.store.active_calibrations()?;
+    let missing: Vec<usize> = (0..n)
+        .filter(|&j| !active.iter().any(|c| c.finger == p.finger && c.joint == j))
+        .collect();
+    if !missing.is_empty() {
+        return Err(Stop::failed(
+            "not_calibrated",
+            format!(
+                "finger {} joints {missing:?} have no active calibration: localisation needs every joint",
+                p.finger
+            ),
+        ));
+    }
+    let dir = Vector3::from(p.approach.direction).normalize();
+    let point = Vector3::from(p.approach.point);
+    // Where the last pad's centre is now, and the hand pose that puts it
+    // STANDOFF before the point.
+    let hand = rig.hand_pose();
+    let last = n - 1;
+    let pad = FaceRef {
+        link: last,
+        face: finger.links[last].pad,
+    };
+    let zero = vec![Vector3::zeros(); n];
+    let rest =
+        forward(&finger, &hand, &zero).map_err(|e| Stop::failed("internal", e.to_string()))?;
+    let (_, centre_link) = finger.links[last].geometry.face_plane(pad.face);
+    let centre = {
+        let b = &finger.links[last].geometry;
+        let mut c = centre_link;
+        for a in 0..3 {
+            if a != pad.face.axis() {
+                c[a] = 0.5 * (b.min[a] + b.max[a]);
+            }
+        }
+        rest.to_world(last, &c)
+    };
+    let start = Isometry3::from_parts(
+        Translation3::from(hand.translation.vector + (point - dir * STANDOFF - centre)),
+        hand.rotation,
+    );
+    ctx.progress(0.0, "moving to the start of the approach");
+    let cancel = ctx.cancel.clone();
+    rig.move_to(start, 0.05, &cancel).await?;
+    ctx.sleep(Duration::from_millis(300)).await?;
+
+    // Approach until contact.
+    ctx.progress(0.2, "approaching");
+    let opts = TraceOptions {
+        thresholds: [1.5f64.to_radians(); 3],
+        ..TraceOptions::default()
+    };
+    let mut detector =
+        ContactDetector::new(n, &opts).map_err(|e| Stop::failed("internal", e.to_string()))?;
+    let mut rx = ctx.estimates();
+    let approach = Trajectory::hold(start).then_translate(dir * APPROACH_MAX, APPROACH_SPEED);
+    let detected = {
+        let follow = rig.follow(approach, &cancel);
+        tokio::pin!(follow);
+        loop {
+            tokio::select! {
+                r = &mut follow => { r?; break None; }
+                e = ctx.next_estimate(&mut rx, p.finger) => {
+                    let e = e?;
+                    let j: Vec<Vector3<f64>> = e.joints.iter().map(|x| Vector3::from(*x)).collect();
+                    if detector.push(&j).is_ok_and(|o| o.contact) {
+                        break Some(rig.hand_pose());
+                    }
+                }
+            }
+        }
+    };
+    let Some(at) = detected else {
+        return Err(Stop::failed(
+            "no_contact",
+            format!(
+                "no contact within {:.0} mm of the approach start: check approach.point and direction",
+                (APPROACH_MAX + 0.0) * 1e3
+            ),
+        ));
+    };
+    let pressed = Isometry3::from_parts(
+        Translation3::from(at.translation.vector + dir * PRESS),
+        at.rotation,
+    );
+    // Perturbations: tilts about the hand's y axis through the last pivot.
+    let axis = at.rotation * Vector3::y();
+    let pose_now =
+        forward(&finger, &pressed, &zero).map_err(|e| Stop::failed("internal", e.to_string()))?;
+    let pivot = pose_now.pivot(last);
+    let mut holds = vec![pressed];
+    for k in 0..p.perturbations {
+        let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+        let step = (k / 2 + 1) as f64;
+        let rot = UnitQuaternion::from_scaled_axis(axis * (sign * step * p.tilt));
+        let t = pressed.translation.vector;
+        let moved = rot * (t - pivot) + pivot;
+        holds.push(Isometry3::from_parts(
+            Translation3::from(moved),
+            rot * pressed.rotation,
+        ));
+    }
+    let mut readings = Vec::with_capacity(holds.len());
+    for (k, target) in holds.iter().enumerate() {
+        ctx.progress(
+            0.3 + 0.6 * k as f64 / holds.len() as f64,
+            &format!("reading {} of {}", k + 1, holds.len()),
+        );
+        rig.move_to(*target, 0.005, &cancel).await?;
+        readings.push(hold_and_read(ctx, &mut rx, p.finger, n).await?);
+    }
+    ctx.progress(0.95, "localising");
+    let face_refs = faces(&finger, &p);
+    let loc = localize::localize(
+        &finger,
+        &readings,
+        Some(&face_refs),
+        &LocalizeOptions::default(),
+    )
+    .map_err(|e| Stop::failed("unsolvable", e.to_string()))?;
+    // Hold the best point for the live force estimate.
+    let mut held = None;
+    if let Some(best) = loc.best.and_then(|i| loc.candidates.get(i)) {
+        let last_reading = readings.last().expect("at least one reading");
+        if let (Ok(pose), Some(link)) = (
+            forward(&finger, &last_reading.hand, &last_reading.joints),
+            best.faces
+                .first()
+                .and_then(|f| finger.face_ref(f))
+                .map(|f| f.link),
+        ) {
+            let p_link = pose.to_link(link, &Vector3::from(best.point));
+            held = Some(json!({"link": finger.links[link].name, "point_link": to_array(&p_link)}));
+            let _ = ctx
+                .services
+                .link
+                .send(Command::HoldContact {
+                    finger: p.finger,
+                    held: Some(HeldContact {
+                        link,
+                        point_link: p_link,
+                        face: best
+                            .faces
+                            .first()
+                            .map(|f| f.split(':').nth(1).unwrap_or(f).to_string()),
+                    }),
+                })
+                .await;
+        }
+    }
+    let mut result =
+        serde_json::to_value(&loc).map_err(|e| Stop::failed("internal", e.to_string()))?;
+    if let Some(obj) = result.as_object_mut() {
+        obj.insert(
+            "readings".into(),
+            json!(
+                readings
+                    .iter()
+                    .map(|r| json!({
+                        "hand_pose": crate::estimation::geometry::Pose::from_isometry(&r.hand),
+                        "joints": r.joints.iter().map(to_array).collect::<Vec<_>>(),
+                    }))
+                    .collect::<Vec<_>>()
+            ),
+        );
+        obj.insert("held".into(), held.unwrap_or(serde_json::Value::Null));
+    }
+    Ok(Done::Result(result))
+}
+
+/// Holds for HOLD_S and averages the last READ_S of deflections.
+async fn hold_and_read(
+    ctx: &Ctx,
+    rx: &mut tokio::sync::broadcast::Receiver<std::sync::Arc<crate::pipeline::Estimate>>,
+    finger: usize,
+    n: usize,
+) -> Result<Reading, Stop> {
+    ctx.sleep(Duration::from_secs_f64(HOLD_S - READ_S)).await?;
+    // Drop what queued during the hold.
+    *rx = rx.resubscribe();
+    let end = tokio::time::Instant::now() + Duration::from_secs_f64(READ_S);
+    let mut sum = vec![Vector3::zeros(); n];
+    let mut count = 0usize;
+    let mut hand = None;
+    while tokio::time::Instant::now() < end {
+        let e = ctx.next_estimate(rx, finger).await?;
+        for (j, th) in e.joints.iter().enumerate().take(n) {
+            sum[j] += Vector3::from(*th);
+        }
+        hand = Some(e.hand_pose);
+        count += 1;
+    }
+    let hand = hand.ok_or_else(|| Stop::failed("hand_silent", "no samples while holding"))?;
+    let c = count.max(1) as f64;
+    Ok(Reading {
+        hand,
+        joints: sum.iter().map(|v| v / c).collect(),
+    })
+}
