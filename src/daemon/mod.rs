@@ -132,7 +132,8 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                 seed: config.seed,
                 ..SimConfig::default()
             };
-            let hand = SimHand::new(model.clone(), scene, sim_config);
+            let mut hand = SimHand::new(model.clone(), scene, sim_config);
+            hand.set_lenient(true);
             pose_tx.send_replace((0.0, hand.hand_pose()));
             let fw: SharedFirmware =
                 Arc::new(std::sync::Mutex::new(Firmware::new(hand, config.seed)));

@@ -64,6 +64,7 @@ impl Default for Quat {
 /// A rigid transform: `position` of the child origin in the parent frame and
 /// the `orientation` of the child frame relative to the parent.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
 pub struct Pose {
     pub position: Vec3,
     pub orientation: Quat,

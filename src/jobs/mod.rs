@@ -465,6 +465,7 @@ impl Jobs {
             Ok(v) => JobUpdate {
                 status: Some(JobStatus::Succeeded),
                 progress: Some(1.0),
+                message: Some(Some("done".into())),
                 result: Some(v),
                 finished_at: Some(now),
                 ..JobUpdate::default()

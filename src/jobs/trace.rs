@@ -6,9 +6,11 @@
 //! spread ±40 mm along it, the finger trailing at 60° to the inward radius
 //! with its pad toward the surface, the undeflected tip `depth` inside the
 //! guessed surface: the compliant finger bends and stays in contact as long
-//! as the guess is off by less than `depth` (default 15 mm, which covers a
-//! 10 % radius error on the paper's 127 mm cylinder). Each pass approaches
-//! radially from 50 mm outside, sweeps, and retracts.
+//! as the guess is off by less than `depth` (default 20 mm, which covers a
+//! 10 % radius error on the paper's 127 mm cylinder with 14 mm to spare). The arcs are on the
+//! far side of the target from the hand; the hand gets there around the
+//! target at 150 mm outside the guessed surface, never through it. Each
+//! pass approaches radially from 50 mm outside, sweeps, and retracts.
 //!
 //! The points are the paper's: the tip, through the chain of calibrated
 //! deflections, for every sample whose 10-sample-averaged base deflection
@@ -57,6 +59,10 @@ pub struct Params {
     /// Half the swept angle about the axis, rad.
     #[serde(default = "default_sweep")]
     pub sweep: f64,
+    /// Contact thresholds on the 10-sample average of the base joint's
+    /// deflection, x, y, z, rad.
+    #[serde(default = "default_thresholds")]
+    pub thresholds: [f64; 3],
     pub lease_s: Option<f64>,
 }
 
@@ -64,13 +70,19 @@ fn default_passes() -> usize {
     3
 }
 fn default_depth() -> f64 {
-    0.015
+    0.02
 }
 fn default_speed() -> f64 {
     0.04
 }
 fn default_sweep() -> f64 {
     0.6
+}
+/// 3° on every axis: ten times the calibration's typical error, and below
+/// the flexion a 10 % radius error leaves (the paper's 7.5°/7.2°/2.6° suit
+/// its softer finger).
+fn default_thresholds() -> [f64; 3] {
+    [3f64.to_radians(); 3]
 }
 
 impl Params {
@@ -94,6 +106,9 @@ impl Params {
         }
         if !(self.speed.is_finite() && (0.001..=0.2).contains(&self.speed)) {
             return Err(Refusal::invalid("speed must be between 0.001 and 0.2 m/s"));
+        }
+        if self.thresholds.iter().any(|t| !(t.is_finite() && *t > 0.0 && *t < 1.0)) {
+            return Err(Refusal::invalid("thresholds must be between 0 and 1 rad"));
         }
         if !(self.sweep.is_finite() && (0.05..=1.5).contains(&self.sweep)) {
             return Err(Refusal::invalid("sweep must be between 0.05 and 1.5 rad"));
@@ -125,9 +140,10 @@ pub fn plan(p: &Params, tip_hand: &Vector3<f64>, hand_now: &Isometry3<f64>) -> T
     let c = Vector3::from(p.target.center);
     let a = Vector3::from(p.target.axis).normalize();
     let r = p.target.radius;
-    // Sweep about the side of the target that faces the hand.
-    let towards = hand_now.translation.vector - c;
-    let mut u = towards - a * a.dot(&towards);
+    // Sweep about the side of the target away from the hand (the finger
+    // reaches around it with the pad toward the surface).
+    let away = c - hand_now.translation.vector;
+    let mut u = away - a * a.dot(&away);
     if u.norm() < 1e-6 {
         u = a.cross(&Vector3::x());
         if u.norm() < 1e-6 {
@@ -150,9 +166,18 @@ pub fn plan(p: &Params, tip_hand: &Vector3<f64>, hand_now: &Isometry3<f64>) -> T
     };
     let incline = 60f64.to_radians();
     let at = |phi: f64, h: f64, reach: f64| frame.pose(phi, h, reach, incline, tip_hand);
-    let first = at(-p.sweep, heights[0], outside);
-    let approach = ((first.translation.vector - hand_now.translation.vector).norm() / 0.1).max(0.5);
-    let mut t = Trajectory::hold(*hand_now).then(first, approach);
+    // Around the target, never through it: out to a safe reach on the
+    // hand's side (φ = π), then along an arc at that reach to the start.
+    let safe = r + 0.15;
+    let side = at(std::f64::consts::PI, heights[0], safe);
+    let lead = ((side.translation.vector - hand_now.translation.vector).norm() / 0.1).max(1.0);
+    let mut t = Trajectory::hold(*hand_now).then(side, lead);
+    let start = std::f64::consts::TAU - p.sweep;
+    let steps = ((start - std::f64::consts::PI) / 10f64.to_radians()).ceil() as usize;
+    for k in 1..=steps {
+        let phi = std::f64::consts::PI + (start - std::f64::consts::PI) * k as f64 / steps as f64;
+        t = t.then(at(phi, heights[0], safe), 10f64.to_radians() * safe / 0.1);
+    }
     for &h in &heights {
         t = t
             .then(at(-p.sweep, h, outside), 0.5)
@@ -244,7 +269,11 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         );
     }
     ctx.progress(0.95, "fitting");
-    let traced = surface::trace(&finger, &samples, &TraceOptions::default())
+    let opts = TraceOptions {
+        thresholds: p.thresholds,
+        ..TraceOptions::default()
+    };
+    let traced = surface::trace(&finger, &samples, &opts)
         .map_err(|e| Stop::failed("unsolvable", e.to_string()))?;
     let points: Vec<Vector3<f64>> = traced.points.iter().map(|q| Vector3::from(*q)).collect();
     let axis = Vector3::from(p.target.axis).normalize();
@@ -287,6 +316,7 @@ mod tests {
             depth: 0.015,
             speed: 0.04,
             sweep: 0.6,
+            thresholds: default_thresholds(),
             lease_s: None,
         }
     }
@@ -308,9 +338,10 @@ mod tests {
             let radial = Vector3::new(d.x, d.y, 0.0);
             if (radial.norm() - 0.055).abs() < 1e-9 {
                 inside += 1;
-                // The hand's side: −x from the centre, within the sweep.
-                assert!(radial.x < 0.0);
-                assert!(radial.y.atan2(-radial.x).abs() <= 0.6 + 1e-9);
+                // The far side from the hand: +x from the centre, within
+                // the sweep.
+                assert!(radial.x > 0.0);
+                assert!(radial.y.atan2(radial.x).abs() <= 0.6 + 1e-9);
                 heights.insert((d.z * 1e6).round() as i64);
             }
         }

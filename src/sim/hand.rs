@@ -158,6 +158,8 @@ pub struct SimHand {
     friction: Vec<f64>,
     last_counts: Vec<Vec<u16>>,
     index: u64,
+    lenient: bool,
+    solver_failures: u64,
 }
 
 impl SimHand {
@@ -192,6 +194,8 @@ impl SimHand {
             excitation: vec![None; n],
             last_counts: vec![Vec::new(); n],
             index: 0,
+            lenient: false,
+            solver_failures: 0,
             model,
             scene,
             config,
@@ -243,6 +247,17 @@ impl SimHand {
         }
     }
 
+    /// Lenient mode (the daemon's simulated hand): a contact the solver
+    /// cannot settle releases the finger instead of failing the step.
+    pub fn set_lenient(&mut self, lenient: bool) {
+        self.lenient = lenient;
+    }
+
+    /// Steps whose solve failed and were released (lenient mode).
+    pub fn solver_failures(&self) -> u64 {
+        self.solver_failures
+    }
+
     /// Moves the tracker to the link of `joint` of `finger`.
     pub fn set_tracked(&mut self, finger: usize, joint: usize) {
         self.config.tracked = (finger, joint);
@@ -278,7 +293,22 @@ impl SimHand {
                 dt,
                 lag: self.config.lag,
             };
-            let report = self.fingers[fi].step(finger, &loads)?;
+            let report = match self.fingers[fi].step(finger, &loads) {
+                Ok(r) => r,
+                // A contact the solver cannot settle (the arm drove the
+                // finger deep into an object): in lenient mode the finger
+                // springs back to rest, and the failure is counted, instead
+                // of the whole hand stopping.
+                Err(e) if self.lenient => {
+                    self.solver_failures += 1;
+                    self.fingers[fi] = FingerState::at_rest(finger);
+                    match self.fingers[fi].step(finger, &loads) {
+                        Ok(r) => r,
+                        Err(_) => return Err(e),
+                    }
+                }
+                Err(e) => return Err(e),
+            };
             truths.push(finger_truth(finger, &hand, &self.fingers[fi], &report));
         }
         let counts = self.read_sensors(t);
