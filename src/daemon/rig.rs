@@ -126,7 +126,7 @@ impl SimRig {
             [0.03, 0.065, 0.03],
             duration,
         )
-        .with_bias(Vector3::new(0.0, 0.0, -0.35))
+        .with_bias_swing(Vector3::new(0.0, 0.0, -0.4), 2.0)
         .starting_at(now);
         hand.set_excitation(finger, Some(e));
     }

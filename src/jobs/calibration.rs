@@ -174,6 +174,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         report: report.clone(),
     };
     let activate = p.activate;
+    ctx.note("done");
     let (rec, _) =
         ctx.services
             .store

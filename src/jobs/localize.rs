@@ -34,8 +34,8 @@ const STANDOFF: f64 = 0.020;
 const APPROACH_SPEED: f64 = 0.005;
 const APPROACH_MAX: f64 = 0.060;
 const PRESS: f64 = 0.003;
-const HOLD_S: f64 = 1.2;
-const READ_S: f64 = 0.1;
+const HOLD_S: f64 = 1.5;
+const READ_S: f64 = 0.5;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -580,6 +580,19 @@ impl Ctx {
         }
     }
 
+    /// Sets the job's message now (not throttled).
+    pub fn note(&mut self, message: &str) {
+        self.last_progress = None;
+        let p = self
+            .services
+            .store
+            .job(self.id)
+            .ok()
+            .flatten()
+            .map_or(0.0, |j| j.progress);
+        self.progress(p, message);
+    }
+
     /// Waits `d`, or stops on cancellation.
     pub async fn sleep(&self, d: Duration) -> Result<(), Stop> {
         tokio::select! {

@@ -25,6 +25,10 @@ pub struct Excitation {
     /// Constant force added during the random perturbation (faded in and
     /// out with it), world, N.
     pub bias: Vector3<f64>,
+    /// Swing the bias slowly from zero to full and back (`n` raised-cosine
+    /// cycles over the random window) instead of holding it, so that the
+    /// capture covers every deflection from rest to the full bias.
+    pub bias_cycles: Option<f64>,
     /// (amplitude N, frequency Hz, phase) per axis per term.
     terms: Vec<[(f64, f64, f64); 3]>,
 }
@@ -58,6 +62,7 @@ impl Excitation {
             random_from: 1.0,
             random_to: duration,
             bias: Vector3::zeros(),
+            bias_cycles: None,
             terms,
         }
     }
@@ -69,6 +74,13 @@ impl Excitation {
         self.pulse_at += t0;
         self.random_from += t0;
         self.random_to += t0;
+        self
+    }
+
+    /// The bias swung `cycles` times from zero to full and back.
+    pub fn with_bias_swing(mut self, bias: Vector3<f64>, cycles: f64) -> Excitation {
+        self.bias = bias;
+        self.bias_cycles = Some(cycles);
         self
     }
 
@@ -88,7 +100,11 @@ impl Excitation {
             let fade = ((t - self.random_from) / 0.5)
                 .min((self.random_to - t) / 0.5)
                 .clamp(0.0, 1.0);
-            f += self.bias * fade;
+            let swing = self.bias_cycles.map_or(1.0, |n| {
+                let u = (t - self.random_from) / (self.random_to - self.random_from).max(1e-9);
+                0.5 - 0.5 * (std::f64::consts::TAU * n * u).cos()
+            });
+            f += self.bias * (fade * swing);
             for axis in &self.terms {
                 for (i, (a, fr, ph)) in axis.iter().enumerate() {
                     f[i] +=
