@@ -2,15 +2,16 @@
 //! shape, collect the contact points of the live estimates, fit the shape.
 //!
 //! The target is a guess — a cylinder with an approximate centre, axis and
-//! radius. The plan sweeps `passes` arcs about the guessed axis at heights
-//! spread ±40 mm along it, the finger trailing at 60° to the inward radius
-//! with its pad toward the surface, the undeflected tip `depth` inside the
-//! guessed surface: the compliant finger bends and stays in contact as long
-//! as the guess is off by less than `depth` (default 20 mm, which covers a
-//! 10 % radius error on the paper's 127 mm cylinder with 14 mm to spare). The arcs are on the
-//! far side of the target from the hand; the hand gets there around the
-//! target at 150 mm outside the guessed surface, never through it. Each
-//! pass approaches radially from 50 mm outside, sweeps, and retracts.
+//! radius. The hand goes around the target (150 mm outside the guessed
+//! surface, never through it) to the far side, then probes radially at
+//! 10 mm/s until the finger feels the surface (1.5° on the base joint),
+//! which gives the surface's distance from the guessed axis there. The
+//! passes then sweep `passes` arcs about the guessed axis at that distance,
+//! at heights spread ±40 mm along it, the finger trailing at 60° to the
+//! inward radius with its pad toward the surface and the undeflected tip
+//! `depth` (default 12.5 mm) inside: the compliant finger bends and stays in
+//! contact however far off the guessed radius was. Each pass approaches
+//! radially from 50 mm outside, sweeps, and retracts.
 //!
 //! The points are the paper's: the tip, through the chain of calibrated
 //! deflections, for every sample whose 10-sample-averaged base deflection
@@ -69,8 +70,12 @@ pub struct Params {
 fn default_passes() -> usize {
     3
 }
+/// 12.5 mm past the probed surface: deeper, the contact creeps from the
+/// tip onto the pad and the traced points move inward (−0.3 mm of diameter
+/// per mm of depth on the 127 mm cylinder); shallower, the finger loses the
+/// surface where it curves away.
 fn default_depth() -> f64 {
-    0.02
+    0.0125
 }
 fn default_speed() -> f64 {
     0.04
@@ -135,62 +140,125 @@ impl Params {
     }
 }
 
-/// The passes as a hand trajectory, and the time spent in contact arcs.
-pub fn plan(p: &Params, tip_hand: &Vector3<f64>, hand_now: &Isometry3<f64>) -> Trajectory {
-    let c = Vector3::from(p.target.center);
-    let a = Vector3::from(p.target.axis).normalize();
-    let r = p.target.radius;
-    // Sweep about the side of the target away from the hand (the finger
-    // reaches around it with the pad toward the surface).
-    let away = c - hand_now.translation.vector;
-    let mut u = away - a * a.dot(&away);
-    if u.norm() < 1e-6 {
-        u = a.cross(&Vector3::x());
-        if u.norm() < 1e-6 {
-            u = a.cross(&Vector3::y());
-        }
-    }
-    let u = u.normalize();
-    let v = a.cross(&u);
-    let frame = Frame { c, a, u, v };
-    let inside = r - p.depth;
-    let outside = r + 0.05;
-    let legs = ((2.0 * p.sweep) / 1f64.to_radians()).ceil().max(1.0) as usize;
-    let leg_time = 2.0 * p.sweep / legs as f64 * r / p.speed;
-    let heights: Vec<f64> = if p.passes == 1 {
-        vec![0.0]
-    } else {
-        (0..p.passes)
-            .map(|k| -0.04 + 0.08 * k as f64 / (p.passes - 1) as f64)
-            .collect()
-    };
-    let incline = 60f64.to_radians();
-    let at = |phi: f64, h: f64, reach: f64| frame.pose(phi, h, reach, incline, tip_hand);
-    // Around the target, never through it: out to a safe reach on the
-    // hand's side (φ = π), then along an arc at that reach to the start.
-    let safe = r + 0.15;
-    let side = at(std::f64::consts::PI, heights[0], safe);
-    let lead = ((side.translation.vector - hand_now.translation.vector).norm() / 0.1).max(1.0);
-    let mut t = Trajectory::hold(*hand_now).then(side, lead);
-    let start = std::f64::consts::TAU - p.sweep;
-    let steps = ((start - std::f64::consts::PI) / 10f64.to_radians()).ceil() as usize;
-    for k in 1..=steps {
-        let phi = std::f64::consts::PI + (start - std::f64::consts::PI) * k as f64 / steps as f64;
-        t = t.then(at(phi, heights[0], safe), 10f64.to_radians() * safe / 0.1);
-    }
-    for &h in &heights {
-        t = t
-            .then(at(-p.sweep, h, outside), 0.5)
-            .then(at(-p.sweep, h, inside), 0.4);
-        for k in 1..=legs {
-            let phi = -p.sweep + 2.0 * p.sweep * k as f64 / legs as f64;
-            t = t.then(at(phi, h, inside), leg_time);
-        }
-        t = t.then(at(p.sweep, h, outside), 0.4);
-    }
-    t
+/// The geometry of a trace: the frame of the guessed cylinder, with `u`
+/// pointing from the hand's side to the far side where the arcs are.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    frame: Frame,
+    tip: Vector3<f64>,
+    guess: f64,
+    depth: f64,
+    sweep: f64,
+    speed: f64,
+    heights: Vec<f64>,
+    incline: f64,
 }
 
+/// The radial probe starts this far outside the guessed surface and goes
+/// this far inside it, m.
+const PROBE_OUT: f64 = 0.05;
+const PROBE_IN: f64 = 0.04;
+const PROBE_SPEED: f64 = 0.01;
+
+impl Plan {
+    pub fn new(p: &Params, tip_hand: &Vector3<f64>, hand_now: &Isometry3<f64>) -> Plan {
+        let c = Vector3::from(p.target.center);
+        let a = Vector3::from(p.target.axis).normalize();
+        // Sweep about the side of the target away from the hand (the finger
+        // reaches around it with the pad toward the surface).
+        let away = c - hand_now.translation.vector;
+        let mut u = away - a * a.dot(&away);
+        if u.norm() < 1e-6 {
+            u = a.cross(&Vector3::x());
+            if u.norm() < 1e-6 {
+                u = a.cross(&Vector3::y());
+            }
+        }
+        let u = u.normalize();
+        let v = a.cross(&u);
+        let heights: Vec<f64> = if p.passes == 1 {
+            vec![0.0]
+        } else {
+            (0..p.passes)
+                .map(|k| -0.04 + 0.08 * k as f64 / (p.passes - 1) as f64)
+                .collect()
+        };
+        Plan {
+            frame: Frame { c, a, u, v },
+            tip: *tip_hand,
+            guess: p.target.radius,
+            depth: p.depth,
+            sweep: p.sweep,
+            speed: p.speed,
+            heights,
+            incline: 60f64.to_radians(),
+        }
+    }
+
+    fn at(&self, phi: f64, h: f64, reach: f64) -> Isometry3<f64> {
+        self.frame.pose(phi, h, reach, self.incline, &self.tip)
+    }
+
+    /// Around the target, never through it: out to 150 mm beyond the
+    /// guessed surface on the hand's side (φ = π), along an arc at that
+    /// reach, and in to the probe's start.
+    pub fn approach(&self, hand_now: &Isometry3<f64>) -> Trajectory {
+        use std::f64::consts::{PI, TAU};
+        let safe = self.guess + 0.15;
+        let h0 = self.heights[0];
+        let side = self.at(PI, h0, safe);
+        let lead = ((side.translation.vector - hand_now.translation.vector).norm() / 0.1).max(1.0);
+        let mut t = Trajectory::hold(*hand_now).then(side, lead);
+        let start = TAU - self.sweep;
+        let steps = ((start - PI) / 10f64.to_radians()).ceil() as usize;
+        for k in 1..=steps {
+            let phi = PI + (start - PI) * k as f64 / steps as f64;
+            t = t.then(self.at(phi, h0, safe), 10f64.to_radians() * safe / 0.1);
+        }
+        t.then(self.at(-self.sweep, h0, self.guess + PROBE_OUT), 1.0)
+    }
+
+    /// The radial probe at the start of the first pass, from outside the
+    /// guessed surface inward until contact (the caller stops it).
+    pub fn probe(&self) -> Trajectory {
+        let h0 = self.heights[0];
+        let from = self.at(-self.sweep, h0, self.guess + PROBE_OUT);
+        let to = self.at(-self.sweep, h0, self.guess - PROBE_IN);
+        Trajectory::hold(from).then(to, (PROBE_OUT + PROBE_IN) / PROBE_SPEED)
+    }
+
+    /// Where the undeflected tip is, as a distance from the guessed axis,
+    /// for the hand at `hand`.
+    pub fn reach_of(&self, hand: &Isometry3<f64>) -> f64 {
+        let tip = hand * nalgebra::Point3::from(self.tip);
+        let d = tip.coords - self.frame.c;
+        (d - self.frame.a * self.frame.a.dot(&d)).norm()
+    }
+
+    /// The passes for a surface at `radius` from the guessed axis, from the
+    /// hand pose `from`: each approaches radially from 50 mm outside, sweeps
+    /// the arc with the undeflected tip `depth` inside, and retracts.
+    pub fn passes(&self, radius: f64, from: &Isometry3<f64>) -> Trajectory {
+        let inside = radius - self.depth;
+        let outside = radius + 0.05;
+        let legs = ((2.0 * self.sweep) / 1f64.to_radians()).ceil().max(1.0) as usize;
+        let leg_time = 2.0 * self.sweep / legs as f64 * radius / self.speed;
+        let mut t = Trajectory::hold(*from);
+        for &h in &self.heights {
+            t = t
+                .then(self.at(-self.sweep, h, outside), 0.5)
+                .then(self.at(-self.sweep, h, inside), 0.4);
+            for k in 1..=legs {
+                let phi = -self.sweep + 2.0 * self.sweep * k as f64 / legs as f64;
+                t = t.then(self.at(phi, h, inside), leg_time);
+            }
+            t = t.then(self.at(self.sweep, h, outside), 0.4);
+        }
+        t
+    }
+}
+
+#[derive(Debug, Clone)]
 struct Frame {
     c: Vector3<f64>,
     a: Vector3<f64>,
@@ -242,13 +310,55 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         .ok()
         .and_then(|pose| pose.tip(&finger))
         .ok_or_else(|| Stop::failed("invalid_request", "the finger has no tip"))?;
-    let trajectory = plan(&p, &tip, &rig.hand_pose());
-    let total = trajectory.duration();
+    let plan = Plan::new(&p, &tip, &rig.hand_pose());
+    let cancel = ctx.cancel.clone();
+    ctx.progress(0.0, "moving around the target to the first pass");
+    rig.follow(plan.approach(&rig.hand_pose()), &cancel).await?;
+    ctx.sleep(std::time::Duration::from_millis(300)).await?;
+    // Find the surface: probe radially until the finger feels it, so that
+    // the passes keep their depth whatever the error of the guess.
+    ctx.progress(0.05, "probing for the surface");
+    let detect = TraceOptions {
+        thresholds: [crate::daemon::LIVE_THRESHOLD_DEG.to_radians(); 3],
+        ..TraceOptions::default()
+    };
+    let mut detector = crate::estimation::surface::ContactDetector::new(finger.links.len(), &detect)
+        .map_err(|e| Stop::failed("internal", e.to_string()))?;
     let mut rx = ctx.estimates();
+    let found = {
+        let follow = rig.follow(plan.probe(), &cancel);
+        tokio::pin!(follow);
+        loop {
+            tokio::select! {
+                r = &mut follow => { r?; break None; }
+                e = ctx.next_estimate(&mut rx, p.finger) => {
+                    let e = e?;
+                    let j: Vec<Vector3<f64>> = e.joints.iter().map(|x| Vector3::from(*x)).collect();
+                    if detector.push(&j).is_ok_and(|o| o.contact) {
+                        break Some(e.hand_pose);
+                    }
+                }
+            }
+        }
+    };
+    let Some(touch) = found else {
+        return Err(Stop::failed(
+            "no_contact",
+            format!(
+                "the finger found no surface between {:.0} mm outside and {:.0} mm inside the \
+                 guessed radius: check the target",
+                PROBE_OUT * 1e3,
+                PROBE_IN * 1e3
+            ),
+        ));
+    };
+    let surface_radius = plan.reach_of(&touch);
+    let trajectory = plan.passes(surface_radius, &rig.hand_pose());
+    let total = trajectory.duration();
     let mut samples: Vec<TraceSample> = Vec::with_capacity((total * 1000.0) as usize + 16);
     let started = tokio::time::Instant::now();
-    ctx.progress(0.0, "tracing");
-    let cancel = ctx.cancel.clone();
+    ctx.progress(0.1, "tracing");
+    rx = rx.resubscribe();
     let follow = rig.follow(trajectory, &cancel);
     tokio::pin!(follow);
     loop {
@@ -264,7 +374,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
             }
         }
         ctx.progress(
-            0.95 * started.elapsed().as_secs_f64() / total.max(1e-3),
+            0.1 + 0.85 * started.elapsed().as_secs_f64() / total.max(1e-3),
             "tracing",
         );
     }
@@ -295,6 +405,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         "diameter": fit.diameter,
         "diameter_mm": fit.diameter_mm,
         "n_samples": samples.len(),
+        "probed_radius": surface_radius,
         "n_contacts": points.len(),
     })))
 }
@@ -328,7 +439,7 @@ mod tests {
         let p = params(0.07);
         let tip = Vector3::new(0.11, 0.0, -0.01);
         let hand = Isometry3::translation(0.1, 0.0, 0.1);
-        let t = plan(&p, &tip, &hand);
+        let t = Plan::new(&p, &tip, &hand).passes(0.07, &hand);
         let c = Vector3::new(0.3, 0.0, 0.1);
         let mut inside = 0;
         let mut heights = std::collections::BTreeSet::new();
