@@ -166,15 +166,19 @@ impl Daemon {
             body.len()
         );
         let started = Instant::now();
+        // The write half stays open until the answer is read: a half-closed
+        // connection is dropped by the server before it answers.
         let writer = tokio::spawn(async move {
             if wr.write_all(head.as_bytes()).await.is_ok() {
                 for chunk in body.chunks(64 * 1024) {
                     if wr.write_all(chunk).await.is_err() {
-                        return;
+                        break;
                     }
                 }
                 let _ = wr.flush().await;
             }
+            std::future::pending::<()>().await;
+            drop(wr);
         });
         let mut buf = Vec::new();
         let read = tokio::time::timeout(Duration::from_secs(30), rd.read_to_end(&mut buf)).await;
@@ -183,7 +187,7 @@ impl Daemon {
         let text = String::from_utf8_lossy(&buf).into_owned();
         let (head, rest) = text
             .split_once("\r\n\r\n")
-            .unwrap_or_else(|| panic!("{what}: no complete answer: {text:?}"));
+            .unwrap_or_else(|| panic!("{what}: no complete answer ({read:?}): {text:?}"));
         let mut lines = head.lines();
         let status: u16 = lines
             .next()

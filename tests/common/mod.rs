@@ -1,0 +1,130 @@
+//! Running the `handd` binary for end-to-end tests: a fresh port, a data
+//! directory, waiting for "listening", and a small JSON client.
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+/// A temporary directory removed on drop.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> TempDir {
+        let p = std::env::temp_dir().join(format!(
+            "handd-{tag}-{}-{}",
+            std::process::id(),
+            Instant::now().elapsed().as_nanos() ^ rand_u64()
+        ));
+        std::fs::create_dir_all(&p).expect("temp dir");
+        TempDir(p)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn rand_u64() -> u128 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos())
+}
+
+/// A running daemon, killed on drop.
+pub struct Daemon {
+    pub child: Child,
+    pub base: String,
+}
+
+impl Daemon {
+    /// Starts `handd` with `args` plus `--listen 127.0.0.1:0 --data-dir dir`
+    /// and waits until it listens.
+    pub fn start(data_dir: &Path, args: &[&str]) -> Daemon {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_handd"))
+            .args(["--listen", "127.0.0.1:0", "--data-dir"])
+            .arg(data_dir)
+            .args(args)
+            .env("RUST_LOG", "warn")
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("spawn handd");
+        let stdout = child.stdout.take().expect("stdout");
+        let mut lines = BufReader::new(stdout).lines();
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let base = loop {
+            assert!(Instant::now() < deadline, "handd did not start");
+            match lines.next() {
+                Some(Ok(l)) => {
+                    if let Some(url) = l.strip_prefix("handd listening on ") {
+                        break url.trim().to_string();
+                    }
+                }
+                _ => panic!("handd exited before listening"),
+            }
+        };
+        // Keep draining stdout so the daemon never blocks on it.
+        std::thread::spawn(move || for _ in lines {});
+        Daemon { child, base }
+    }
+
+    pub fn url(&self, path: &str) -> String {
+        format!("{}{path}", self.base)
+    }
+
+    /// SIGKILL, no clean-up.
+    pub fn kill9(mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Drop for Daemon {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+pub async fn get(c: &reqwest::Client, url: &str) -> (u16, Value) {
+    let r = c.get(url).send().await.expect("GET");
+    let s = r.status().as_u16();
+    (s, r.json().await.unwrap_or(Value::Null))
+}
+
+pub async fn post(c: &reqwest::Client, url: &str, body: Option<Value>) -> (u16, Value) {
+    let mut req = c.post(url);
+    if let Some(b) = body {
+        req = req.json(&b);
+    }
+    let r = req.send().await.expect("POST");
+    let s = r.status().as_u16();
+    (s, r.json().await.unwrap_or(Value::Null))
+}
+
+/// Starts a job and polls it (renewing its lease) until it ends.
+pub async fn run_job(c: &reqwest::Client, d: &Daemon, body: Value, timeout_s: u64) -> Value {
+    let (s, v) = post(c, &d.url("/v1/jobs"), Some(body.clone())).await;
+    assert_eq!(s, 202, "{body} → {v}");
+    let id = v["id"].as_i64().expect("job id");
+    wait_job(c, d, id, timeout_s).await
+}
+
+pub async fn wait_job(c: &reqwest::Client, d: &Daemon, id: i64, timeout_s: u64) -> Value {
+    let deadline = Instant::now() + Duration::from_secs(timeout_s);
+    loop {
+        let (s, j) = get(c, &d.url(&format!("/v1/jobs/{id}"))).await;
+        assert_eq!(s, 200, "{j}");
+        if matches!(j["status"].as_str(), Some("succeeded" | "failed" | "cancelled")) {
+            return j;
+        }
+        assert!(Instant::now() < deadline, "job {id} still {} after {timeout_s} s", j["status"]);
+        tokio::time::sleep(Duration::from_millis(250)).await;
+    }
+}

@@ -1,0 +1,156 @@
+//! The README's tour against the real binary with the simulated hand, in
+//! real time: calibrate both joints of finger 0 to the paper's accuracy,
+//! trace the 127 mm cylinder from a radius guess 10 % off, then (restarted
+//! on the pin scene, same data directory) localise a contact on a thin pin.
+//! Also: the daemon is killed with SIGKILL during a calibration job and
+//! restarts with its database intact.
+
+mod common;
+
+use std::time::Duration;
+
+use common::{Daemon, TempDir, get, post, run_job, wait_job};
+use serde_json::{Value, json};
+
+/// The paper's calibration accuracy (§2.2), degrees: mean and max error per
+/// axis (twist, flexion, abduction).
+const PAPER_MEAN_DEG: [f64; 3] = [0.29, 0.45, 0.13];
+const PAPER_MAX_DEG: [f64; 3] = [1.75, 4.2, 0.8];
+
+fn check_accuracy(job: &Value, joint: usize) {
+    assert_eq!(job["status"], "succeeded", "{job}");
+    let axes = job["result"]["report"]["per_axis"]
+        .as_array()
+        .expect("per_axis");
+    for (a, e) in axes.iter().enumerate() {
+        let mean = e["mean_abs_error"].as_f64().unwrap().to_degrees();
+        let max = e["max_abs_error"].as_f64().unwrap().to_degrees();
+        assert!(
+            mean <= PAPER_MEAN_DEG[a] && max <= PAPER_MAX_DEG[a],
+            "joint {joint} axis {a}: mean {mean:.3}° max {max:.3}° (paper {}° / {}°)",
+            PAPER_MEAN_DEG[a],
+            PAPER_MAX_DEG[a]
+        );
+    }
+    assert_eq!(job["result"]["activated"], true);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn tour_calibrate_trace_localize() {
+    let dir = TempDir::new("tour");
+    let c = reqwest::Client::new();
+    let d = Daemon::start(&dir.0, &[]);
+    let (s, hand) = post(&c, &d.url("/v1/hand/enable"), None).await;
+    assert_eq!(s, 200, "{hand}");
+    assert_eq!(hand["state"], "enabled");
+    for joint in 0..2 {
+        let job = run_job(
+            &c,
+            &d,
+            json!({"kind": "calibration", "finger": 0, "joint": joint, "duration_s": 10, "activate": true}),
+            60,
+        )
+        .await;
+        check_accuracy(&job, joint);
+    }
+    let (_, hand) = get(&c, &d.url("/v1/hand")).await;
+    let cals = hand["fingers"][0]["calibrations"].as_array().unwrap();
+    assert!(cals.iter().all(Value::is_i64), "{hand}");
+    // Live estimates are calibrated now.
+    let (_, latest) = get(&c, &d.url("/v1/estimates/latest")).await;
+    assert_eq!(latest["estimates"][0]["quality"]["calibration_missing"], false);
+
+    // The paper's cylinder: 127 mm, guessed 10 % too large.
+    let guess = 0.0635 * 1.1;
+    let job = run_job(
+        &c,
+        &d,
+        json!({"kind": "trace", "finger": 0, "passes": 3,
+               "target": {"kind": "cylinder", "center": [0.30, 0.0, 0.10], "axis": [0, 0, 1], "radius": guess}}),
+        120,
+    )
+    .await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    let diameter = job["result"]["fit"]["radius"].as_f64().unwrap() * 2.0;
+    assert!(
+        (diameter - 0.127).abs() < 0.001,
+        "traced diameter {:.2} mm",
+        diameter * 1e3
+    );
+    assert!(job["result"]["points"].as_array().unwrap().len() > 100);
+    drop(d);
+
+    // The pin: restart on its scene with the same data directory (the
+    // calibrations survive), approach it with the distal pad.
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/pin.toml");
+    let d = Daemon::start(&dir.0, &["--scene", scene]);
+    let (_, hand) = get(&c, &d.url("/v1/hand")).await;
+    assert!(hand["fingers"][0]["calibrations"][1].is_i64(), "{hand}");
+    post(&c, &d.url("/v1/hand/enable"), None).await;
+    let job = run_job(
+        &c,
+        &d,
+        json!({"kind": "localize", "finger": 0,
+               "approach": {"point": [0.181, 0.105, 0.074], "direction": [-0.5, 0.0, -0.866]}}),
+        60,
+    )
+    .await;
+    assert_eq!(job["status"], "succeeded", "{job}");
+    let r = &job["result"];
+    let best = r["best"].as_u64().expect("a best candidate") as usize;
+    let p: Vec<f64> = r["candidates"][best]["point"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect();
+    // The pin: axis along y through (0.180, ·, 0.0723), radius 2 mm, from
+    // y = 0.085 to 0.125.
+    let to_surface = ((p[0] - 0.180).hypot(p[2] - 0.0723) - 0.002).abs();
+    assert!(to_surface < 0.003, "{:.2} mm from the pin's surface", to_surface * 1e3);
+    assert!((0.085..=0.125).contains(&p[1]), "y {}", p[1]);
+    // The live estimate now uses the localised point while the contact lasts.
+    let (_, latest) = get(&c, &d.url("/v1/estimates/latest")).await;
+    let e = &latest["estimates"][0];
+    if e["contact"] == "contact" {
+        assert_eq!(e["contact_point"]["source"], "localized", "{e}");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sigkill_during_a_calibration_job_keeps_the_database() {
+    let dir = TempDir::new("kill");
+    let c = reqwest::Client::new();
+    let d = Daemon::start(&dir.0, &[]);
+    post(&c, &d.url("/v1/hand/enable"), None).await;
+    let first = run_job(
+        &c,
+        &d,
+        json!({"kind": "calibration", "finger": 0, "joint": 0, "duration_s": 4, "activate": true}),
+        60,
+    )
+    .await;
+    assert_eq!(first["status"], "succeeded", "{first}");
+    let cal_id = first["result"]["calibration_id"].as_i64().unwrap();
+    // An uploaded calibration too (acknowledged by its 201).
+    let (s, second) = post(&c, &d.url("/v1/jobs"), Some(json!({"kind": "calibration", "finger": 1, "joint": 0, "duration_s": 10}))).await;
+    assert_eq!(s, 202);
+    let job_id = second["id"].as_i64().unwrap();
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    let (_, running) = get(&c, &d.url(&format!("/v1/jobs/{job_id}"))).await;
+    assert_eq!(running["status"], "running");
+    d.kill9();
+
+    let d = Daemon::start(&dir.0, &[]);
+    let job = wait_job(&c, &d, job_id, 5).await;
+    assert_eq!(job["status"], "failed", "{job}");
+    assert_eq!(job["error"]["code"], "interrupted");
+    let (s, cal) = get(&c, &d.url(&format!("/v1/calibrations/{cal_id}"))).await;
+    assert_eq!(s, 200);
+    assert_eq!(cal["active"], true);
+    assert_eq!(cal["matrix"], first["result"]["report"]["matrix"]);
+    let (_, hand) = get(&c, &d.url("/v1/hand")).await;
+    assert_eq!(hand["fingers"][0]["calibrations"][0], cal_id, "{hand}");
+    let (_, all) = get(&c, &d.url("/v1/calibrations")).await;
+    assert_eq!(all["calibrations"].as_array().unwrap().len(), 1, "{all}");
+}
