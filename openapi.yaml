@@ -369,7 +369,7 @@ paths:
                 value: {kind: tare, duration_s: 1}
               trace:
                 summary: Trace the 127 mm cylinder of the default scene three times
-                value: {kind: trace, finger: 0, target: {kind: cylinder, center: [0.3, 0.0, 0.1], axis: [0.0, 0.0, 1.0], radius: 0.0635}, passes: 3, depth: 0.015, speed: 0.04, lease_s: 30}
+                value: {kind: trace, finger: 0, target: {kind: cylinder, center: [0.3, 0.0, 0.1], axis: [0.0, 0.0, 1.0], radius: 0.0635}, passes: 3, depth: 0.0125, speed: 0.04, lease_s: 30}
               localize:
                 summary: Touch the cylinder's side moving along +y and localise the contact
                 value: {kind: localize, finger: 0, approach: {point: [0.3, -0.0635, 0.1], direction: [0.0, 1.0, 0.0]}, perturbations: 2, lease_s: 30}
@@ -2095,11 +2095,14 @@ components:
       type: object
       additionalProperties: false
       description: |
-        Traces an object's surface (paper §3). The simulated arm sweeps the
-        fingertip in `passes` arcs about the guessed axis (at heights spread
-        ±40 mm along it, ±`sweep` about it), the undeflected tip `depth`
-        inside the guessed surface, so the compliant finger bends and stays
-        in contact while the guess is off by less than `depth`. The contact
+        Traces an object's surface (paper §3). The simulated arm takes the
+        hand around the target (150 mm outside the guessed surface) to its
+        far side, probes radially until the finger feels the surface, then
+        sweeps the fingertip in `passes` arcs about the guessed axis (at
+        heights spread ±40 mm along it, ±`sweep` about it) with the
+        undeflected tip `depth` inside the probed surface, so the compliant
+        finger bends and stays in contact however far off the guessed radius
+        is (within 50 mm outside to 40 mm inside). The contact
         detector picks the samples in contact, the tip through the chain of
         calibrated deflections gives the surface points (world, m), and a
         circle about the guessed axis (and a free cylinder) is fitted to
@@ -2125,8 +2128,8 @@ components:
           type: number
           exclusiveMinimum: 0
           exclusiveMaximum: 0.05
-          default: 0.015
-          description: How far the undeflected tip runs inside the guessed surface, m; below the radius.
+          default: 0.0125
+          description: How far the undeflected tip runs inside the probed surface, m; below the radius.
         speed:
           type: number
           minimum: 0.001
@@ -2139,6 +2142,13 @@ components:
           maximum: 1.5
           default: 0.6
           description: Half the angle swept about the axis, rad.
+        thresholds:
+          type: array
+          items: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1}
+          minItems: 3
+          maxItems: 3
+          default: [0.05236, 0.05236, 0.05236]
+          description: Contact thresholds on the 10-sample average of the base joint's deflection about x, y, z, rad (3° each by default).
         lease_s:
           $ref: '#/components/schemas/LeaseSeconds'
       examples:
@@ -2226,28 +2236,42 @@ components:
       type: object
       additionalProperties: false
       description: |
-        Closes the hand by pulling the tendon at `speed` until the tension
-        reaches `tension_max` (within the model's actuator limits), holds
-        for `hold_s` and releases. A motion job. Result: `GraspJobResult`.
+        Closes the hand by winding the tendon in (position mode) at `speed`
+        until a finger reports contact, the motor current reaches
+        `current_max` (the force limit: tension is proportional to current)
+        or the tendon reaches `position_max`; then holds for `hold_s` and
+        releases. Values above the model's actuator limits are refused, and
+        every setpoint is clamped to them before it leaves. A motion job.
+        Tendon tension also flexes the joints, so in free air the job ends on
+        "contact" once the tendon alone bends a finger past the live
+        detection thresholds. Result: `GraspJobResult`.
       required: [kind]
       properties:
         kind: {type: string, const: grasp}
-        tension_max:
-          type: number
-          exclusiveMinimum: 0
-          description: Tendon tension to stop at, N.
         speed:
           type: number
+          minimum: 0.0001
+          maximum: 0.05
+          default: 0.005
+          description: Tendon speed, m/s.
+        current_max:
+          type: number
           exclusiveMinimum: 0
-          description: Tendon pull speed, m/s.
+          description: Force limit as motor current, A; at most the model's `actuator.current_max` (the default).
+        position_max:
+          type: number
+          exclusiveMinimum: 0
+          description: Tendon travel limit, m; within the model's tendon range (default its `actuator.position_max`).
         hold_s:
-          type: [number, 'null']
+          type: number
           minimum: 0
-          description: How long to hold the grasp before releasing, s; `null` holds until the job is cancelled or its lease expires.
+          maximum: 600
+          default: 1.0
+          description: How long to hold after closing, s.
         lease_s:
           $ref: '#/components/schemas/LeaseSeconds'
       examples:
-        - {kind: grasp, tension_max: 5.0, speed: 0.005, hold_s: 2.0, lease_s: 30}
+        - {kind: grasp, speed: 0.005, current_max: 1.0, hold_s: 2.0, lease_s: 30}
     JobAccepted:
       type: object
       required: [id, status]
@@ -2362,7 +2386,7 @@ components:
     TraceJobResult:
       type: object
       description: '`result` of a trace job.'
-      required: [points, fit, cylinder_fit, diameter, diameter_mm, n_samples, n_contacts]
+      required: [points, fit, cylinder_fit, diameter, diameter_mm, n_samples, n_contacts, probed_radius]
       properties:
         points:
           type: array
@@ -2380,6 +2404,7 @@ components:
         diameter_mm: {type: number, description: '`diameter` in mm.'}
         n_samples: {type: integer, minimum: 0, description: Samples recorded.}
         n_contacts: {type: integer, minimum: 0, description: Samples in contact.}
+        probed_radius: {type: number, description: 'Distance of the surface from the guessed axis where the probe felt it, m.'}
     LocalizeJobResult:
       description: '`result` of a localize job: the compute/localize answer (points in world, m) and the readings it used.'
       allOf:
@@ -2403,14 +2428,24 @@ components:
     GraspJobResult:
       type: object
       description: '`result` of a grasp job.'
-      required: [contacts, tension, position]
+      required: [reason, contacts, position, actuator]
       properties:
+        reason:
+          type: string
+          enum: [contact, current_limit, position_limit]
+          description: Why the closing stopped.
         contacts:
           type: array
           description: Indices of the fingers in contact at the end of the closing.
           items: {type: integer, minimum: 0}
-        tension: {type: number, description: Tendon tension reached, N.}
-        position: {type: number, description: Tendon travel reached, m.}
+        position: {type: number, description: Tendon travel commanded at the end of the closing, m.}
+        actuator:
+          type: [object, 'null']
+          description: 'The actuator''s last status: `position` (m), `current` (A), `temperature` (°C).'
+          properties:
+            position: {type: number}
+            current: {type: number}
+            temperature: {type: number}
 
     # ---- estimates ----
     LatestEstimates:

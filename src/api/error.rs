@@ -159,11 +159,15 @@ impl<S: Send + Sync> FromRequestParts<S> for Id {
             axum::extract::Path::<String>::from_request_parts(parts, state)
                 .await
                 .map_err(|e: PathRejection| ApiError::invalid(e.body_text()))?;
+        // Nothing has an id that is not a positive integer: such an id
+        // names no record (404), like an unknown one.
         match raw.parse::<i64>() {
             Ok(id) if id >= 1 => Ok(Id(id)),
-            _ => Err(ApiError::invalid(format!(
-                "id must be a positive integer, got {raw:?}"
-            ))),
+            _ => Err(ApiError::new(
+                axum::http::StatusCode::NOT_FOUND,
+                "not_found",
+                format!("no record has the id {raw:?}: ids are positive integers"),
+            )),
         }
     }
 }

@@ -171,6 +171,11 @@ pub async fn estop(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
         .await
         .map_err(link_error)?;
     s.jobs.stop_motion("emergency stop");
+    // Answer with the state after the stop.
+    let until = tokio::time::Instant::now() + std::time::Duration::from_millis(200);
+    while !s.link.snapshot().host.estopped && tokio::time::Instant::now() < until {
+        tokio::time::sleep(std::time::Duration::from_millis(1)).await;
+    }
     hand_json(&s).map(Json)
 }
 

@@ -92,10 +92,6 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/hand/pose", axum::routing::put(hand::put_pose))
         .route("/v1/model", get(hand::get_model).put(hand::put_model))
         .route("/v1/estimates/latest", get(hand::latest_estimates))
-        .route(
-            "/v1/calibrations",
-            get(records::list_calibrations).post(records::create_calibration),
-        )
         .route("/v1/calibrations/{id}", get(records::get_calibration))
         .route(
             "/v1/calibrations/{id}/activate",
@@ -117,6 +113,11 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/compute/force", post(compute::force))
         .route("/v1/compute/localize", post(compute::localize))
         .route("/v1/compute/trace", post(compute::trace))
+        // An uploaded recording is as large as a compute body.
+        .route(
+            "/v1/calibrations",
+            get(records::list_calibrations).post(records::create_calibration),
+        )
         .layer(large);
     let docs: Router<AppState> = utoipa_swagger_ui::SwaggerUi::new("/docs")
         .config(utoipa_swagger_ui::Config::from("/openapi.yaml"))

@@ -63,8 +63,15 @@ pub async fn create_calibration(
             f.links.len()
         )));
     }
+    let sensors = f.sensor_count(joint);
     let answer = tokio::task::spawn_blocking(move || {
         let req = compute::calibration_request(body)?;
+        if let Some((i, s)) = req.samples.iter().enumerate().find(|(_, s)| s.v.len() != sensors) {
+            return Err(compute::ComputeError::invalid(format!(
+                "samples[{i}].v has {} voltages; finger {finger} joint {joint} has {sensors} sensors",
+                s.v.len()
+            )));
+        }
         compute::calibration(&req)
     })
     .await
@@ -120,6 +127,18 @@ pub async fn activate_calibration(
         ));
     }
     let cal = to_calibration(&c).map_err(|e| ApiError::conflict("conflict", e))?;
+    let sensors = model.fingers[c.finger].sensor_count(c.joint);
+    if cal.rest().len() != sensors {
+        return Err(ApiError::conflict(
+            "conflict",
+            format!(
+                "calibration {id} takes {} voltages; finger {} joint {} has {sensors} sensors",
+                cal.rest().len(),
+                c.finger,
+                c.joint
+            ),
+        ));
+    }
     let rec = s.store.activate_calibration(id)?;
     s.link
         .send(Command::Calibration {
@@ -201,6 +220,9 @@ pub struct JobQuery {
     status: Option<JobStatus>,
     kind: Option<String>,
     limit: Option<usize>,
+    /// The token, when a client passes it as a query parameter.
+    #[serde(rename = "token")]
+    _token: Option<String>,
 }
 
 const KINDS: [&str; 5] = ["calibration", "tare", "trace", "localize", "grasp"];

@@ -133,7 +133,7 @@ pub enum ReplaySpeed {
 /// times at any speed.
 #[derive(Debug)]
 pub struct Replay {
-    entries: std::vec::IntoIter<LogEntry>,
+    entries: std::iter::Peekable<std::vec::IntoIter<LogEntry>>,
     origin: Option<Duration>,
     start: Instant,
     speed: ReplaySpeed,
@@ -142,7 +142,7 @@ pub struct Replay {
 impl Replay {
     pub fn new(entries: Vec<LogEntry>, speed: ReplaySpeed) -> Replay {
         Replay {
-            entries: entries.into_iter(),
+            entries: entries.into_iter().peekable(),
             origin: None,
             start: Instant::now(),
             speed,
@@ -155,13 +155,16 @@ impl Bus for Replay {
         Err(BusError::ReadOnly)
     }
 
+    /// Cancel-safe: the entry leaves the log only once it is due, so a
+    /// `select!` that drops this future loses nothing.
     async fn recv(&mut self) -> Result<Received, BusError> {
-        let e = self.entries.next().ok_or(BusError::Closed)?;
-        let origin = *self.origin.get_or_insert(e.timestamp);
-        let offset = e.timestamp.saturating_sub(origin);
+        let ts = self.entries.peek().ok_or(BusError::Closed)?.timestamp;
+        let origin = *self.origin.get_or_insert(ts);
+        let offset = ts.saturating_sub(origin);
         if self.speed == ReplaySpeed::Recorded {
             tokio::time::sleep_until(self.start + offset).await;
         }
+        let e = self.entries.next().ok_or(BusError::Closed)?;
         Ok(Received {
             frame: e.frame,
             t: offset.as_secs_f64(),

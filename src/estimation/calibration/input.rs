@@ -37,6 +37,7 @@ pub struct TruthSample {
 /// The calibration request (DESIGN.md §5), with tunables beside the fixed
 /// keys.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct CalibrationInput {
     pub samples: Vec<VoltageSample>,
     pub truth: Vec<TruthSample>,

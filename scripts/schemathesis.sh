@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Runs schemathesis (all checks) against openapi.yaml and a live daemon with
+# the simulated hand, with a token (so the auth checks have something to
+# check). Exits non-zero on any server error or schema violation.
+# Usage: scripts/schemathesis.sh [PYTHON] [MAX_EXAMPLES]
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+py=${1:-$(scripts/venv.sh)}
+examples=${2:-25}
+st="$(dirname "$py")/st"
+cargo build -q --locked --bin handd
+data=$(mktemp -d)
+out=$(mktemp)
+token=schemathesis-token-0123456789
+target/debug/handd --listen 127.0.0.1:0 --data-dir "$data" --token "$token" >"$out" 2>"$data/stderr" &
+pid=$!
+trap 'kill $pid 2>/dev/null || true; wait $pid 2>/dev/null || true; rm -rf "$data" "$out"' EXIT
+for _ in $(seq 1 100); do
+    url=$(sed -n 's/^handd listening on //p' "$out")
+    [ -n "$url" ] && break
+    sleep 0.1
+done
+[ -n "$url" ] || { echo "schemathesis.sh: handd did not start"; cat "$data/stderr"; exit 1; }
+echo "schemathesis against $url (handd pid $pid), $examples examples per operation"
+status=0
+"$st" run openapi.yaml --url "$url" --checks all -H "Authorization: Bearer $token" \
+    --max-examples "$examples" --request-timeout 30 --max-time 600 \
+    --generation-deterministic || status=$?
+# The daemon must still be up and healthy after everything schemathesis sent.
+curl -fsS "$url/v1/health" >/dev/null || { echo "schemathesis.sh: handd stopped answering"; status=1; }
+kill -0 $pid || { echo "schemathesis.sh: handd died"; status=1; }
+exit $status
