@@ -1220,9 +1220,10 @@ components:
     # ---- calibration ----
     CalibrationRequest:
       type: object
+      additionalProperties: false
       description: |
         Sensor voltages and tracker truth of one joint. Unknown keys are
-        ignored. Sample and truth times must be finite and strictly
+        refused (400); `model` is accepted and ignored. Sample and truth times must be finite and strictly
         increasing; every sample has the same number of voltages.
       required: [samples, truth]
       properties:
