@@ -375,7 +375,7 @@ paths:
                 value: {kind: localize, finger: 0, approach: {point: [0.3, -0.0635, 0.1], direction: [0.0, 1.0, 0.0]}, perturbations: 2, lease_s: 30}
               grasp:
                 summary: Close the hand up to 5 N of tendon tension and hold for 2 s
-                value: {kind: grasp, tension_max: 5.0, speed: 0.005, hold_s: 2.0, lease_s: 30}
+                value: {kind: grasp, speed: 0.005, current_max: 1.0, hold_s: 2.0, lease_s: 30}
       responses:
         '202':
           description: The job is queued.
@@ -591,7 +591,7 @@ paths:
           content:
             application/yaml:
               schema:
-                type: string
+                type: object
         '401':
           $ref: '#/components/responses/Unauthorized'
   /docs:
@@ -1270,8 +1270,7 @@ components:
           default: 0.001
           description: Grid step of the sync cross-correlation, s; at most half of `max_offset_s` and of `sync_window_s`.
         model:
-          $ref: '#/components/schemas/HandModel'
-          description: Accepted for uniformity with the other requests and ignored.
+          description: Accepted for uniformity with the other requests and ignored (any value).
     VoltageSample:
       type: object
       description: One reading of every sensor on the sensor clock.
@@ -1426,7 +1425,10 @@ components:
         contact:
           $ref: '#/components/schemas/ContactSpec'
         model:
-          $ref: '#/components/schemas/HandModel'
+          description: The hand model to use instead of the daemon's; `null` or absent for the daemon's.
+          oneOf:
+            - $ref: '#/components/schemas/HandModel'
+            - type: 'null'
     ContactSpec:
       type: object
       additionalProperties: false
@@ -1513,7 +1515,10 @@ components:
           minimum: 0
           description: How many candidates to list (default 8; the rest are counted in `omitted`).
         model:
-          $ref: '#/components/schemas/HandModel'
+          description: The hand model to use instead of the daemon's; `null` or absent for the daemon's.
+          oneOf:
+            - $ref: '#/components/schemas/HandModel'
+            - type: 'null'
     Reading:
       type: object
       additionalProperties: false
@@ -1672,7 +1677,10 @@ components:
             sample's own (the paper's method); `window_centre`, the pose at
             the centre of the averaging window (removes the averaging lag).
         model:
-          $ref: '#/components/schemas/HandModel'
+          description: The hand model to use instead of the daemon's; `null` or absent for the daemon's.
+          oneOf:
+            - $ref: '#/components/schemas/HandModel'
+            - type: 'null'
     TraceSample:
       type: object
       additionalProperties: false
@@ -1992,8 +2000,7 @@ components:
           default: 0.001
           description: Grid step of the sync cross-correlation, s; at most half of `max_offset_s` and of `sync_window_s`.
         model:
-          $ref: '#/components/schemas/HandModel'
-          description: Accepted for uniformity with the compute request and ignored.
+          description: Accepted for uniformity with the other requests and ignored (any value).
 
     # ---- jobs ----
     JobKind:
@@ -2081,9 +2088,9 @@ components:
       properties:
         kind: {type: string, const: tare}
         finger:
-          type: integer
+          type: [integer, 'null']
           minimum: 0
-          description: Index of the finger in the model's `fingers`; every finger when omitted.
+          description: Index of the finger in the model's `fingers`; every finger when omitted or `null`.
         duration_s:
           type: number
           minimum: 0.1

@@ -1,7 +1,14 @@
 #!/usr/bin/env bash
 # Runs schemathesis (all checks) against openapi.yaml and a live daemon with
 # the simulated hand, with a token (so the auth checks have something to
-# check). Exits non-zero on any server error or schema violation.
+# check). Exits non-zero on any server error, any response that violates
+# the document, or any request the document forbids that the server accepts.
+# One check is left out: positive_data_acceptance expects every
+# schema-valid request to succeed, but the API refuses (400, with the
+# reason) requests whose faults JSON Schema cannot express — quaternions of
+# norm 0, a rotation vector count that differs from the model's link count,
+# timestamps that do not increase, a calibration for the wrong number of
+# sensors.
 # Usage: scripts/schemathesis.sh [PYTHON] [MAX_EXAMPLES]
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -24,8 +31,9 @@ done
 [ -n "$url" ] || { echo "schemathesis.sh: handd did not start"; cat "$data/stderr"; exit 1; }
 echo "schemathesis against $url (handd pid $pid), $examples examples per operation"
 status=0
-"$st" run openapi.yaml --url "$url" --checks all -H "Authorization: Bearer $token" \
-    --max-examples "$examples" --request-timeout 30 --max-time 600 \
+"$st" run openapi.yaml --url "$url" --checks all --exclude-checks positive_data_acceptance \
+    -H "Authorization: Bearer $token" \
+    --max-examples "$examples" --request-timeout 30 --max-time "${HANDD_ST_MAX_TIME:-240}" \
     --generation-deterministic || status=$?
 # The daemon must still be up and healthy after everything schemathesis sent.
 curl -fsS "$url/v1/health" >/dev/null || { echo "schemathesis.sh: handd stopped answering"; status=1; }

@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # The project's one test command (README "Run the tests"). Installs what it
-# needs on a fresh machine (a Python venv with numpy and cantools), then runs
-# every test: the Rust unit, property and integration tests, and the interop
-# checks against independent implementations (cantools on api/hand.dbc,
-# numpy.linalg.lstsq on the calibration fit).
+# needs on a fresh machine (a Python venv with numpy, cantools and
+# schemathesis), then runs every test: the Rust unit, property and
+# integration tests (among them the README tour against the real daemon),
+# and the interop checks against independent implementations (cantools on
+# api/hand.dbc, numpy.linalg.lstsq on the calibration fit, schemathesis on
+# openapi.yaml and the live daemon).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -22,6 +24,9 @@ cargo run -q --locked --example dbc_frames | "$py" scripts/dbc_check.py -
 
 echo "== calibration against numpy.linalg.lstsq"
 "$py" scripts/calibration_vs_numpy.py --n 200000 --check
+
+echo "== schemathesis: openapi.yaml against a live daemon (all checks)"
+scripts/schemathesis.sh "$py" "${HANDD_ST_EXAMPLES:-10}"
 
 # One closing line over every test binary (cargo prints one per binary).
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i == "passed;") p += $(i-1); if ($i == "failed;") f += $(i-1) } }

@@ -59,7 +59,7 @@ impl From<ComputeError> for ApiError {
         } else {
             StatusCode::BAD_REQUEST
         };
-        ApiError::new(status, &e.code, e.message)
+        ApiError::new(status, e.code, e.message)
     }
 }
 

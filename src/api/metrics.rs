@@ -147,20 +147,6 @@ pub async fn metrics(State(s): State<AppState>) -> Response {
         "Estimates published by the pipeline.",
         &one(c.estimates.load(Ordering::Relaxed) as f64),
     );
-    metric(
-        &mut out,
-        "handd_stream_clients",
-        "gauge",
-        "Connected stream clients.",
-        &one(0.0),
-    );
-    metric(
-        &mut out,
-        "handd_stream_drops_total",
-        "counter",
-        "Stream messages dropped for slow clients.",
-        &one(c.estimate_drops.load(Ordering::Relaxed) as f64),
-    );
     let mut jobs = Vec::new();
     for st in [
         JobStatus::Queued,

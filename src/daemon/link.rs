@@ -102,7 +102,6 @@ pub struct Snapshot {
 pub struct LinkCounters {
     pub frames: AtomicU64,
     pub estimates: AtomicU64,
-    pub estimate_drops: AtomicU64,
     pub frames_sent: AtomicU64,
     pub send_errors: AtomicU64,
 }

@@ -154,7 +154,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     .await
     .map_err(|e| Stop::failed("internal", e.to_string()))?;
     let (answer, known_offset) = answer;
-    let mut answer = answer.map_err(|e| Stop::failed(&e.code, e.message))?;
+    let mut answer = answer.map_err(|e| Stop::failed(e.code, e.message))?;
     if let Some(dt) = known_offset {
         // Report the offset applied, whoever found it.
         answer.report.time_offset_s += dt;
