@@ -1259,7 +1259,12 @@ async fn every_endpoint_answers_and_refuses_bad_input() {
     c.status("compute calibration with a model", &a, 200);
     b["comment"] = json!("unknown");
     let a = d.post_json(p, &b).await;
-    c.err("compute calibration with an unknown key", &a, 400, "invalid_request");
+    c.err(
+        "compute calibration with an unknown key",
+        &a,
+        400,
+        "invalid_request",
+    );
     for (label, body, status, code) in &upload_cases {
         if label.starts_with("missing finger")
             || label.starts_with("missing joint")

@@ -58,7 +58,10 @@ async fn tour_calibrate_trace_localize() {
     assert!(cals.iter().all(Value::is_i64), "{hand}");
     // Live estimates are calibrated now.
     let (_, latest) = get(&c, &d.url("/v1/estimates/latest")).await;
-    assert_eq!(latest["estimates"][0]["quality"]["calibration_missing"], false);
+    assert_eq!(
+        latest["estimates"][0]["quality"]["calibration_missing"],
+        false
+    );
 
     // The paper's cylinder: 127 mm, guessed 10 % too large.
     let guess = 0.0635 * 1.1;
@@ -107,7 +110,11 @@ async fn tour_calibrate_trace_localize() {
     // The pin: axis along y through (0.180, ·, 0.0723), radius 2 mm, from
     // y = 0.085 to 0.125.
     let to_surface = ((p[0] - 0.180).hypot(p[2] - 0.0723) - 0.002).abs();
-    assert!(to_surface < 0.003, "{:.2} mm from the pin's surface", to_surface * 1e3);
+    assert!(
+        to_surface < 0.003,
+        "{:.2} mm from the pin's surface",
+        to_surface * 1e3
+    );
     assert!((0.085..=0.125).contains(&p[1]), "y {}", p[1]);
     // The live estimate now uses the localised point while the contact lasts.
     let (_, latest) = get(&c, &d.url("/v1/estimates/latest")).await;
@@ -133,7 +140,12 @@ async fn sigkill_during_a_calibration_job_keeps_the_database() {
     assert_eq!(first["status"], "succeeded", "{first}");
     let cal_id = first["result"]["calibration_id"].as_i64().unwrap();
     // An uploaded calibration too (acknowledged by its 201).
-    let (s, second) = post(&c, &d.url("/v1/jobs"), Some(json!({"kind": "calibration", "finger": 1, "joint": 0, "duration_s": 10}))).await;
+    let (s, second) = post(
+        &c,
+        &d.url("/v1/jobs"),
+        Some(json!({"kind": "calibration", "finger": 1, "joint": 0, "duration_s": 10})),
+    )
+    .await;
     assert_eq!(s, 202);
     let job_id = second["id"].as_i64().unwrap();
     tokio::time::sleep(Duration::from_secs(2)).await;

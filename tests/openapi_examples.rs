@@ -257,12 +257,11 @@ fn answer_top_level_keys_are_required_and_listed() {
 #[test]
 fn error_responses_use_400_and_422() {
     let spec = spec();
-    let body = resolve(
-        &spec,
-        &spec["components"]["schemas"]["Error"],
-        "Error",
+    let body = resolve(&spec, &spec["components"]["schemas"]["Error"], "Error");
+    assert_eq!(
+        body["properties"]["error"]["properties"]["code"]["type"],
+        "string"
     );
-    assert_eq!(body["properties"]["error"]["properties"]["code"]["type"], "string");
     for kind in ENDPOINTS {
         let responses = &operation(&spec, kind)["responses"];
         for (status, code) in [("400", "invalid_request"), ("422", "unsolvable")] {

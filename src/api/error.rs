@@ -67,7 +67,9 @@ impl From<StoreError> for ApiError {
     fn from(e: StoreError) -> ApiError {
         match e {
             StoreError::NotFound { what, id } => ApiError::not_found(what, id),
-            StoreError::InvalidTransition { .. } => ApiError::conflict("job_finished", e.to_string()),
+            StoreError::InvalidTransition { .. } => {
+                ApiError::conflict("job_finished", e.to_string())
+            }
             StoreError::Invalid { .. } => ApiError::invalid(e.to_string()),
             other => {
                 tracing::error!(error = %other, "storage failed");

@@ -112,7 +112,11 @@ impl Params {
         if !(self.speed.is_finite() && (0.001..=0.2).contains(&self.speed)) {
             return Err(Refusal::invalid("speed must be between 0.001 and 0.2 m/s"));
         }
-        if self.thresholds.iter().any(|t| !(t.is_finite() && *t > 0.0 && *t < 1.0)) {
+        if self
+            .thresholds
+            .iter()
+            .any(|t| !(t.is_finite() && *t > 0.0 && *t < 1.0))
+        {
             return Err(Refusal::invalid("thresholds must be between 0 and 1 rad"));
         }
         if !(self.sweep.is_finite() && (0.05..=1.5).contains(&self.sweep)) {
@@ -322,8 +326,9 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         thresholds: [crate::daemon::LIVE_THRESHOLD_DEG.to_radians(); 3],
         ..TraceOptions::default()
     };
-    let mut detector = crate::estimation::surface::ContactDetector::new(finger.links.len(), &detect)
-        .map_err(|e| Stop::failed("internal", e.to_string()))?;
+    let mut detector =
+        crate::estimation::surface::ContactDetector::new(finger.links.len(), &detect)
+            .map_err(|e| Stop::failed("internal", e.to_string()))?;
     let mut rx = ctx.estimates();
     let found = {
         let follow = rig.follow(plan.probe(), &cancel);

@@ -121,10 +121,17 @@ pub async fn wait_job(c: &reqwest::Client, d: &Daemon, id: i64, timeout_s: u64) 
     loop {
         let (s, j) = get(c, &d.url(&format!("/v1/jobs/{id}"))).await;
         assert_eq!(s, 200, "{j}");
-        if matches!(j["status"].as_str(), Some("succeeded" | "failed" | "cancelled")) {
+        if matches!(
+            j["status"].as_str(),
+            Some("succeeded" | "failed" | "cancelled")
+        ) {
             return j;
         }
-        assert!(Instant::now() < deadline, "job {id} still {} after {timeout_s} s", j["status"]);
+        assert!(
+            Instant::now() < deadline,
+            "job {id} still {} after {timeout_s} s",
+            j["status"]
+        );
         tokio::time::sleep(Duration::from_millis(250)).await;
     }
 }
