@@ -122,8 +122,8 @@ impl SimRig {
         // joints; the abduction range is 3–4°, against the paper's 7°.)
         let e = Excitation::calibration(
             seed,
-            Vector3::new(0.0, 0.0, -0.3),
-            [0.03, 0.065, 0.03],
+            Vector3::new(0.0, 0.0, -0.2),
+            [0.03, 0.05, 0.03],
             duration,
         )
         .with_bias_swing(Vector3::new(0.0, 0.0, -0.4), 2.0)

@@ -8,7 +8,8 @@
 //! `duration_s` while the operator perturbs the finger, then waits for the
 //! tracker recording to be posted to `POST /v1/jobs/{id}/truth`.
 //!
-//! The distal joint is stiff: its own sync pull moves it too little to find
+//! The fit leaves out the first second (the pull is for the clock sync
+//! only; see [`fit_after_sync`]). The distal joint is stiff: its own sync pull moves it too little to find
 //! the clock offset, so when the base joint of the same finger was
 //! calibrated earlier in this run, its offset is reused (same tracker, same
 //! clocks) instead of searched for.
@@ -138,27 +139,10 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     };
     let mut input = CalibrationInput::new(samples, truth);
     input.features = p.features.clone();
-    match known_offset {
-        Some(dt) => {
-            for t in &mut input.truth {
-                t.t += dt;
-            }
-            input.sync = SyncMode::None;
-        }
-        None => input.sync = SyncMode::Auto,
-    }
-    let answer = tokio::task::spawn_blocking(move || {
-        let a = compute::calibration(&input);
-        (a, known_offset)
-    })
-    .await
-    .map_err(|e| Stop::failed("internal", e.to_string()))?;
-    let (answer, known_offset) = answer;
-    let mut answer = answer.map_err(|e| Stop::failed(e.code, e.message))?;
-    if let Some(dt) = known_offset {
-        // Report the offset applied, whoever found it.
-        answer.report.time_offset_s += dt;
-    }
+    let answer = tokio::task::spawn_blocking(move || fit_after_sync(input, known_offset))
+        .await
+        .map_err(|e| Stop::failed("internal", e.to_string()))?;
+    let answer = answer.map_err(|e| Stop::failed(e.code, e.message))?;
     let cal = answer.calibration.clone();
     let report =
         serde_json::to_value(&answer).map_err(|e| Stop::failed("internal", e.to_string()))?;
@@ -198,6 +182,52 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     }
     tracing::info!(job = ctx.id, calibration = rec.id, "calibration stored");
     Ok(Done::Stored)
+}
+
+/// The sync pull is over and the random perturbation has begun this long
+/// after the start of the recording, s.
+const FIT_FROM_S: f64 = 1.0;
+
+/// Two stages: the clock offset from the whole recording (the sharp pull at
+/// 0.5 s), unless known; then the fit on the perturbation alone, from
+/// [`FIT_FROM_S`] on, with the rest voltages of the first
+/// `rest_window_s`. The pull is for the sync only: it is a 60 ms transient
+/// that a 100 Hz tracker resolves poorly, and fitting it would put the
+/// tracker's interpolation error into the calibration.
+fn fit_after_sync(
+    mut input: CalibrationInput,
+    known_offset: Option<f64>,
+) -> Result<compute::CalibrationAnswer, compute::ComputeError> {
+    let offset = match known_offset {
+        Some(dt) => dt,
+        None => {
+            input.sync = SyncMode::Auto;
+            compute::calibration(&input)?.report.time_offset_s
+        }
+    };
+    let Some(t0) = input.samples.first().map(|s| s.t) else {
+        return Err(compute::ComputeError::invalid("no samples were recorded"));
+    };
+    let rest_until = t0 + input.rest_window_s;
+    let rest_samples: Vec<&VoltageSample> =
+        input.samples.iter().take_while(|s| s.t < rest_until).collect();
+    if rest_samples.is_empty() {
+        return Err(compute::ComputeError::invalid("no samples in the rest window"));
+    }
+    let n = rest_samples.len() as f64;
+    let width = rest_samples[0].v.len();
+    let rest: Vec<f64> = (0..width)
+        .map(|k| rest_samples.iter().map(|s| s.v.get(k).copied().unwrap_or(0.0)).sum::<f64>() / n)
+        .collect();
+    input.rest = Some(rest);
+    input.samples.retain(|s| s.t >= t0 + FIT_FROM_S);
+    for t in &mut input.truth {
+        t.t += offset;
+    }
+    input.sync = SyncMode::None;
+    let mut answer = compute::calibration(&input)?;
+    answer.report.time_offset_s = offset;
+    Ok(answer)
 }
 
 async fn next_report(
