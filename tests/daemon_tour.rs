@@ -25,6 +25,7 @@ fn check_accuracy(job: &Value, joint: usize) {
     for (a, e) in axes.iter().enumerate() {
         let mean = e["mean_abs_error"].as_f64().unwrap().to_degrees();
         let max = e["max_abs_error"].as_f64().unwrap().to_degrees();
+        eprintln!("tour: calibration joint {joint} axis {a}: mean {mean:.3}° max {max:.3}°");
         assert!(
             mean <= PAPER_MEAN_DEG[a] && max <= PAPER_MAX_DEG[a],
             "joint {joint} axis {a}: mean {mean:.3}° max {max:.3}° (paper {}° / {}°)",
@@ -75,6 +76,7 @@ async fn tour_calibrate_trace_localize() {
     .await;
     assert_eq!(job["status"], "succeeded", "{job}");
     let diameter = job["result"]["fit"]["radius"].as_f64().unwrap() * 2.0;
+    eprintln!("tour: traced diameter {:.2} mm", diameter * 1e3);
     assert!(
         (diameter - 0.127).abs() < 0.001,
         "traced diameter {:.2} mm",
@@ -110,6 +112,10 @@ async fn tour_calibrate_trace_localize() {
     // The pin: axis along y through (0.180, ·, 0.0723), radius 2 mm, from
     // y = 0.085 to 0.125.
     let to_surface = ((p[0] - 0.180).hypot(p[2] - 0.0723) - 0.002).abs();
+    eprintln!(
+        "tour: localised {p:?}, {:.2} mm from the pin's surface",
+        to_surface * 1e3
+    );
     assert!(
         to_surface < 0.003,
         "{:.2} mm from the pin's surface",

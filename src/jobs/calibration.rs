@@ -209,15 +209,26 @@ fn fit_after_sync(
         return Err(compute::ComputeError::invalid("no samples were recorded"));
     };
     let rest_until = t0 + input.rest_window_s;
-    let rest_samples: Vec<&VoltageSample> =
-        input.samples.iter().take_while(|s| s.t < rest_until).collect();
+    let rest_samples: Vec<&VoltageSample> = input
+        .samples
+        .iter()
+        .take_while(|s| s.t < rest_until)
+        .collect();
     if rest_samples.is_empty() {
-        return Err(compute::ComputeError::invalid("no samples in the rest window"));
+        return Err(compute::ComputeError::invalid(
+            "no samples in the rest window",
+        ));
     }
     let n = rest_samples.len() as f64;
     let width = rest_samples[0].v.len();
     let rest: Vec<f64> = (0..width)
-        .map(|k| rest_samples.iter().map(|s| s.v.get(k).copied().unwrap_or(0.0)).sum::<f64>() / n)
+        .map(|k| {
+            rest_samples
+                .iter()
+                .map(|s| s.v.get(k).copied().unwrap_or(0.0))
+                .sum::<f64>()
+                / n
+        })
         .collect();
     input.rest = Some(rest);
     input.samples.retain(|s| s.t >= t0 + FIT_FROM_S);
