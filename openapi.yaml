@@ -507,9 +507,11 @@ paths:
       description: |
         With real hardware a calibration job records the joint's sensors
         for `duration_s` and then waits for the tracker's readings of the
-        same motion (tracker clock; the job finds the clock offset as
-        `sync: auto` does); posting them lets it fit and finish. It waits
-        at most 10 minutes.
+        same motion; posting them lets it fit and finish. It waits at most
+        10 minutes. Times `t` are Unix seconds, like the daemon's sample
+        times, and may be off by up to 1 s (the tracker's own clock): the
+        job finds the offset from the sharp pull at the start, as
+        `sync: auto` does, and fits on the motion after the first second.
       requestBody:
         required: true
         content:
@@ -518,16 +520,16 @@ paths:
               $ref: '#/components/schemas/TruthUpload'
             example:
               truth:
-                - {"t": 0.0, "angles": [0.0, 0.0, 0.0]}
-                - {"t": 0.01, "angles": [0.0, -0.02, 0.0]}
-                - {"t": 0.02, "angles": [0.001, -0.04, 0.0]}
-                - {"t": 0.03, "angles": [0.001, -0.06, 0.001]}
-                - {"t": 0.04, "angles": [0.002, -0.08, 0.001]}
-                - {"t": 0.05, "angles": [0.002, -0.1, 0.001]}
-                - {"t": 0.06, "angles": [0.002, -0.08, 0.001]}
-                - {"t": 0.07, "angles": [0.001, -0.06, 0.001]}
-                - {"t": 0.08, "angles": [0.001, -0.04, 0.0]}
-                - {"t": 0.09, "angles": [0.0, -0.02, 0.0]}
+                - {"t": 1797000000.00, "angles": [0.0, 0.0, 0.0]}
+                - {"t": 1797000000.01, "angles": [0.0, -0.02, 0.0]}
+                - {"t": 1797000000.02, "angles": [0.001, -0.04, 0.0]}
+                - {"t": 1797000000.03, "angles": [0.001, -0.06, 0.001]}
+                - {"t": 1797000000.04, "angles": [0.002, -0.08, 0.001]}
+                - {"t": 1797000000.05, "angles": [0.002, -0.1, 0.001]}
+                - {"t": 1797000000.06, "angles": [0.002, -0.08, 0.001]}
+                - {"t": 1797000000.07, "angles": [0.001, -0.06, 0.001]}
+                - {"t": 1797000000.08, "angles": [0.001, -0.04, 0.0]}
+                - {"t": 1797000000.09, "angles": [0.0, -0.02, 0.0]}
       responses:
         '200':
           $ref: '#/components/responses/Job'

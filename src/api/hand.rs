@@ -171,17 +171,34 @@ pub async fn estop(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
         .await
         .map_err(link_error)?;
     s.jobs.stop_motion("emergency stop");
-    // Answer with the state after the stop.
-    let until = tokio::time::Instant::now() + std::time::Duration::from_millis(200);
-    while !s.link.snapshot().host.estopped && tokio::time::Instant::now() < until {
-        tokio::time::sleep(std::time::Duration::from_millis(1)).await;
+    // Answer with the state after the stop: the host's at once, the hand's
+    // actuator status within a few of its 10 ms periods.
+    let until = tokio::time::Instant::now() + std::time::Duration::from_millis(300);
+    while tokio::time::Instant::now() < until {
+        let snap = s.link.snapshot();
+        let hand_stopped = snap
+            .actuator
+            .is_none_or(|a| a.state != crate::hand::protocol::DeviceState::Enabled);
+        if snap.host.estopped && (hand_stopped || s.link.live.read_only) {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(2)).await;
     }
     hand_json(&s).map(Json)
 }
 
 pub async fn recover(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
     s.link.send(Command::Recover).await.map_err(link_error)?;
-    await_state(&s, "disabled", 300).await;
+    // The state comes with the 100 Hz status, the cleared fault with the
+    // 10 Hz heartbeat.
+    let until = tokio::time::Instant::now() + std::time::Duration::from_millis(400);
+    while tokio::time::Instant::now() < until {
+        let d = s.link.snapshot().device;
+        if d.hand_state.as_deref() == Some("disabled") && d.hand_fault.is_none() {
+            break;
+        }
+        tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+    }
     hand_json(&s).map(Json)
 }
 

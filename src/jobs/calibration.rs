@@ -158,8 +158,21 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         report: report.clone(),
     };
     let activate = p.activate;
+    // The link gets the calibration first, so that when a client sees the
+    // job succeed the estimates already use it; if storing then fails, the
+    // joint's previous calibration goes back.
+    let link = ctx.services.link.clone();
+    if activate {
+        let _ = link
+            .send(Command::Calibration {
+                finger: p.finger,
+                joint: p.joint,
+                calibration: Some(cal.clone()),
+            })
+            .await;
+    }
     ctx.note("done");
-    let (rec, _) =
+    let stored =
         ctx.services
             .store
             .finish_calibration_job(ctx.id, &new, activate, unix_now(), |rec| {
@@ -168,18 +181,43 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
                     "activated": activate,
                     "report": report,
                 })
-            })?;
-    if activate {
-        let _ = ctx
-            .services
-            .link
-            .send(Command::Calibration {
-                finger: p.finger,
-                joint: p.joint,
-                calibration: Some(cal),
-            })
-            .await;
-    }
+            });
+    let rec = match stored {
+        Ok((rec, _)) => rec,
+        Err(e) => {
+            if activate {
+                let previous = ctx
+                    .services
+                    .store
+                    .active_calibrations()
+                    .ok()
+                    .and_then(|all| {
+                        all.into_iter()
+                            .find(|c| c.finger == p.finger && c.joint == p.joint)
+                    })
+                    .and_then(|c| {
+                        crate::estimation::calibration::FeatureSet::from_names(&c.features)
+                            .ok()
+                            .and_then(|f| {
+                                crate::estimation::calibration::Calibration::new(
+                                    f,
+                                    &c.matrix,
+                                    c.rest.clone(),
+                                )
+                                .ok()
+                            })
+                    });
+                let _ = link
+                    .send(Command::Calibration {
+                        finger: p.finger,
+                        joint: p.joint,
+                        calibration: previous,
+                    })
+                    .await;
+            }
+            return Err(e.into());
+        }
+    };
     tracing::info!(job = ctx.id, calibration = rec.id, "calibration stored");
     Ok(Done::Stored)
 }

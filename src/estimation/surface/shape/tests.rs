@@ -292,10 +292,12 @@ proptest! {
         let pts = cylinder_points(&Vector3::new(0.2, 0.1, 0.0), &a, R, &arc(20.0, 110.0, 40), &[0.0, 0.02], 0.3e-3, &mut rng);
         let f0 = fit_circle(&pts, &a).unwrap();
         let f1 = fit_circle(&moved(&m, &pts), &(m.rotation * a)).unwrap();
-        prop_assert!((f1.radius - f0.radius).abs() < 1e-10);
-        prop_assert!((f1.rms_residual - f0.rms_residual).abs() < 1e-12);
+        // Rounding only: the motion moves the points metres away, where an
+        // f64 carries ~1e-16 m relative; 10 nm is far below any fit error.
+        prop_assert!((f1.radius - f0.radius).abs() < 1e-8);
+        prop_assert!((f1.rms_residual - f0.rms_residual).abs() < 1e-10);
         let c0 = (m * Point3::from(v(f0.center))).coords;
-        prop_assert!((v(f1.center) - c0).norm() < 1e-10);
+        prop_assert!((v(f1.center) - c0).norm() < 1e-8);
         prop_assert!((v(f1.axis) - m.rotation * v(f0.axis)).norm() < 1e-12);
     }
 
