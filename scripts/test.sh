@@ -17,7 +17,7 @@ log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 
 echo "== cargo test"
-cargo test --all-targets --locked 2>&1 | tee "$log"
+cargo test --all-targets --all-features --locked 2>&1 | tee "$log"
 
 echo "== api/hand.dbc against the code (cantools decodes the simulator's frames)"
 cargo run -q --locked --example dbc_frames | "$py" scripts/dbc_check.py -

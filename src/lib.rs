@@ -29,13 +29,17 @@
 //! rotations on the wire are `{x, y, z, w}` quaternions; joint deflections are
 //! rotation vectors in the joint's rest frame.
 
+#[cfg(feature = "daemon")]
 pub mod api;
 pub mod bus;
 pub mod compute;
+#[cfg(feature = "daemon")]
 pub mod daemon;
 pub mod estimation;
 pub mod hand;
+#[cfg(feature = "daemon")]
 pub mod jobs;
 pub mod pipeline;
 pub mod sim;
+#[cfg(feature = "daemon")]
 pub mod store;

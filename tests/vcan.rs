@@ -3,7 +3,7 @@
 //!
 //! ```sh
 //! CARGO_TARGET_X86_64_UNKNOWN_LINUX_GNU_RUNNER=$PWD/../shared/tools/vcan-vm-run.sh \
-//!     cargo test --features vcan_tests --test vcan -- --test-threads=1
+//!     cargo test --all-features --test vcan -- --ignored --test-threads=1
 //! ```
 //!
 //! The host must see 1 kHz per finger without sequence gaps, and the frames
@@ -24,6 +24,7 @@ use handd::sim::node;
 use handd::sim::scene::Scene;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "kernel lane: needs vcan0 (run with --ignored inside vcan-vm-run.sh)"]
 async fn simulated_hand_on_vcan0_at_1khz() {
     let scene = Scene {
         objects: Vec::new(),
@@ -90,6 +91,7 @@ async fn simulated_hand_on_vcan0_at_1khz() {
 /// hand's protocol at 1 kHz per finger. (.ci/run copies the binary into the
 /// VM with `VCANVM_EXTRA`.)
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+#[ignore = "kernel lane: needs vcan0 (run with --ignored inside vcan-vm-run.sh)"]
 async fn handd_sim_serves_vcan0() {
     let mut host = KernelCan::open("vcan0").expect("vcan0 in the VM");
     let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_handd-sim"))
