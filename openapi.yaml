@@ -567,6 +567,79 @@ paths:
                 $ref: '#/components/schemas/LatestEstimates'
         '401':
           $ref: '#/components/responses/Unauthorized'
+  /v1/estimates/stream:
+    get:
+      tags: [estimates]
+      operationId: streamEstimates
+      summary: Live messages as Server-Sent Events
+      description: |
+        The messages of `/v1/stream` (DESIGN.md §6, `api/asyncapi.yaml`) as
+        Server-Sent Events, for curl and languages without a WebSocket
+        client: each message is an event named after its topic, with its
+        `seq` as the event id and the message envelope
+        `{"topic","finger","seq","t","data"}` as data. A client that falls
+        behind gets an event `dropped` (`{"op":"dropped","topic","finger","count"}`).
+        A `: keepalive` comment comes every 15 s. The stream does not end
+        by itself.
+      parameters:
+        - name: fingers
+          in: query
+          description: Comma-separated finger indices (default all), e.g. `0,2`.
+          schema:
+            type: string
+            pattern: '^[0-9]+(,[0-9]+)*$'
+        - name: rate_hz
+          in: query
+          description: |
+            Rate of the per-sample topics, Hz (default the sensor rate, 1000).
+            The stream takes every k-th sample, k = round(1000 / rate_hz), and
+            numbers the messages it sends consecutively.
+          schema:
+            type: number
+            exclusiveMinimum: 0
+            maximum: 1000
+        - name: topics
+          in: query
+          description: Comma-separated topics (default `estimate`) of estimate, joints, raw, status, job.
+          schema:
+            type: string
+            pattern: '^(estimate|joints|raw|status|job)(,(estimate|joints|raw|status|job))*$'
+      responses:
+        '200':
+          description: The event stream.
+          content:
+            text/event-stream:
+              schema:
+                type: string
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+  /v1/stream:
+    get:
+      tags: [estimates]
+      operationId: stream
+      summary: Live messages over a WebSocket (JSON)
+      description: |
+        The WebSocket stream of DESIGN.md §6, described in full by
+        `api/asyncapi.yaml` and the JSON Schemas in `api/schemas/`. Send
+        `{"op":"subscribe","topics":["estimate"],"fingers":[0],"rate_hz":100}`;
+        receive `{"topic","finger","seq","t","data"}` messages (several may
+        come in one frame as a JSON array), `dropped` notices when the client
+        fell behind, and answers to `publish` (the hand pose) and `command`
+        (`estop`, `enable`, `disable`, `recover`). A plain HTTP request gets
+        426.
+      responses:
+        '101':
+          description: Switching to the WebSocket protocol.
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '426':
+          description: Not a WebSocket upgrade request.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /metrics:
     get:
       tags: [meta]

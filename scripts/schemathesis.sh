@@ -31,7 +31,9 @@ done
 [ -n "$url" ] || { echo "schemathesis.sh: handd did not start"; cat "$data/stderr"; exit 1; }
 echo "schemathesis against $url (handd pid $pid), $examples examples per operation"
 status=0
+# The streams never end (the stream tests cover them): not for schemathesis.
 "$st" run openapi.yaml --url "$url" --checks all --exclude-checks positive_data_acceptance \
+    --exclude-operation-id streamEstimates --exclude-operation-id stream \
     -H "Authorization: Bearer $token" \
     --max-examples "$examples" --request-timeout 30 --max-time "${HANDD_ST_MAX_TIME:-240}" \
     --generation-deterministic || status=$?

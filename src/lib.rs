@@ -22,6 +22,9 @@
 //! - [`api`] — the HTTP API (axum) of DESIGN.md §5.
 //! - [`daemon`] — configuration, start-up, the task that owns the bus, and
 //!   the arm/tracker the jobs drive.
+//! - [`streams`] — the live stream hub of §6: every message rendered once,
+//!   shared by `/v1/stream`, Server-Sent Events, `/foxglove` and recordings
+//!   through a bounded ring that never waits for a client.
 //! - [`store`] — persistence in SQLite (§7): calibrations, jobs, tares,
 //!   settings; transactional, migrated on open.
 //!
@@ -43,3 +46,5 @@ pub mod pipeline;
 pub mod sim;
 #[cfg(feature = "daemon")]
 pub mod store;
+#[cfg(feature = "daemon")]
+pub mod streams;

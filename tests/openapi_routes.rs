@@ -143,7 +143,16 @@ async fn the_router_serves_every_route() {
             }
         };
         let status = resp.status().as_u16();
-        let body = resp.text().await.unwrap_or_default();
+        // An event stream does not end: its headers are the answer.
+        let streaming = resp
+            .headers()
+            .get("content-type")
+            .is_some_and(|c| c.as_bytes().starts_with(b"text/event-stream"));
+        let body = if streaming {
+            String::new()
+        } else {
+            resp.text().await.unwrap_or_default()
+        };
         let code = serde_json::from_str::<Value>(&body)
             .ok()
             .and_then(|v| v["error"]["code"].as_str().map(str::to_string));

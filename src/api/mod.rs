@@ -14,6 +14,7 @@
 //! | [`records`] | `/v1/calibrations*`, `/v1/jobs*` |
 //! | [`compute`] | the stateless `/v1/compute/*` |
 //! | [`metrics`] | `/metrics` (Prometheus text) |
+//! | [`stream`] | `/v1/stream` (WebSocket) and `/v1/estimates/stream` (SSE) |
 
 pub mod auth;
 pub mod compute;
@@ -21,6 +22,7 @@ pub mod error;
 pub mod hand;
 pub mod metrics;
 pub mod records;
+pub mod stream;
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -60,6 +62,8 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("post", "/v1/jobs/{id}/renew"),
     ("post", "/v1/jobs/{id}/truth"),
     ("get", "/v1/estimates/latest"),
+    ("get", "/v1/estimates/stream"),
+    ("get", "/v1/stream"),
     ("post", "/v1/compute/calibration"),
     ("post", "/v1/compute/force"),
     ("post", "/v1/compute/localize"),
@@ -122,10 +126,23 @@ pub fn router(state: AppState) -> Router {
     let docs: Router<AppState> = utoipa_swagger_ui::SwaggerUi::new("/docs")
         .config(utoipa_swagger_ui::Config::from("/openapi.yaml"))
         .into();
+    // Streams are long-lived: no request timeout on them.
+    let streams = Router::new()
+        .route("/v1/stream", get(stream::stream))
+        .route("/v1/estimates/stream", get(stream::sse))
+        .layer(small);
+    let timed =
+        Router::new()
+            .merge(api)
+            .merge(compute)
+            .merge(docs)
+            .layer(TimeoutLayer::with_status_code(
+                StatusCode::REQUEST_TIMEOUT,
+                REQUEST_TIMEOUT,
+            ));
     Router::new()
-        .merge(api)
-        .merge(compute)
-        .merge(docs)
+        .merge(timed)
+        .merge(streams)
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(axum::middleware::from_fn_with_state(
@@ -135,10 +152,6 @@ pub fn router(state: AppState) -> Router {
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             metrics::count,
-        ))
-        .layer(TimeoutLayer::with_status_code(
-            StatusCode::REQUEST_TIMEOUT,
-            REQUEST_TIMEOUT,
         ))
         .layer(CatchPanicLayer::custom(panic_response))
         .layer(tower_http::trace::TraceLayer::new_for_http())

@@ -19,7 +19,7 @@ pub mod rig;
 
 use std::net::SocketAddr;
 use std::sync::{Arc, RwLock};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use nalgebra::Isometry3;
@@ -58,6 +58,8 @@ pub struct State {
     pub http: crate::api::metrics::HttpCounters,
     /// The simulated hand's firmware, for the simulator-only test hooks.
     pub sim: Option<SharedFirmware>,
+    /// The live streams.
+    pub hub: crate::streams::Hub,
 }
 
 impl State {
@@ -118,6 +120,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         },
         ..PipelineConfig::default()
     };
+    let sample_rate_hz = pipeline.rate_hz;
     let (link, rig, sim) = match &config.source {
         Source::Sim => {
             let scene = match &config.scene {
@@ -267,7 +270,14 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         config.default_lease_s,
         shutdown.clone(),
     );
-    Ok(Arc::new(State {
+    let hub = crate::streams::Hub::spawn(
+        link.estimates.subscribe(),
+        jobs.events(),
+        model.clone(),
+        sample_rate_hz,
+        shutdown.clone(),
+    );
+    let state = Arc::new(State {
         config,
         store,
         link,
@@ -279,7 +289,33 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         shutdown,
         http: Default::default(),
         sim,
-    }))
+        hub,
+    });
+    tokio::spawn(publish_status(Arc::downgrade(&state)));
+    Ok(state)
+}
+
+/// How often the `status` topic is published.
+const STATUS_PERIOD: Duration = Duration::from_millis(100);
+
+/// Publishes the hand's state on the `status` topic while someone watches.
+async fn publish_status(state: std::sync::Weak<State>) {
+    let mut tick = tokio::time::interval(STATUS_PERIOD);
+    tick.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Skip);
+    loop {
+        tick.tick().await;
+        let Some(s) = state.upgrade() else { return };
+        if s.shutdown.is_cancelled() {
+            return;
+        }
+        if !s.hub.wanted(crate::streams::Topic::Status) {
+            continue;
+        }
+        match crate::api::hand::hand_json(&s) {
+            Ok(v) => s.hub.publish_status(unix_now(), &v),
+            Err(e) => tracing::warn!(error = %e.message, "status not published"),
+        }
+    }
 }
 
 /// Contact-detection thresholds of the live estimates, degrees per axis on

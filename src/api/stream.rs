@@ -1,0 +1,433 @@
+//! `GET /v1/stream` (WebSocket, JSON) and `GET /v1/estimates/stream`
+//! (Server-Sent Events): the live messages of the hub (DESIGN.md §6,
+//! `api/asyncapi.yaml`).
+//!
+//! A session reads the hub's ring at its own pace and writes to its socket;
+//! the hub never waits for it. While a send is blocked (the client does not
+//! read) the ring moves on, and the client later gets the newest data and a
+//! `dropped` notice. A send blocked for [`SEND_TIMEOUT`], a client silent
+//! for [`IDLE_TIMEOUT`] (pings go out every [`PING_PERIOD`]), or a client
+//! frame over [`MAX_CLIENT_MESSAGE`] ends the session.
+
+use std::convert::Infallible;
+use std::time::Duration;
+
+use axum::extract::State;
+use axum::extract::ws::rejection::WebSocketUpgradeRejection;
+use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade};
+use axum::http::StatusCode;
+use axum::response::sse::{Event, KeepAlive, Sse};
+use axum::response::{IntoResponse, Response};
+use futures_util::stream::Stream;
+use serde::Deserialize;
+use serde_json::{Value, json};
+use tokio::time::Instant;
+
+use super::AppState;
+use super::error::{ApiError, JsonBody, Query};
+use crate::streams::Topic;
+use crate::streams::subscription::{Frame, Subscribed, Subscription};
+
+/// Largest message a client may send, bytes.
+pub const MAX_CLIENT_MESSAGE: usize = 64 * 1024;
+/// Most bytes gathered into one outgoing frame.
+const MAX_FRAME_BYTES: usize = 256 * 1024;
+pub const PING_PERIOD: Duration = Duration::from_secs(15);
+pub const IDLE_TIMEOUT: Duration = Duration::from_secs(45);
+pub const SEND_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// WebSocket close codes (RFC 6455).
+const CLOSE_GOING_AWAY: u16 = 1001;
+const CLOSE_TOO_BIG: u16 = 1009;
+
+/// `GET /v1/stream`.
+pub async fn stream(
+    State(s): State<AppState>,
+    ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
+) -> Response {
+    let ws = match ws {
+        Ok(ws) => ws,
+        Err(e) => return upgrade_required(&e.body_text()),
+    };
+    ws.max_message_size(MAX_CLIENT_MESSAGE)
+        .max_frame_size(MAX_CLIENT_MESSAGE)
+        // Bounded per client: a blocked send waits instead of buffering.
+        .write_buffer_size(64 * 1024)
+        .max_write_buffer_size(2 * MAX_FRAME_BYTES + 64 * 1024)
+        .on_upgrade(move |socket| session(socket, s))
+}
+
+/// A plain request to a WebSocket endpoint: 426 with the error body.
+pub fn upgrade_required(why: &str) -> Response {
+    ApiError::new(
+        StatusCode::UPGRADE_REQUIRED,
+        "upgrade_required",
+        format!("this endpoint is a WebSocket ({why}); connect with a WebSocket client"),
+    )
+    .into_response()
+}
+
+async fn session(mut socket: WebSocket, s: AppState) {
+    let mut sub = Subscription::new(s.hub.clone());
+    let hello = json!({
+        "op": "hello",
+        "version": env!("CARGO_PKG_VERSION"),
+        "topics": Topic::STREAMED.iter().map(|t| t.name()).collect::<Vec<_>>(),
+        "fingers": s.hub.fingers(),
+        "rate_hz": s.hub.sample_rate_hz(),
+    });
+    if send(&mut socket, hello.to_string()).await.is_err() {
+        return;
+    }
+    let mut ping = tokio::time::interval_at(Instant::now() + PING_PERIOD, PING_PERIOD);
+    let mut heard = Instant::now();
+    let mut frame = Frame::default();
+    loop {
+        tokio::select! {
+            () = s.shutdown.cancelled() => {
+                close(&mut socket, CLOSE_GOING_AWAY, "the daemon is stopping").await;
+                return;
+            }
+            m = socket.recv() => {
+                let m = match m {
+                    None => return,
+                    Some(Ok(m)) => m,
+                    Some(Err(e)) => {
+                        // Over-long frames are the client's fault, and say so.
+                        let text = e.to_string();
+                        if text.contains("too long") || text.contains("too big") {
+                            close(&mut socket, CLOSE_TOO_BIG, "message over 64 KiB").await;
+                        }
+                        tracing::debug!(error = %text, "stream client gone");
+                        return;
+                    }
+                };
+                heard = Instant::now();
+                let reply = match m {
+                    Message::Text(t) => handle(&s, &mut sub, t.as_str()).await,
+                    Message::Binary(_) => Some(error_op(None, None, "invalid_request", "send JSON in text frames")),
+                    Message::Close(_) => return,
+                    Message::Ping(_) | Message::Pong(_) => None,
+                };
+                if let Some(r) = reply
+                    && send(&mut socket, r.to_string()).await.is_err()
+                {
+                    return;
+                }
+            }
+            more = sub.next(&mut frame, MAX_FRAME_BYTES) => {
+                if !more {
+                    close(&mut socket, CLOSE_GOING_AWAY, "the stream ended").await;
+                    return;
+                }
+                if send(&mut socket, frame.take()).await.is_err() {
+                    return;
+                }
+            }
+            _ = ping.tick() => {
+                if heard.elapsed() > IDLE_TIMEOUT {
+                    close(&mut socket, CLOSE_GOING_AWAY, "no answer to pings").await;
+                    return;
+                }
+                if send_message(&mut socket, Message::Ping(Default::default())).await.is_err() {
+                    return;
+                }
+            }
+        }
+    }
+}
+
+async fn send(socket: &mut WebSocket, text: String) -> Result<(), ()> {
+    send_message(socket, Message::Text(text.into())).await
+}
+
+async fn send_message(socket: &mut WebSocket, m: Message) -> Result<(), ()> {
+    match tokio::time::timeout(SEND_TIMEOUT, socket.send(m)).await {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(_)) => Err(()),
+        Err(_) => {
+            tracing::info!("stream client not reading for 30 s; dropped");
+            Err(())
+        }
+    }
+}
+
+async fn close(socket: &mut WebSocket, code: u16, reason: &'static str) {
+    let frame = CloseFrame {
+        code,
+        reason: reason.into(),
+    };
+    let _ = tokio::time::timeout(
+        Duration::from_secs(1),
+        socket.send(Message::Close(Some(frame))),
+    )
+    .await;
+}
+
+/// What a client may send.
+#[derive(Debug, Deserialize)]
+#[serde(tag = "op", rename_all = "snake_case", deny_unknown_fields)]
+enum ClientOp {
+    Subscribe {
+        #[serde(default)]
+        id: Option<Value>,
+        topics: Vec<String>,
+        #[serde(default)]
+        fingers: Option<Vec<usize>>,
+        #[serde(default)]
+        rate_hz: Option<f64>,
+    },
+    Unsubscribe {
+        #[serde(default)]
+        id: Option<Value>,
+        #[serde(default)]
+        topics: Option<Vec<String>>,
+    },
+    Publish {
+        #[serde(default)]
+        id: Option<Value>,
+        topic: String,
+        data: Value,
+    },
+    Command {
+        #[serde(default)]
+        id: Option<Value>,
+        command: String,
+    },
+}
+
+/// The answer to one client message, if any.
+async fn handle(s: &AppState, sub: &mut Subscription, text: &str) -> Option<Value> {
+    let v: Value = match serde_json::from_str(text) {
+        Ok(v) => v,
+        Err(e) => {
+            return Some(error_op(
+                None,
+                None,
+                "invalid_request",
+                format!("not JSON: {e}"),
+            ));
+        }
+    };
+    let id = v.get("id").cloned();
+    let op = v.get("op").and_then(Value::as_str).map(str::to_string);
+    let parsed: ClientOp = match serde_json::from_value(v) {
+        Ok(p) => p,
+        Err(e) => {
+            return Some(error_op(
+                id,
+                op.as_deref(),
+                "invalid_request",
+                format!("{e}; ops are subscribe, unsubscribe, publish, command"),
+            ));
+        }
+    };
+    Some(match parsed {
+        ClientOp::Subscribe {
+            id,
+            topics,
+            fingers,
+            rate_hz,
+        } => match streamed_topics(&topics).and_then(|t| {
+            sub.subscribe(&t, fingers.as_deref(), rate_hz)
+                .map_err(|e| e.to_string())
+        }) {
+            Ok(Subscribed {
+                topics,
+                fingers,
+                rate_hz,
+            }) => with_id(
+                json!({
+                    "op": "subscribed",
+                    "topics": topics.iter().map(|t| t.name()).collect::<Vec<_>>(),
+                    "fingers": fingers,
+                    "rate_hz": rate_hz,
+                }),
+                id,
+            ),
+            Err(m) => error_op(id, Some("subscribe"), "invalid_request", m),
+        },
+        ClientOp::Unsubscribe { id, topics } => {
+            match streamed_topics(topics.as_deref().unwrap_or(&[])) {
+                Ok(t) => {
+                    let gone = sub.unsubscribe(&t);
+                    with_id(
+                        json!({
+                            "op": "unsubscribed",
+                            "topics": gone.iter().map(|t| t.name()).collect::<Vec<_>>(),
+                        }),
+                        id,
+                    )
+                }
+                Err(m) => error_op(id, Some("unsubscribe"), "invalid_request", m),
+            }
+        }
+        ClientOp::Publish { id, topic, data } => {
+            if topic != "pose" {
+                error_op(
+                    id,
+                    Some("publish"),
+                    "invalid_request",
+                    format!("cannot publish {topic:?}; clients publish \"pose\""),
+                )
+            } else {
+                answer(
+                    id,
+                    "publish",
+                    super::hand::put_pose(State(s.clone()), JsonBody(data)).await,
+                )
+            }
+        }
+        ClientOp::Command { id, command } => {
+            let st = State(s.clone());
+            let r = match command.as_str() {
+                "estop" => super::hand::estop(st).await,
+                "enable" => super::hand::enable(st).await,
+                "disable" => super::hand::disable(st).await,
+                "recover" => super::hand::recover(st).await,
+                other => Err(ApiError::invalid(format!(
+                    "unknown command {other:?}; commands are estop, enable, disable, recover"
+                ))),
+            };
+            answer(id, "command", r)
+        }
+    })
+}
+
+fn streamed_topics(names: &[String]) -> Result<Vec<Topic>, String> {
+    names
+        .iter()
+        .map(|n| {
+            Topic::parse(n)
+                .filter(|t| Topic::STREAMED.contains(t))
+                .ok_or_else(|| {
+                    format!("unknown topic {n:?}; topics are estimate, joints, raw, status, job")
+                })
+        })
+        .collect()
+}
+
+fn answer(id: Option<Value>, request: &str, r: Result<axum::Json<Value>, ApiError>) -> Value {
+    match r {
+        Ok(axum::Json(data)) => with_id(json!({"op": "ok", "request": request, "data": data}), id),
+        Err(e) => error_op(id, Some(request), &e.code, e.message),
+    }
+}
+
+fn with_id(mut v: Value, id: Option<Value>) -> Value {
+    if let Some(id) = id {
+        v["id"] = id;
+    }
+    v
+}
+
+fn error_op(
+    id: Option<Value>,
+    request: Option<&str>,
+    code: &str,
+    message: impl Into<String>,
+) -> Value {
+    with_id(
+        json!({"op": "error", "request": request, "code": code, "message": message.into()}),
+        id,
+    )
+}
+
+/// The query of `GET /v1/estimates/stream`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SseQuery {
+    /// Comma-separated finger indices (default: all).
+    fingers: Option<String>,
+    /// Hz (default: the sensor rate).
+    rate_hz: Option<f64>,
+    /// Comma-separated topics (default: `estimate`).
+    topics: Option<String>,
+    #[serde(rename = "token")]
+    _token: Option<String>,
+}
+
+/// `GET /v1/estimates/stream`: the same messages as Server-Sent Events.
+pub async fn sse(
+    State(s): State<AppState>,
+    Query(q): Query<SseQuery>,
+) -> Result<Response, ApiError> {
+    let topics = match &q.topics {
+        None => vec![Topic::Estimate],
+        Some(t) => streamed_topics(&split_list(t)).map_err(ApiError::invalid)?,
+    };
+    let fingers = match &q.fingers {
+        None => None,
+        Some(f) => Some(
+            split_list(f)
+                .iter()
+                .map(|x| {
+                    x.parse::<usize>().map_err(|_| {
+                        ApiError::invalid(format!(
+                            "fingers: {x:?} is not a finger index (use e.g. fingers=0,2)"
+                        ))
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+        ),
+    };
+    let mut sub = Subscription::new(s.hub.clone());
+    sub.subscribe(&topics, fingers.as_deref(), q.rate_hz)
+        .map_err(|e| ApiError::invalid(e.to_string()))?;
+    let shutdown = s.shutdown.clone();
+    Ok(Sse::new(events(sub, shutdown))
+        .keep_alive(KeepAlive::new().interval(PING_PERIOD).text("keepalive"))
+        .into_response())
+}
+
+fn split_list(s: &str) -> Vec<String> {
+    s.split(',')
+        .map(str::trim)
+        .filter(|x| !x.is_empty())
+        .map(str::to_string)
+        .collect()
+}
+
+fn events(
+    sub: Subscription,
+    shutdown: tokio_util::sync::CancellationToken,
+) -> impl Stream<Item = Result<Event, Infallible>> {
+    let queue: std::collections::VecDeque<String> = Default::default();
+    futures_util::stream::unfold(
+        (sub, queue, shutdown),
+        |(mut sub, mut queue, shutdown)| async move {
+            loop {
+                if let Some(m) = queue.pop_front() {
+                    return Some((Ok(sse_event(&m)), (sub, queue, shutdown)));
+                }
+                let mut batch: Vec<String> = Vec::new();
+                let more = tokio::select! {
+                    () = shutdown.cancelled() => false,
+                    more = sub.next(&mut batch, MAX_FRAME_BYTES) => more,
+                };
+                if !more {
+                    return None;
+                }
+                queue.extend(batch);
+            }
+        },
+    )
+}
+
+/// One message as an event: its topic as the event name and its `seq` as
+/// the id; a `dropped` notice as event `dropped`.
+fn sse_event(message: &str) -> Event {
+    let e = Event::default().data(message);
+    if message.starts_with("{\"op\"") {
+        return e.event("dropped");
+    }
+    let topic = message
+        .strip_prefix("{\"topic\":\"")
+        .and_then(|r| r.split('"').next())
+        .unwrap_or("message");
+    let seq = message
+        .split_once("\"seq\":")
+        .and_then(|(_, r)| r.split(',').next())
+        .unwrap_or("");
+    e.event(topic).id(seq)
+}

@@ -1,0 +1,471 @@
+//! The stream hub (DESIGN.md §6): every live message a client can watch,
+//! rendered once and shared by all subscribers.
+//!
+//! One task takes the link's estimates (and the jobs' events) and renders,
+//! for each topic somebody is interested in, the message envelope
+//! `{"topic","finger","seq","t","data"}` as JSON text, once. The rendered
+//! messages go out in batches (one per wake-up, typically one SYNC of every
+//! finger) on a broadcast ring of [`BATCH_CAPACITY`] batches. Sessions
+//! (`/v1/stream`, the SSE endpoint, `/foxglove`, recordings) read the ring
+//! at their own pace; the hub never waits for any of them. A session that
+//! falls more than the ring behind loses the oldest batches, learns it from
+//! the ring, and tells its client how many messages it missed
+//! ([`subscription`]). Memory is therefore bounded by the ring, whatever the
+//! number of clients or their speed.
+//!
+//! A topic nobody holds an [`Interest`] in is not rendered at all.
+//!
+//! | module | what |
+//! |---|---|
+//! | [`subscription`] | one client's topic filter, decimation and drop accounting |
+//! | [`transforms`] | the `foxglove.FrameTransforms` payload of an estimate |
+
+pub mod subscription;
+pub mod transforms;
+
+use std::fmt::Write as _;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, RwLock};
+
+use serde::Serialize;
+use tokio::sync::broadcast;
+use tokio_util::sync::CancellationToken;
+
+use crate::estimation::model::HandModel;
+use crate::pipeline::Estimate;
+
+/// Batches kept on the ring: about 2 s of 1 kHz SYNCs.
+pub const BATCH_CAPACITY: usize = 2048;
+
+/// Most estimates taken into one batch.
+const MAX_BATCH: usize = 64;
+
+/// What a client can watch.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Topic {
+    /// The whole estimate of a finger, per sample.
+    Estimate,
+    /// Calibrated joint deflections of a finger, per sample.
+    Joints,
+    /// Raw counts and volts of a finger, per sample.
+    Raw,
+    /// The hand's state (the body of `GET /v1/hand`), 10 Hz.
+    Status,
+    /// A job record, on every change.
+    Job,
+    /// The frames of a finger (`foxglove.FrameTransforms`), per sample; for
+    /// Foxglove's 3D panel, not offered on `/v1/stream`.
+    Transforms,
+}
+
+impl Topic {
+    pub const ALL: [Topic; 6] = [
+        Topic::Estimate,
+        Topic::Joints,
+        Topic::Raw,
+        Topic::Status,
+        Topic::Job,
+        Topic::Transforms,
+    ];
+    /// The topics of `/v1/stream` and the SSE endpoint.
+    pub const STREAMED: [Topic; 5] = [
+        Topic::Estimate,
+        Topic::Joints,
+        Topic::Raw,
+        Topic::Status,
+        Topic::Job,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Topic::Estimate => "estimate",
+            Topic::Joints => "joints",
+            Topic::Raw => "raw",
+            Topic::Status => "status",
+            Topic::Job => "job",
+            Topic::Transforms => "transforms",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Topic> {
+        Topic::ALL.into_iter().find(|t| t.name() == s)
+    }
+
+    /// One message per finger and sample (decimation applies).
+    pub fn per_finger(self) -> bool {
+        matches!(
+            self,
+            Topic::Estimate | Topic::Joints | Topic::Raw | Topic::Transforms
+        )
+    }
+
+    fn index(self) -> usize {
+        self as usize
+    }
+}
+
+/// One rendered message.
+#[derive(Debug)]
+pub struct Published {
+    pub topic: Topic,
+    /// The finger, for per-finger topics.
+    pub finger: Option<usize>,
+    /// Per topic and finger: the estimate's sequence number for sample
+    /// topics (a jump is a sample lost on the bus), the hub's count for the
+    /// others.
+    pub seq: u64,
+    /// Unix time, s: the sample's time for sample topics, else when it was
+    /// rendered.
+    pub t: f64,
+    envelope: String,
+    data: std::ops::Range<usize>,
+}
+
+impl Published {
+    /// Renders `data` into the envelope.
+    pub fn render(
+        topic: Topic,
+        finger: Option<usize>,
+        seq: u64,
+        t: f64,
+        data: &impl Serialize,
+    ) -> Result<Published, serde_json::Error> {
+        let data = serde_json::to_string(data)?;
+        Ok(Published::from_data(topic, finger, seq, t, &data))
+    }
+
+    fn from_data(topic: Topic, finger: Option<usize>, seq: u64, t: f64, data: &str) -> Published {
+        let mut envelope = String::with_capacity(data.len() + 96);
+        envelope.push_str("{\"topic\":\"");
+        envelope.push_str(topic.name());
+        envelope.push('"');
+        if let Some(f) = finger {
+            let _ = write!(envelope, ",\"finger\":{f}");
+        }
+        let _ = write!(
+            envelope,
+            ",\"seq\":{seq},\"t\":{},\"data\":",
+            json_number(t)
+        );
+        let start = envelope.len();
+        envelope.push_str(data);
+        let end = envelope.len();
+        envelope.push('}');
+        Published {
+            topic,
+            finger,
+            seq,
+            t,
+            envelope,
+            data: start..end,
+        }
+    }
+
+    /// The whole message as sent on `/v1/stream`.
+    pub fn envelope(&self) -> &str {
+        &self.envelope
+    }
+
+    /// The payload alone (what Foxglove and recordings carry).
+    pub fn data(&self) -> &str {
+        &self.envelope[self.data.clone()]
+    }
+
+    /// The same message with another sequence number (a decimated
+    /// subscription numbers its own messages).
+    pub fn renumbered(&self, seq: u64) -> String {
+        Published::from_data(self.topic, self.finger, seq, self.t, self.data()).envelope
+    }
+}
+
+/// A JSON number for `x` (`null` if it is not finite).
+fn json_number(x: f64) -> String {
+    serde_json::to_string(&x).unwrap_or_else(|_| "null".into())
+}
+
+/// What one wake-up of the hub published.
+pub type Batch = Arc<Vec<Published>>;
+
+/// While alive, the hub renders its topic.
+#[derive(Debug)]
+pub struct Interest {
+    inner: Arc<Inner>,
+    topic: Topic,
+}
+
+impl Drop for Interest {
+    fn drop(&mut self) {
+        self.inner.interest[self.topic.index()].fetch_sub(1, Ordering::Relaxed);
+    }
+}
+
+/// Counters for `/metrics`.
+#[derive(Debug, Default)]
+pub struct HubCounters {
+    /// Messages rendered, all topics.
+    pub messages: AtomicU64,
+    /// Estimates the hub itself missed (its receiver on the link lagged).
+    pub missed_estimates: AtomicU64,
+    /// Messages sessions did not deliver because their client fell behind.
+    pub dropped: AtomicU64,
+}
+
+#[derive(Debug)]
+struct Inner {
+    tx: broadcast::Sender<Batch>,
+    interest: [AtomicUsize; 6],
+    fingers: usize,
+    sample_rate_hz: f64,
+    model: Arc<RwLock<HandModel>>,
+    status_seq: AtomicU64,
+    job_seq: AtomicU64,
+    counters: HubCounters,
+}
+
+/// The stream hub.
+#[derive(Debug, Clone)]
+pub struct Hub {
+    inner: Arc<Inner>,
+}
+
+impl Hub {
+    /// Starts the hub on the link's estimates and the jobs' events.
+    pub fn spawn(
+        estimates: broadcast::Receiver<Arc<Estimate>>,
+        jobs: broadcast::Receiver<crate::jobs::JobEvent>,
+        model: Arc<RwLock<HandModel>>,
+        sample_rate_hz: f64,
+        shutdown: CancellationToken,
+    ) -> Hub {
+        let fingers = model
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .fingers
+            .len();
+        let (tx, _) = broadcast::channel(BATCH_CAPACITY);
+        let hub = Hub {
+            inner: Arc::new(Inner {
+                tx,
+                interest: Default::default(),
+                fingers,
+                sample_rate_hz,
+                model,
+                status_seq: AtomicU64::new(0),
+                job_seq: AtomicU64::new(0),
+                counters: HubCounters::default(),
+            }),
+        };
+        tokio::spawn(hub.clone().run_estimates(estimates, shutdown.clone()));
+        tokio::spawn(hub.clone().run_jobs(jobs, shutdown));
+        hub
+    }
+
+    /// A receiver on the ring, from now on.
+    pub fn subscribe(&self) -> broadcast::Receiver<Batch> {
+        self.inner.tx.subscribe()
+    }
+
+    /// Asks the hub to render `topic` while the guard lives.
+    pub fn interest(&self, topic: Topic) -> Interest {
+        self.inner.interest[topic.index()].fetch_add(1, Ordering::Relaxed);
+        Interest {
+            inner: self.inner.clone(),
+            topic,
+        }
+    }
+
+    /// Whether anyone is interested in `topic`.
+    pub fn wanted(&self, topic: Topic) -> bool {
+        self.inner.interest[topic.index()].load(Ordering::Relaxed) > 0
+    }
+
+    pub fn fingers(&self) -> usize {
+        self.inner.fingers
+    }
+
+    /// The sensor rate per finger, Hz.
+    pub fn sample_rate_hz(&self) -> f64 {
+        self.inner.sample_rate_hz
+    }
+
+    pub fn model(&self) -> HandModel {
+        self.inner
+            .model
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
+    }
+
+    pub fn counters(&self) -> &HubCounters {
+        &self.inner.counters
+    }
+
+    /// Connected receivers (sessions) on the ring.
+    pub fn sessions(&self) -> usize {
+        self.inner.tx.receiver_count()
+    }
+
+    /// Publishes the hand's state (the status task calls this at 10 Hz,
+    /// only while someone is interested).
+    pub fn publish_status(&self, t: f64, status: &serde_json::Value) {
+        let seq = self.inner.status_seq.fetch_add(1, Ordering::Relaxed);
+        self.publish_one(Topic::Status, seq, t, status);
+    }
+
+    fn publish_one(&self, topic: Topic, seq: u64, t: f64, data: &impl Serialize) {
+        match Published::render(topic, None, seq, t, data) {
+            Ok(p) => {
+                self.inner.counters.messages.fetch_add(1, Ordering::Relaxed);
+                // No receiver is fine.
+                let _ = self.inner.tx.send(Arc::new(vec![p]));
+            }
+            Err(e) => tracing::error!(error = %e, topic = topic.name(), "not rendered"),
+        }
+    }
+
+    async fn run_jobs(
+        self,
+        mut rx: broadcast::Receiver<crate::jobs::JobEvent>,
+        shutdown: CancellationToken,
+    ) {
+        loop {
+            let ev = tokio::select! {
+                () = shutdown.cancelled() => return,
+                ev = rx.recv() => ev,
+            };
+            match ev {
+                Ok(ev) => {
+                    // The count advances even unwatched, so that a
+                    // subscriber's gaps mean lost events.
+                    let seq = self.inner.job_seq.fetch_add(1, Ordering::Relaxed);
+                    if self.wanted(Topic::Job) {
+                        let t = crate::daemon::link::unix_now();
+                        self.publish_one(Topic::Job, seq, t, &ev.job);
+                    }
+                }
+                Err(broadcast::error::RecvError::Lagged(n)) => {
+                    self.inner.job_seq.fetch_add(n, Ordering::Relaxed);
+                }
+                Err(broadcast::error::RecvError::Closed) => return,
+            }
+        }
+    }
+
+    async fn run_estimates(
+        self,
+        mut rx: broadcast::Receiver<Arc<Estimate>>,
+        shutdown: CancellationToken,
+    ) {
+        let mut pending: Vec<Arc<Estimate>> = Vec::with_capacity(MAX_BATCH);
+        loop {
+            let first = tokio::select! {
+                () = shutdown.cancelled() => return,
+                e = rx.recv() => e,
+            };
+            match first {
+                Ok(e) => pending.push(e),
+                Err(broadcast::error::RecvError::Lagged(n)) => {
+                    self.inner
+                        .counters
+                        .missed_estimates
+                        .fetch_add(n, Ordering::Relaxed);
+                    tracing::warn!(missed = n, "the stream hub fell behind the pipeline");
+                    continue;
+                }
+                Err(broadcast::error::RecvError::Closed) => return,
+            }
+            // Whatever else is already there goes in the same batch.
+            while pending.len() < MAX_BATCH {
+                match rx.try_recv() {
+                    Ok(e) => pending.push(e),
+                    Err(_) => break,
+                }
+            }
+            self.publish_estimates(&pending);
+            pending.clear();
+        }
+    }
+
+    fn publish_estimates(&self, estimates: &[Arc<Estimate>]) {
+        let wanted: Vec<Topic> = Topic::ALL
+            .into_iter()
+            .filter(|t| t.per_finger() && self.wanted(*t))
+            .collect();
+        if wanted.is_empty() || self.inner.tx.receiver_count() == 0 {
+            return;
+        }
+        let model = wanted.contains(&Topic::Transforms).then(|| self.model());
+        let mut batch = Vec::with_capacity(estimates.len() * wanted.len());
+        for e in estimates {
+            for &topic in &wanted {
+                let r = match topic {
+                    Topic::Estimate => render_sample(topic, e, &**e),
+                    Topic::Joints => render_sample(
+                        topic,
+                        e,
+                        &JointsData {
+                            finger: e.finger,
+                            sync: e.sync,
+                            joints: &e.joints,
+                        },
+                    ),
+                    Topic::Raw => render_sample(
+                        topic,
+                        e,
+                        &RawData {
+                            finger: e.finger,
+                            sync: e.sync,
+                            counts: &e.counts,
+                            volts: &e.volts,
+                        },
+                    ),
+                    Topic::Transforms => match &model {
+                        Some(m) => render_sample(topic, e, &transforms::frame_transforms(m, e)),
+                        None => continue,
+                    },
+                    Topic::Status | Topic::Job => continue,
+                };
+                match r {
+                    Ok(p) => batch.push(p),
+                    Err(err) => tracing::error!(error = %err, topic = topic.name(), "not rendered"),
+                }
+            }
+        }
+        if batch.is_empty() {
+            return;
+        }
+        self.inner
+            .counters
+            .messages
+            .fetch_add(batch.len() as u64, Ordering::Relaxed);
+        let _ = self.inner.tx.send(Arc::new(batch));
+    }
+}
+
+fn render_sample(
+    topic: Topic,
+    e: &Estimate,
+    data: &impl Serialize,
+) -> Result<Published, serde_json::Error> {
+    Published::render(topic, Some(e.finger), e.seq, e.t, data)
+}
+
+/// The `joints` payload.
+#[derive(Debug, Serialize)]
+struct JointsData<'a> {
+    finger: usize,
+    sync: u16,
+    joints: &'a [[f64; 3]],
+}
+
+/// The `raw` payload.
+#[derive(Debug, Serialize)]
+struct RawData<'a> {
+    finger: usize,
+    sync: u16,
+    counts: &'a [u16; 4],
+    volts: &'a [f64],
+}
+
+#[cfg(test)]
+mod tests;
