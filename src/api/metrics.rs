@@ -147,6 +147,35 @@ pub async fn metrics(State(s): State<AppState>) -> Response {
         "Estimates published by the pipeline.",
         &one(c.estimates.load(Ordering::Relaxed) as f64),
     );
+    let h = s.hub.counters();
+    metric(
+        &mut out,
+        "handd_stream_messages_total",
+        "counter",
+        "Stream messages rendered by the hub (each once, whatever the number of clients).",
+        &one(h.messages.load(Ordering::Relaxed) as f64),
+    );
+    metric(
+        &mut out,
+        "handd_stream_dropped_total",
+        "counter",
+        "Stream messages not delivered because a client fell behind (each client was told).",
+        &one(h.dropped.load(Ordering::Relaxed) as f64),
+    );
+    metric(
+        &mut out,
+        "handd_stream_hub_missed_estimates_total",
+        "counter",
+        "Estimates the stream hub itself missed (it fell behind the pipeline).",
+        &one(h.missed_estimates.load(Ordering::Relaxed) as f64),
+    );
+    metric(
+        &mut out,
+        "handd_stream_sessions",
+        "gauge",
+        "Stream sessions reading the hub (WebSocket, SSE, Foxglove, recordings).",
+        &one(s.hub.sessions() as f64),
+    );
     let mut jobs = Vec::new();
     for st in [
         JobStatus::Queued,
