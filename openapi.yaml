@@ -640,6 +640,52 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
+  /:
+    get:
+      tags: [meta]
+      operationId: getDashboard
+      summary: The dashboard (a web page; no token needed for the page itself)
+      description: |
+        The live dashboard, embedded in the daemon: plots, the fingers in
+        their plane of flexion with contact and force, hand and bus status,
+        the calibration in use, jobs and the emergency stop. It uses only
+        this API and `/v1/stream`; with a token configured it asks for it.
+      security: []
+      responses:
+        '200':
+          description: The page.
+          content:
+            text/html:
+              schema:
+                type: string
+  /dashboard/{file}:
+    get:
+      tags: [meta]
+      operationId: getDashboardAsset
+      summary: A dashboard asset (`app.js`, `style.css`)
+      security: []
+      parameters:
+        - name: file
+          in: path
+          required: true
+          schema:
+            type: string
+      responses:
+        '200':
+          description: The asset.
+          content:
+            text/javascript:
+              schema:
+                type: string
+            text/css:
+              schema:
+                type: string
+        '404':
+          description: No such asset.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /metrics:
     get:
       tags: [meta]

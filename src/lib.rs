@@ -20,6 +20,8 @@
 //! - [`jobs`] — calibration, tare, trace, localize and grasp as persisted,
 //!   cancellable state machines.
 //! - [`api`] — the HTTP API (axum) of DESIGN.md §5.
+//! - [`dashboard`] — the web page at `/`, embedded in the binary; a client
+//!   of the public API and `/v1/stream` only.
 //! - [`daemon`] — configuration, start-up, the task that owns the bus, and
 //!   the arm/tracker the jobs drive.
 //! - [`streams`] — the live stream hub of §6: every message rendered once,
@@ -38,6 +40,8 @@ pub mod bus;
 pub mod compute;
 #[cfg(feature = "daemon")]
 pub mod daemon;
+#[cfg(feature = "daemon")]
+pub mod dashboard;
 pub mod estimation;
 pub mod hand;
 #[cfg(feature = "daemon")]

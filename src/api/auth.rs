@@ -1,5 +1,6 @@
 //! The bearer token (DESIGN.md §5): when one is configured, every request
-//! but `GET /v1/health` must carry `Authorization: Bearer <token>` (or, for
+//! but `GET /v1/health` and the dashboard's page and assets (which carry no
+//! data) must carry `Authorization: Bearer <token>` (or, for
 //! browsers' WebSockets, a `token` query parameter). Compared in constant
 //! time.
 
@@ -15,7 +16,9 @@ pub async fn require_token(State(state): State<AppState>, req: Request, next: Ne
     let Some(token) = state.config.token.as_deref() else {
         return next.run(req).await;
     };
-    if req.method() == Method::GET && req.uri().path() == "/v1/health" {
+    if req.method() == Method::GET
+        && (req.uri().path() == "/v1/health" || crate::dashboard::is_public(req.uri().path()))
+    {
         return next.run(req).await;
     }
     let from_header = req

@@ -68,6 +68,8 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("post", "/v1/compute/force"),
     ("post", "/v1/compute/localize"),
     ("post", "/v1/compute/trace"),
+    ("get", "/"),
+    ("get", "/dashboard/{file}"),
     ("get", "/metrics"),
     ("get", "/openapi.yaml"),
     ("get", "/docs"),
@@ -109,6 +111,8 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/jobs/{id}/cancel", post(records::cancel_job))
         .route("/v1/jobs/{id}/renew", post(records::renew_job))
         .route("/v1/jobs/{id}/truth", post(records::post_truth))
+        .route("/", get(crate::dashboard::index))
+        .route("/dashboard/{file}", get(crate::dashboard::file))
         .route("/metrics", get(metrics::metrics))
         .route("/openapi.yaml", get(openapi))
         .layer(small);
