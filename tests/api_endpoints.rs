@@ -135,10 +135,17 @@ impl Daemon {
             .unwrap_or_else(|e| panic!("{method} {path}: no answer: {e}"));
         let status = resp.status().as_u16();
         let headers = resp.headers().clone();
-        let bytes = resp
-            .bytes()
-            .await
-            .unwrap_or_else(|e| panic!("{method} {path}: body unreadable: {e}"));
+        // An event stream does not end: its headers are the answer.
+        let streaming = headers
+            .get("content-type")
+            .is_some_and(|c| c.as_bytes().starts_with(b"text/event-stream"));
+        let bytes = if streaming {
+            Default::default()
+        } else {
+            resp.bytes()
+                .await
+                .unwrap_or_else(|e| panic!("{method} {path}: body unreadable: {e}"))
+        };
         Answer {
             what: format!("{method} {path}"),
             status,
@@ -732,7 +739,7 @@ async fn every_endpoint_answers_and_refuses_bad_input() {
     for (method, path) in [
         ("GET", "/v1/nope"),
         ("GET", "/v2/health"),
-        ("GET", "/"),
+        ("GET", "/index.html"),
         ("POST", "/v1/compute/nothing"),
         ("GET", "/v1/jobs/1/bogus"),
         ("GET", "/v1/calibrations/1/activate/now"),
@@ -2335,8 +2342,13 @@ async fn a_token_guards_every_route_but_health() {
     let mut c = Checks::new();
     let a = d.get("/v1/health").await;
     c.status("health without a token", &a, 200);
+    // The dashboard's page and assets carry no data: open too.
+    for p in ["/", "/dashboard/app.js", "/dashboard/style.css"] {
+        let a = d.get(p).await;
+        c.status(&format!("GET {p} without a token"), &a, 200);
+    }
     for &(method, path) in handd::api::ROUTES {
-        if (method, path) == ("get", "/v1/health") {
+        if (method, path) == ("get", "/v1/health") || handd::dashboard::is_public(path) {
             continue;
         }
         let m = method.to_uppercase();
@@ -2376,11 +2388,13 @@ async fn a_token_guards_every_route_but_health() {
     }
     // With the token the GET routes answer 200 (/docs may redirect).
     for &(method, path) in handd::api::ROUTES {
-        if method != "get" || path.contains("{id}") {
+        if method != "get" || path.contains('{') {
             continue;
         }
         let a = d.request("GET", path, None, None, Some(TOKEN)).await;
-        let ok = a.status == 200 || (path == "/docs" && (300..400).contains(&a.status));
+        let ok = a.status == 200
+            || (path == "/docs" && (300..400).contains(&a.status))
+            || (path == "/v1/stream" && a.status == 426);
         c.that(
             ok,
             format!("GET {path} with the token: {} {}", a.status, a.body),
