@@ -640,6 +640,69 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
+  /v1/sim/faults:
+    post:
+      tags: [hand]
+      operationId: injectFault
+      summary: Inject a fault into the simulated hand (simulation only)
+      description: |
+        Starts a fault at once, for `duration_s` (at most 10 s): `silent`
+        (one finger's sensor node sends nothing; reported stale within
+        50 ms), `bus_off` (the hand sends nothing), `corrupt` (each step's
+        frames corrupted with `probability`), `drop` (each sample lost with
+        `probability`). The answer gives the window in Unix time (the
+        estimates' clock). 409 `sim_only` on a real or replayed bus.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/FaultRequest'
+            example:
+              kind: silent
+              finger: 1
+              duration_s: 0.3
+      responses:
+        '202':
+          description: Injected.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [kind, duration_s, from, to, hand_from_t]
+                properties:
+                  kind:
+                    type: string
+                    enum: [silent, bus_off, corrupt, drop]
+                  finger:
+                    type: integer
+                  probability:
+                    type: number
+                  duration_s:
+                    type: number
+                  from:
+                    type: number
+                    description: Unix time the fault starts, s.
+                  to:
+                    type: number
+                    description: Unix time the fault ends, s.
+                  hand_from_t:
+                    type: number
+                    description: The hand's own clock at the start, s.
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          description: Not the simulated hand (code `sim_only`).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
   /:
     get:
       tags: [meta]
@@ -1142,6 +1205,46 @@ components:
           - {"t": 0.14, "angles": [-0.204815, -0.013099, -0.009474]}
           - {"t": 0.15, "angles": [-0.199703, -0.002446, -0.009882]}
   schemas:
+    FaultRequest:
+      oneOf:
+        - type: object
+          additionalProperties: false
+          required: [kind, finger, duration_s]
+          properties:
+            kind:
+              const: silent
+            finger:
+              type: integer
+              minimum: 0
+              maximum: 3
+            duration_s:
+              type: number
+              exclusiveMinimum: 0
+              maximum: 10
+        - type: object
+          additionalProperties: false
+          required: [kind, duration_s]
+          properties:
+            kind:
+              const: bus_off
+            duration_s:
+              type: number
+              exclusiveMinimum: 0
+              maximum: 10
+        - type: object
+          additionalProperties: false
+          required: [kind, probability, duration_s]
+          properties:
+            kind:
+              enum: [corrupt, drop]
+            probability:
+              type: number
+              minimum: 0
+              maximum: 1
+            duration_s:
+              type: number
+              exclusiveMinimum: 0
+              maximum: 10
     Error:
       type: object
       description: Every error answer.

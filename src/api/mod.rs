@@ -14,6 +14,7 @@
 //! | [`records`] | `/v1/calibrations*`, `/v1/jobs*` |
 //! | [`compute`] | the stateless `/v1/compute/*` |
 //! | [`metrics`] | `/metrics` (Prometheus text) |
+//! | [`sim`] | `/v1/sim/faults` (fault injection into the simulated hand) |
 //! | [`stream`] | `/v1/stream` (WebSocket) and `/v1/estimates/stream` (SSE) |
 
 pub mod auth;
@@ -22,6 +23,7 @@ pub mod error;
 pub mod hand;
 pub mod metrics;
 pub mod records;
+pub mod sim;
 pub mod stream;
 
 use std::sync::Arc;
@@ -68,6 +70,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("post", "/v1/compute/force"),
     ("post", "/v1/compute/localize"),
     ("post", "/v1/compute/trace"),
+    ("post", "/v1/sim/faults"),
     ("get", "/"),
     ("get", "/dashboard/{file}"),
     ("get", "/metrics"),
@@ -111,6 +114,7 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/jobs/{id}/cancel", post(records::cancel_job))
         .route("/v1/jobs/{id}/renew", post(records::renew_job))
         .route("/v1/jobs/{id}/truth", post(records::post_truth))
+        .route("/v1/sim/faults", post(sim::inject))
         .route("/", get(crate::dashboard::index))
         .route("/dashboard/{file}", get(crate::dashboard::file))
         .route("/metrics", get(metrics::metrics))

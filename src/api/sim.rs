@@ -1,0 +1,123 @@
+//! `POST /v1/sim/faults`: inject a fault into the simulated hand, to see
+//! (and test) how the daemon and its clients live through it. Simulation
+//! only (409 `sim_only` on a real or replayed bus).
+//!
+//! Faults start at once and last `duration_s` (at most 10 s) on the hand's
+//! own clock:
+//! - `silent`: one finger's sensor node sends nothing (the daemon reports
+//!   it stale within 50 ms, and recovered when it returns);
+//! - `bus_off`: the hand sends nothing at all (the bus goes silent);
+//! - `corrupt`: each step's frames are corrupted with `probability` (one
+//!   byte flipped: counted as undecodable, or read as a wrong value where
+//!   no check can tell — the simulator's wire has no CRC);
+//! - `drop`: each finger's sample is lost with `probability`.
+
+use axum::Json;
+use axum::extract::State;
+use axum::http::StatusCode;
+use serde::Deserialize;
+use serde_json::{Value, json};
+
+use super::AppState;
+use super::error::{ApiError, JsonBody, parse_value};
+use crate::sim::hand::Window;
+use crate::sim::node::lock;
+
+/// Longest fault, s.
+pub const MAX_FAULT_S: f64 = 10.0;
+
+#[derive(Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+enum FaultRequest {
+    Silent { finger: usize, duration_s: f64 },
+    BusOff { duration_s: f64 },
+    Corrupt { probability: f64, duration_s: f64 },
+    Drop { probability: f64, duration_s: f64 },
+}
+
+/// `POST /v1/sim/faults`.
+pub async fn inject(
+    State(s): State<AppState>,
+    JsonBody(body): JsonBody,
+) -> Result<(StatusCode, Json<Value>), ApiError> {
+    let req: FaultRequest = parse_value(body).map_err(ApiError::invalid)?;
+    let Some(fw) = s.sim.clone() else {
+        return Err(ApiError::conflict(
+            "sim_only",
+            "faults can be injected into the simulated hand only",
+        ));
+    };
+    let d = match &req {
+        FaultRequest::Silent { duration_s, .. }
+        | FaultRequest::BusOff { duration_s }
+        | FaultRequest::Corrupt { duration_s, .. }
+        | FaultRequest::Drop { duration_s, .. } => *duration_s,
+    };
+    if !(d.is_finite() && d > 0.0 && d <= MAX_FAULT_S) {
+        return Err(ApiError::invalid(format!(
+            "duration_s must be in (0, {MAX_FAULT_S}] s"
+        )));
+    }
+    let fingers = s.model().fingers.len();
+    let (from, kind) = {
+        let mut g = lock(&fw);
+        let from = g.hand().time();
+        let w = Window { from, to: from + d };
+        let faults = g.hand_mut().faults_mut();
+        let kind = match req {
+            FaultRequest::Silent { finger, .. } => {
+                if finger >= fingers {
+                    return Err(ApiError::invalid(format!(
+                        "finger {finger} does not exist (the hand has {fingers})"
+                    )));
+                }
+                faults.silent.push((finger, w));
+                json!({"kind": "silent", "finger": finger})
+            }
+            FaultRequest::BusOff { .. } => {
+                faults.bus_off.push(w);
+                json!({"kind": "bus_off"})
+            }
+            FaultRequest::Corrupt { probability, .. } | FaultRequest::Drop { probability, .. }
+                if !(0.0..=1.0).contains(&probability) =>
+            {
+                return Err(ApiError::invalid("probability must be in [0, 1]"));
+            }
+            FaultRequest::Corrupt { probability, .. } => {
+                faults.corrupt_probability = probability;
+                json!({"kind": "corrupt", "probability": probability})
+            }
+            FaultRequest::Drop { probability, .. } => {
+                faults.drop_probability = probability;
+                json!({"kind": "drop", "probability": probability})
+            }
+        };
+        // Old windows need not pile up.
+        faults.silent.retain(|(_, w)| w.to > from - 60.0);
+        faults.bus_off.retain(|w| w.to > from - 60.0);
+        (from, kind)
+    };
+    if matches!(kind["kind"].as_str(), Some("corrupt" | "drop")) {
+        // Probabilities have no window: end them after the duration.
+        let fw = fw.clone();
+        let corrupt = kind["kind"] == "corrupt";
+        tokio::spawn(async move {
+            tokio::time::sleep(std::time::Duration::from_secs_f64(d)).await;
+            let mut g = lock(&fw);
+            let f = g.hand_mut().faults_mut();
+            if corrupt {
+                f.corrupt_probability = 0.0;
+            } else {
+                f.drop_probability = 0.0;
+            }
+        });
+    }
+    let now = crate::daemon::link::unix_now();
+    let mut out = kind;
+    out["duration_s"] = json!(d);
+    // Unix time (the estimates' clock) and the hand's own clock.
+    out["from"] = json!(now);
+    out["to"] = json!(now + d);
+    out["hand_from_t"] = json!(from);
+    Ok((StatusCode::ACCEPTED, Json(out)))
+}

@@ -1,0 +1,140 @@
+//! Faults injected into the simulated hand through `POST /v1/sim/faults`,
+//! seen the way a user sees them: in `GET /v1/hand` and on `/v1/stream`.
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::{Daemon, TempDir, get, post};
+use serde_json::{Value, json};
+
+async fn hand(c: &reqwest::Client, d: &Daemon) -> Value {
+    let (s, h) = get(c, &d.url("/v1/hand")).await;
+    assert_eq!(s, 200);
+    h
+}
+
+/// Polls `/v1/hand` until `pred` holds; the time it took.
+async fn until(
+    c: &reqwest::Client,
+    d: &Daemon,
+    limit: Duration,
+    pred: impl Fn(&Value) -> bool,
+) -> Option<Duration> {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        if pred(&hand(c, d).await) {
+            return Some(start.elapsed());
+        }
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+    None
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn injected_faults_are_reported_and_recovered() {
+    let dir = TempDir::new("faults");
+    let d = Daemon::start(&dir.0, &[]);
+    let c = reqwest::Client::new();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+
+    // A silent node: stale within 50 ms (plus a poll's worth), then back.
+    let (s, v) = post(
+        &c,
+        &d.url("/v1/sim/faults"),
+        Some(json!({"kind": "silent", "finger": 2, "duration_s": 0.4})),
+    )
+    .await;
+    assert_eq!(s, 202, "{v}");
+    assert!(v["to"].as_f64().unwrap() - v["from"].as_f64().unwrap() > 0.39);
+    let stale = until(&c, &d, Duration::from_secs(1), |h| {
+        h["fingers"][2]["stale"] == true
+    })
+    .await;
+    let stale = stale.expect("finger 2 reported stale");
+    assert!(stale < Duration::from_millis(100), "stale after {stale:?}");
+    assert_eq!(
+        hand(&c, &d).await["fingers"][1]["stale"],
+        false,
+        "only finger 2"
+    );
+    until(&c, &d, Duration::from_secs(2), |h| {
+        h["fingers"][2]["stale"] == false
+    })
+    .await
+    .expect("finger 2 recovered");
+    let h = hand(&c, &d).await;
+    assert_eq!(h["fingers"][2]["stale_events"], 1);
+    assert!(
+        h["fingers"][2]["gaps"].as_u64().unwrap() >= 300,
+        "{}",
+        h["fingers"][2]
+    );
+    assert_eq!(h["fingers"][0]["gaps"], 0);
+
+    // Bus off: the bus goes silent, then recovers.
+    let (s, _) = post(
+        &c,
+        &d.url("/v1/sim/faults"),
+        Some(json!({"kind": "bus_off", "duration_s": 0.3})),
+    )
+    .await;
+    assert_eq!(s, 202);
+    until(&c, &d, Duration::from_secs(1), |h| {
+        h["bus"]["silent"] == true
+    })
+    .await
+    .expect("the bus reported silent");
+    until(&c, &d, Duration::from_secs(2), |h| {
+        h["bus"]["silent"] == false && h["bus"]["recoveries"] == 1
+    })
+    .await
+    .expect("the bus recovered");
+
+    // Corrupted frames are counted, never fatal.
+    let before = hand(&c, &d).await["bus"]["undecodable"].as_u64().unwrap();
+    let (s, _) = post(
+        &c,
+        &d.url("/v1/sim/faults"),
+        Some(json!({"kind": "corrupt", "probability": 0.2, "duration_s": 0.5})),
+    )
+    .await;
+    assert_eq!(s, 202);
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    let h = hand(&c, &d).await;
+    let counted = h["bus"]["undecodable"].as_u64().unwrap() - before;
+    assert!(counted > 5, "{counted} undecodable frames counted");
+    let (s, _) = get(&c, &d.url("/v1/health")).await;
+    assert_eq!(s, 200, "still up");
+
+    // Bad requests are refused.
+    for bad in [
+        json!({"kind": "silent", "finger": 9, "duration_s": 0.1}),
+        json!({"kind": "silent", "finger": 0, "duration_s": 11}),
+        json!({"kind": "bus_off", "duration_s": 0}),
+        json!({"kind": "corrupt", "probability": 2, "duration_s": 1}),
+        json!({"kind": "melt", "duration_s": 1}),
+    ] {
+        let (s, v) = post(&c, &d.url("/v1/sim/faults"), Some(bad.clone())).await;
+        assert_eq!(s, 400, "{bad} → {v}");
+        assert_eq!(v["error"]["code"], "invalid_request");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn faults_need_the_simulated_hand() {
+    // A replayed log: no simulator to inject into.
+    let dir = TempDir::new("faults-replay");
+    let log = dir.0.join("one.log");
+    std::fs::write(&log, "(1700000000.000000) can0 080#\n").unwrap();
+    let d = Daemon::start(&dir.0, &["--replay", log.to_str().unwrap()]);
+    let c = reqwest::Client::new();
+    let (s, v) = post(
+        &c,
+        &d.url("/v1/sim/faults"),
+        Some(json!({"kind": "bus_off", "duration_s": 0.1})),
+    )
+    .await;
+    assert_eq!(s, 409, "{v}");
+    assert_eq!(v["error"]["code"], "sim_only");
+}
