@@ -25,6 +25,9 @@ cargo run -q --locked --example dbc_frames | "$py" scripts/dbc_check.py -
 echo "== calibration against numpy.linalg.lstsq"
 "$py" scripts/calibration_vs_numpy.py --n 200000 --check
 
+echo "== soak: load, jobs and injected faults (${HANDD_SOAK_S:-60} s)"
+target/debug/handd-soak --seconds "${HANDD_SOAK_S:-60}"
+
 echo "== dashboard in headless Chromium (playwright-core)"
 HANDD_BIN=target/debug/handd scripts/dashboard.sh
 

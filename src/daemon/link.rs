@@ -221,8 +221,37 @@ pub fn spawn<B: Bus + 'static>(
         ended: false,
         epoch: tokio::time::Instant::now(),
     };
-    let join = tokio::spawn(task.run(shutdown));
+    let join = spawn_dedicated("handd-bus", task.run(shutdown));
     Ok((handle, join))
+}
+
+/// Runs `fut` on its own OS thread with its own single-threaded runtime:
+/// the bus, the pipeline and the simulated hand keep their 1 kHz whatever
+/// load the HTTP API and the streams put on the shared runtime. The handle
+/// ends when the thread does.
+pub fn spawn_dedicated<F>(name: &str, fut: F) -> tokio::task::JoinHandle<()>
+where
+    F: std::future::Future<Output = ()> + Send + 'static,
+{
+    let (done, ended) = oneshot::channel::<()>();
+    let spawned = std::thread::Builder::new()
+        .name(name.to_string())
+        .spawn(move || {
+            match tokio::runtime::Builder::new_current_thread()
+                .enable_all()
+                .build()
+            {
+                Ok(rt) => rt.block_on(fut),
+                Err(e) => tracing::error!(error = %e, "no runtime for a dedicated task"),
+            }
+            let _ = done.send(());
+        });
+    if let Err(e) = spawned {
+        tracing::error!(error = %e, name, "could not start a thread");
+    }
+    tokio::spawn(async move {
+        let _ = ended.await;
+    })
 }
 
 struct Task<B> {

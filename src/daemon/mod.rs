@@ -170,7 +170,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
             }
             let node_fw = fw.clone();
             let stop = shutdown.clone();
-            tokio::spawn(async move {
+            link::spawn_dedicated("handd-sim-hand", async move {
                 tokio::select! {
                     () = stop.cancelled() => {}
                     r = crate::sim::node::run_shared(node_fw, node_end, taps) => {

@@ -30,6 +30,12 @@ use crate::bus::CanFrame;
 pub const STALE_AFTER: f64 = 0.020;
 /// No frame at all for this long: the bus is silent, s.
 pub const BUS_SILENT_AFTER: f64 = 0.050;
+/// The hand's SYNC rate, Hz (the protocol's, `api/hand.dbc`).
+const SYNC_HZ: f64 = 1000.0;
+/// SYNC jumps up to this many samples are always believed; larger ones
+/// only if that much time has passed (a flipped bit in the counter is not
+/// an hour of lost samples).
+const SYNC_JUMP_SLACK: u64 = 64;
 /// Window of the link-health fraction, s.
 const HEALTH_WINDOW: f64 = 1.0;
 
@@ -68,6 +74,8 @@ pub struct NodeHealth {
 pub struct BusHealth {
     pub frames: u64,
     pub error_frames: u64,
+    /// Frames that do not decode, and SYNC counters that contradict the
+    /// sequence (a corrupted counter).
     pub undecodable: u64,
     pub unknown_id: u64,
     /// SYNC counter jumps (whole samples lost on the bus).
@@ -91,6 +99,8 @@ pub struct DeviceState {
     pub actuator: Option<ActuatorStatus>,
     #[serde(skip)]
     last_sync: Option<u16>,
+    /// When the last believed SYNC arrived, s.
+    last_sync_t: Option<f64>,
     #[serde(skip)]
     last_frame: Option<f64>,
 }
@@ -104,6 +114,7 @@ impl DeviceState {
             hand_fault: None,
             actuator: None,
             last_sync: None,
+            last_sync_t: None,
             last_frame: None,
         }
     }
@@ -155,6 +166,17 @@ impl DeviceState {
     }
 
     fn on_sync(&mut self, counter: u16, t: f64) {
+        // A counter that repeats, or jumps further than the time since the
+        // last one allows, is a corrupted frame: counted, not believed.
+        if let (Some(prev), Some(pt)) = (self.last_sync, self.last_sync_t) {
+            let d = u64::from(counter.wrapping_sub(prev));
+            let allowed = ((t - pt).max(0.0) * SYNC_HZ * 1.5) as u64 + SYNC_JUMP_SLACK;
+            if d == 0 || d > allowed {
+                self.bus.undecodable += 1;
+                return;
+            }
+        }
+        self.last_sync_t = Some(t);
         // Close the previous sample: who missed it?
         if self.last_sync.is_some() {
             for n in &mut self.nodes {
@@ -272,6 +294,36 @@ mod tests {
                 .all(|n| (n.link_health - 1.0).abs() < 1e-12 && !n.stale)
         );
         assert_eq!(dev.hand_state.as_deref(), Some("disabled"));
+    }
+
+    #[test]
+    fn a_corrupted_sync_counter_is_not_a_loss() {
+        use crate::hand::protocol::encode;
+        let sync = |c: u16| encode(&Message::Sync { counter: c });
+        let mut dev = DeviceState::new(4);
+        let mut t = 0.0;
+        for c in 1..=10u16 {
+            dev.on_frame(&sync(c), t);
+            t += 1e-3;
+        }
+        // A flipped high byte: 10 → 0x800B, 1 ms later.
+        dev.on_frame(&sync(0x800B), t);
+        t += 1e-3;
+        // A repeat.
+        dev.on_frame(&sync(10), t);
+        for c in 11..=20u16 {
+            dev.on_frame(&sync(c), t);
+            t += 1e-3;
+        }
+        assert_eq!(dev.bus.sync_gaps, 0);
+        assert_eq!(dev.bus.undecodable, 2);
+        // A real loss of 30 samples, 31 ms later, is believed.
+        t += 30e-3;
+        dev.on_frame(&sync(51), t);
+        assert_eq!(dev.bus.sync_gaps, 30);
+        // And a long silence: 5 s later, 5000 on.
+        dev.on_frame(&sync(5051), t + 5.0);
+        assert_eq!(dev.bus.sync_gaps, 30 + 4999);
     }
 
     #[test]
