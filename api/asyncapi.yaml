@@ -207,7 +207,7 @@ operations:
               description: Comma-separated finger indices (default all).
             rate_hz:
               type: number
-              minimum: 1
+              exclusiveMinimum: 0
               maximum: 1000
               description: Messages per second per finger (default the full 1000 Hz).
             topics:
