@@ -149,7 +149,9 @@ def check_hand_made():
         {"op": "hello", "version": "0.1.0", "topics": list(ss.TOPICS), "fingers": 4, "rate_hz": 1000},
     ]
     for m in good:
-        for e in ss.check_message(m):
+        if not ss.referencing_validator(ss.schema_for(m)).is_valid(m):
+            fail(f"the schema files with their $refs refuse {json.dumps(m)[:120]}")
+        for e in ss.check_message(m, cross_check=0):
             fail(f"a valid hand-made message is refused: {e}")
     frame = [good[0], good[3]]
     for e in ss.errors("stream-frame.json", frame):
@@ -158,8 +160,13 @@ def check_hand_made():
     def broken(base, change, why):
         m = copy.deepcopy(base)
         change(m)
-        if not ss.check_message(m):
+        if not ss.check_message(m, cross_check=0):
             fail(f"an invalid message is accepted ({why}): {json.dumps(m)[:160]}")
+        # The bundled schema (what stream_check.py validates with) and the
+        # files with their $refs give the same verdict.
+        name = ss.schema_for(m)
+        if ss.referencing_validator(name).is_valid(m) != ss.validator(name).is_valid(m):
+            fail(f"{name}: the bundled schema and the files disagree on ({why})")
 
     est = good[0]
     broken(est, lambda m: m.__setitem__("extra", 1), "extra envelope key")

@@ -19,7 +19,8 @@ token=examples-token-0123456789
 # A fixed free port, so the restarted daemon answers at the same address.
 port=$("$py" -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 . scripts/handd-daemon.sh
-start_handd --listen "127.0.0.1:$port" --token "$token"
+handd_listen=127.0.0.1:$port
+start_handd --token "$token"
 out=$handd_dir/out
 fail=0
 bad() { echo "FAIL $*"; fail=1; }

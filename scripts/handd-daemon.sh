@@ -1,10 +1,12 @@
 # Sourced by the scripts that test a live daemon: start_handd [ARGS...]
-# builds handd, starts it on a free loopback port (--listen 127.0.0.1:0)
+# builds handd, starts it on a free loopback port (--listen 127.0.0.1:0,
+# or $handd_listen)
 # with a fresh data directory, waits for its "handd listening on" line and
 # sets $handd_url and $handd_pid. The EXIT trap stops that process (by its
-# PID) and removes the directory.
+# PID) and removes the directory. HANDD_BIN names a binary to run instead
+# of building one.
 handd_bin() {
-    echo "${CARGO_TARGET_DIR:-$root/target}/debug/handd"
+    echo "${HANDD_BIN:-${CARGO_TARGET_DIR:-$root/target}/debug/handd}"
 }
 
 stop_handd() {
@@ -17,10 +19,10 @@ stop_handd() {
 }
 
 start_handd() {
-    cargo build -q --locked --bin handd
+    [ -n "${HANDD_BIN:-}" ] || cargo build -q --locked --bin handd
     handd_dir=$(mktemp -d)
     trap stop_handd EXIT
-    "$(handd_bin)" --listen 127.0.0.1:0 --data-dir "$handd_dir/data" "$@" \
+    "$(handd_bin)" --listen "${handd_listen:-127.0.0.1:0}" --data-dir "$handd_dir/data" "$@" \
         >"$handd_dir/stdout" 2>"$handd_dir/stderr" &
     handd_pid=$!
     handd_url=

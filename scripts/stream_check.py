@@ -154,6 +154,7 @@ async def full_rate(args):
         elif sub.get("fingers") != list(range(n)) or sub.get("rate_hz") != 1000:
             fail(f"subscribed to {sub}, not all {n} fingers at 1000 Hz")
         frames = await record(c, args)
+        await unsubscribe_all(c)
         await check_full_rate(frames, n, args)
         await provoke(c, n)
 
@@ -192,6 +193,7 @@ async def check_full_rate(recorded, n, args):
     seqs = collections.defaultdict(list)
     per_finger = collections.Counter()
     seconds = collections.defaultdict(collections.Counter)
+    sample_times = collections.defaultdict(list)
     est_joints = {}
     joints_msgs = []
     for t, m in msgs:
@@ -216,6 +218,7 @@ async def check_full_rate(recorded, n, args):
             if t >= t_start:
                 per_finger[finger] += 1
                 seconds[finger][int(t - t_start)] += 1
+                sample_times[finger].append(m.get("t"))
         elif topic == "joints":
             joints_msgs.append((finger, data.get("sync"), m.get("seq"), data.get("joints")))
     mismatched = sum(1 for f, s, q, j in joints_msgs if (f, s, q) in est_joints and est_joints[(f, s, q)] != j)
@@ -235,6 +238,17 @@ async def check_full_rate(recorded, n, args):
         fail(f"{status} status messages in {args.seconds + 0.5} s, not about 10 Hz")
     if not seqs.get(("job", None)):
         fail("no job message while a tare job ran")
+    last_status = next((m["data"] for _, m in reversed(msgs)
+                        if isinstance(m, dict) and m.get("topic") == "status"), {})
+    spans = {f: (min(ts), max(ts)) for f, ts in sample_times.items() if ts}
+    print("per second: " + "; ".join(
+        f"finger {f} {[seconds[f][k] for k in range(int(args.seconds))]}" for f in range(n)))
+    print("sample clock span in the window: " + ", ".join(
+        f"finger {f} {spans[f][1] - spans[f][0]:.2f} s" for f in sorted(spans)) +
+        f"; hand: sample_rate_hz {last_status.get('sample_rate_hz')}, "
+        f"sync_gaps {last_status.get('bus', {}).get('sync_gaps')}, "
+        f"gaps {[x.get('gaps') for x in last_status.get('fingers', [])]}; "
+        f"load average {open('/proc/loadavg').read().split()[:3]}")
     rates = {f: per_finger[f] / args.seconds for f in range(n)}
     full = [min(seconds[f][k] for k in range(int(args.seconds))) for f in range(n)] if n else []
     line = ", ".join(f"finger {f} {rates[f]:.1f}/s (slowest second {full[f]})" for f in range(n))
@@ -247,8 +261,8 @@ async def check_full_rate(recorded, n, args):
           f"{len(seqs.get(('job', None), []))} job messages")
 
 
-async def provoke(c, n):
-    """Part 2: unsubscribed, error, ok."""
+async def unsubscribe_all(c):
+    """Ends the full-rate subscription and reads what was still on the way."""
     await c.send({"op": "unsubscribe", "id": "u1"})
     m = await c.answer({"unsubscribed", "error"}, where="unsubscribe")
     if m.get("op") != "unsubscribed" or m.get("id") != "u1" or sorted(m.get("topics", [])) != sorted(ss.TOPICS):
@@ -265,6 +279,9 @@ async def provoke(c, n):
         validate(m, "after unsubscribe")
     c.pending.clear()
 
+
+async def provoke(c, n):
+    """Part 2: error, ok."""
     async def expect_error(frame, request, rid, what):
         await c.send(frame)
         m = await c.answer({"error", "ok", "subscribed", "unsubscribed"}, where=what)
