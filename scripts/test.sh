@@ -5,7 +5,8 @@
 # integration tests (among them the README tour against the real daemon),
 # and the interop checks against independent implementations (cantools on
 # api/hand.dbc, numpy.linalg.lstsq on the calibration fit, schemathesis on
-# openapi.yaml and the live daemon).
+# openapi.yaml and the live daemon; jsonschema, websockets, the AsyncAPI
+# parser and headless Chromium on the streams and their examples).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -27,6 +28,10 @@ echo "== calibration against numpy.linalg.lstsq"
 
 echo "== schemathesis: openapi.yaml against a live daemon (all checks)"
 scripts/schemathesis.sh "$py" "${HANDD_ST_EXAMPLES:-10}"
+
+scripts/asyncapi_check.sh "$py"   # api/asyncapi.yaml and api/schemas/ as documents
+scripts/stream_check.sh "$py"     # every stream message against api/schemas/, the estimate rate
+scripts/examples.sh "$py"         # api/examples/ (Python, curl, browser) against a live daemon
 
 # One closing line over every test binary (cargo prints one per binary).
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i == "passed;") p += $(i-1); if ($i == "failed;") f += $(i-1) } }
