@@ -67,7 +67,10 @@ fn payload_schemas_have_the_keys_of_openapi() {
         assert!(theirs.is_object(), "openapi.yaml has no {component}");
         let (props, required) = shape(ours);
         let (api_props, api_required) = shape(theirs);
-        assert_eq!(props, api_props, "{file}#{at} vs openapi {component}: properties");
+        assert_eq!(
+            props, api_props,
+            "{file}#{at} vs openapi {component}: properties"
+        );
         // openapi may leave a key optional that the daemon always sends;
         // the stream schema requires all of them.
         assert_eq!(props, required, "{file}#{at}: every key is required");
