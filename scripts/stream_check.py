@@ -18,7 +18,9 @@ with `jsonschema` (draft 2020-12):
    the message's;
 4. GET /v1/estimates/stream?fingers=0&rate_hz=50 read for 2 s: every
    `data:` validated, event = topic, id = seq; a bad query answered 400;
-5. with a token: a WebSocket without it is refused (401), `?token=` works.
+5. a client that stops reading for 4 s gets `dropped` notices whose count
+   is the seq gap that follows;
+6. with a token: a WebSocket without it is refused (401), `?token=` works.
 
 Exits non-zero with the reasons on any failure.
 Usage: python scripts/stream_check.py --url http://127.0.0.1:PORT [--token T]
@@ -358,6 +360,42 @@ async def decimated(args):
             fail(f"decimated: {rate:.1f} messages/s at rate_hz 100")
 
 
+async def slow_client(args):
+    """A client that stops reading for 4 s at the full rate falls behind the
+    hub's ring: it must get `dropped` notices (validated) whose count is
+    the gap in seq that follows."""
+    async with connect(ws_url(args.url), args.token) as ws:
+        c = Conn(ws)
+        await c.next()
+        await c.send({"op": "subscribe", "id": "s", "topics": ["estimate", "joints", "raw"]})
+        await c.answer({"subscribed", "error"}, where="slow client")
+        await asyncio.sleep(4.0)
+        last, drops, explained = {}, 0, 0
+        t_end = time.monotonic() + 3.0
+        pending_drop = {}
+        while time.monotonic() < t_end:
+            try:
+                m = await c.next(max(0.01, t_end - time.monotonic()))
+            except asyncio.TimeoutError:
+                break
+            validate(m, "slow client")
+            if m.get("op") == "dropped":
+                drops += 1
+                pending_drop[(m.get("topic"), m.get("finger"))] = m.get("count")
+            elif "topic" in m:
+                key = (m["topic"], m.get("finger"))
+                if key in pending_drop and key in last:
+                    if m["seq"] - last[key] - 1 == pending_drop[key]:
+                        explained += 1
+                    else:
+                        fail(f"slow client: dropped {pending_drop[key]} but seq went {last[key]} -> {m['seq']}")
+                pending_drop.pop(key, None)
+                last[key] = m["seq"]
+        print(f"slow client: {drops} dropped notices, {explained} checked against the seq gap")
+        if drops == 0:
+            fail("slow client: no dropped notice after 4 s without reading at the full rate")
+
+
 async def refused_without_token(args):
     if not args.token:
         return
@@ -435,7 +473,7 @@ async def main():
     p.add_argument("--min-rate", type=float, default=990.0)
     args = p.parse_args()
     steps = [("full rate", full_rate(args)), ("decimated", decimated(args)),
-             ("token", refused_without_token(args))]
+             ("slow client", slow_client(args)), ("token", refused_without_token(args))]
     for name, step in steps:
         try:
             await asyncio.wait_for(step, args.seconds + 60)
