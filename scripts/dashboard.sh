@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The dashboard's browser test (tests/dashboard/dashboard.mjs): headless
+# The dashboard's browser test (tests/browser/dashboard.mjs): headless
 # Chromium (Debian's, installed when missing) driven by playwright-core from
 # npm, against two daemons with the simulated hand (one open, one with a
 # token). Screenshots go to target/dashboard-screenshots/ (CI artifacts).
@@ -8,10 +8,10 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 if [ ! -x /usr/bin/chromium ]; then
     echo "dashboard.sh: installing Debian's chromium"
-    apt-get update -qq && apt-get install -y -qq chromium >/dev/null
+    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium) >/dev/null
 fi
-if [ ! -d tests/dashboard/node_modules/playwright-core ]; then
-    (cd tests/dashboard && npm ci --no-audit --no-fund --silent)
+if [ ! -d tests/browser/node_modules/playwright-core ]; then
+    (cd tests/browser && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error)
 fi
 handd=${HANDD_BIN:-target/debug/handd}
 [ -x "$handd" ] || cargo build --locked --bin handd
@@ -39,4 +39,4 @@ token="dashboard-test-token-$RANDOM$RANDOM"
 token_url=$(start token --token "$token")
 shots="$root/target/dashboard-screenshots"
 echo "dashboard test: $open_url/ and $token_url/ (token); screenshots in $shots"
-node tests/dashboard/dashboard.mjs "$open_url/" "$token_url/" "$token" "$shots"
+node tests/browser/dashboard.mjs "$open_url/" "$token_url/" "$token" "$shots"
