@@ -1524,3 +1524,353 @@ fn run(cli: &Cli) -> Result<Report> {
     let (outcomes, window_s, track) = result?;
     Ok(build_report(cli, &plan, &outcomes, window_s, track.as_ref()))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn hist(values: impl IntoIterator<Item = u64>) -> Histogram {
+        let mut h = Histogram::new();
+        for v in values {
+            h.record(v);
+        }
+        h
+    }
+
+    #[test]
+    fn percentiles_of_1_to_100_us_are_exact() {
+        let h = hist(1..=100);
+        // Nearest rank: the p-th percentile of 1..=100 is p itself.
+        assert_eq!(h.percentile(50.0), Some(50));
+        assert_eq!(h.percentile(90.0), Some(90));
+        assert_eq!(h.percentile(99.0), Some(99));
+        assert_eq!(h.percentile(100.0), Some(100));
+        assert_eq!(h.percentile(0.5), Some(1));
+        assert_eq!(h.mean(), Some(50.5));
+        let r = LatencyReport::of(&h, 0);
+        assert_eq!(r.p99_ms, Some(0.099));
+        assert_eq!(r.max_ms, Some(0.1));
+        assert_eq!(r.min_ms, Some(0.001));
+    }
+
+    #[test]
+    fn percentile_rank_boundary_between_two_values() {
+        // 1000 messages at 5 ms and 10 at 100 ms: ranks 1..=1000 are 5 ms,
+        // so p99 (rank ⌈0.99·1010⌉ = 1000) is 5 ms and p99.1 (rank 1001) is
+        // 100 ms. Above 128 µs a bucket is at most 1/64 of its value wide.
+        let h = hist(std::iter::repeat_n(5000, 1000).chain(std::iter::repeat_n(100_000, 10)));
+        let near = |got: Option<u64>, want: f64| {
+            let got = got.expect("a value") as f64;
+            assert!((got - want).abs() <= want / 64.0, "{got} vs {want}");
+        };
+        near(h.percentile(50.0), 5000.0);
+        near(h.percentile(99.0), 5000.0);
+        near(h.percentile(99.1), 100_000.0);
+        assert_eq!(h.percentile(100.0), Some(100_000));
+        assert_eq!(h.n, 1010);
+        assert_eq!(h.mean(), Some((5_000_000.0 + 1_000_000.0) / 1010.0));
+    }
+
+    #[test]
+    fn every_value_lands_in_a_bucket_that_holds_it() {
+        let mut values = vec![0, 1, 127, 128, 129, 255, 256, 1000, 4095, 4096, 123_456_789];
+        for e in 7..41 {
+            values.extend([(1u64 << e) - 1, 1 << e, (1 << e) + 1]);
+        }
+        for v in values {
+            let (lo, width) = Histogram::bucket(Histogram::index(v));
+            assert!(lo <= v && v < lo + width, "{v} outside {lo}+{width}");
+            assert!(width == 1 || width as f64 <= v as f64 / 64.0, "{v}: width {width}");
+        }
+        // Beyond 2^41 µs everything shares the last bucket; max stays exact.
+        let h = hist([1 << 50]);
+        assert_eq!(h.percentile(100.0), Some(1 << 50));
+        assert_eq!(Histogram::index(1 << 50), h.counts.len() - 1);
+    }
+
+    #[test]
+    fn merged_histograms_equal_one_histogram_of_everything() {
+        let mut a = hist([3, 300, 30_000]);
+        let b = hist([7, 700, 70_000, 7_000_000]);
+        a.merge(&b);
+        let all = hist([3, 300, 30_000, 7, 700, 70_000, 7_000_000]);
+        assert_eq!(a.counts, all.counts);
+        assert_eq!((a.n, a.min, a.max, a.sum), (7, 3, 7_000_000, 7_101_010));
+        assert_eq!(Histogram::new().percentile(50.0), None);
+    }
+
+    fn joints(finger: u32, seq: u64, t: f64) -> String {
+        format!(
+            r#"{{"topic":"joints","finger":{finger},"seq":{seq},"t":{t},"data":{{"finger":{finger},"sync":7,"joints":[[0.1,-0.2,3e-4],[0,0,0]]}}}}"#
+        )
+    }
+
+    fn batch(messages: &[String]) -> String {
+        format!("[{}]", messages.join(","))
+    }
+
+    #[test]
+    fn batches_and_single_messages_follow_seq_per_finger() {
+        let mut tr = Tracker::new();
+        tr.on_frame(&batch(&[joints(0, 10, 1.0), joints(1, 10, 1.0)]), 1.001, true);
+        tr.on_frame(&batch(&[joints(0, 11, 1.0), joints(1, 11, 1.0)]), 1.001, true);
+        // Finger 0 skips 12 and 13.
+        tr.on_frame(&joints(0, 14, 1.0), 1.001, true);
+        tr.on_frame(&joints(1, 12, 1.0), 1.001, true);
+        let f0 = &tr.streams[&(Topic::Joints, Some(0))];
+        let f1 = &tr.streams[&(Topic::Joints, Some(1))];
+        assert_eq!((f0.in_window, f0.gaps, f0.missing, f0.unannounced), (3, 1, 2, 2));
+        assert_eq!((f1.in_window, f1.gaps, f1.missing), (3, 0, 0));
+        assert_eq!((tr.frames, tr.messages, tr.bad_frames), (4, 6, 0));
+        assert_eq!(tr.lost(), 2);
+        assert_eq!(tr.latency.n, 6);
+    }
+
+    #[test]
+    fn a_dropped_notice_announces_the_gap_after_it() {
+        let mut tr = Tracker::new();
+        tr.on_frame(&joints(2, 1, 5.0), 5.0, true);
+        tr.on_frame(
+            &format!(
+                r#"[{{"op":"dropped","topic":"joints","finger":2,"count":3}},{}]"#,
+                joints(2, 5, 5.0)
+            ),
+            5.0,
+            true,
+        );
+        tr.on_frame(&joints(2, 6, 5.0), 5.0, true);
+        let s = &tr.streams[&(Topic::Joints, Some(2))];
+        assert_eq!((s.gaps, s.missing, s.unannounced), (1, 3, 0));
+        assert_eq!((s.dropped_notices, s.dropped_count), (1, 3));
+        assert_eq!(tr.lost(), 3);
+        // Status has no finger.
+        tr.on_frame(r#"{"op":"dropped","topic":"status","count":2}"#, 5.0, true);
+        assert_eq!(tr.streams[&(Topic::Status, None)].dropped_count, 2);
+        assert_eq!(tr.lost(), 5);
+    }
+
+    #[test]
+    fn latency_is_receipt_minus_sample_time() {
+        let mut tr = Tracker::new();
+        tr.on_frame(&joints(0, 1, 1000.0), 1000.0025, true);
+        tr.on_frame(&joints(0, 2, 1000.0), 1000.0001, true);
+        // A sample time after the receipt counts as 0 and is reported.
+        tr.on_frame(&joints(0, 3, 1000.5), 1000.0, true);
+        assert_eq!(tr.latency.max, 2500);
+        assert_eq!(tr.latency.min, 0);
+        assert_eq!(tr.latency.percentile(50.0), Some(100));
+        assert_eq!(tr.negative_latency, 1);
+    }
+
+    #[test]
+    fn outside_the_window_only_seq_is_followed() {
+        let mut tr = Tracker::new();
+        tr.on_frame(&joints(0, 5, 1.0), 2.0, false);
+        tr.on_frame(&joints(0, 7, 1.0), 2.0, true);
+        let s = &tr.streams[&(Topic::Joints, Some(0))];
+        assert_eq!((s.total, s.in_window, s.missing), (2, 1, 1));
+        assert_eq!(tr.latency.n, 1);
+        // A repeated or older seq is counted, not a gap.
+        tr.on_frame(&joints(0, 6, 1.0), 2.0, true);
+        let s = &tr.streams[&(Topic::Joints, Some(0))];
+        assert_eq!((s.backwards, s.gaps, s.last_seq), (1, 1, Some(7)));
+    }
+
+    #[test]
+    fn subscribed_lists_the_streams_to_expect() {
+        let mut tr = Tracker::new();
+        tr.on_frame(
+            r#"{"op":"hello","version":"0.1.0","topics":["estimate","joints","raw","status","job"],"fingers":4,"rate_hz":1000}"#,
+            0.0,
+            false,
+        );
+        tr.on_frame(
+            r#"{"op":"subscribed","id":"handd-load","topics":["joints","status"],"fingers":[0,2],"rate_hz":100.0}"#,
+            0.0,
+            false,
+        );
+        assert!(tr.hello && tr.subscribed);
+        assert_eq!(tr.granted_rate_hz, Some(100.0));
+        let keys: Vec<_> = tr.streams.keys().copied().collect();
+        assert_eq!(
+            keys,
+            [
+                (Topic::Joints, Some(0)),
+                (Topic::Joints, Some(2)),
+                (Topic::Status, None)
+            ]
+        );
+        assert_eq!(tr.bad_frames, 0);
+    }
+
+    #[test]
+    fn bad_frames_and_server_errors_are_kept() {
+        let mut tr = Tracker::new();
+        tr.on_frame("not json", 0.0, true);
+        tr.on_frame(r#"{"topic":"weather","seq":1,"t":1}"#, 0.0, true);
+        tr.on_frame(r#"{"topic":"joints","finger":0,"t":1}"#, 0.0, true);
+        tr.on_frame(r#"{"op":"mystery"}"#, 0.0, true);
+        tr.on_frame(
+            r#"{"op":"error","request":"subscribe","code":"invalid_request","message":"finger 9 does not exist"}"#,
+            0.0,
+            true,
+        );
+        assert_eq!(tr.bad_frames, 4);
+        assert!(tr.first_bad.as_deref().is_some_and(|s| s.contains("unparsable")));
+        assert_eq!(tr.server_errors, ["invalid_request: finger 9 does not exist"]);
+        assert!(tr.streams.is_empty());
+    }
+
+    #[test]
+    fn proc_status_and_stat_parse() {
+        let status = "Name:\thandd\nVmPeak:\t  200000 kB\nVmRSS:\t   12345 kB\nRssAnon:\t 8000 kB\n";
+        assert_eq!(parse_rss_kib(status), Some(12345));
+        assert_eq!(parse_rss_kib("Name:\tx\n"), None);
+        // Fields 14 and 15 (utime, stime); the name holds spaces and ')'.
+        let stat = "4242 (my (odd) name) S 1 4242 4242 0 -1 4194560 100 0 0 0 250 75 0 0 20 0 9 0";
+        assert_eq!(parse_cpu_ticks(stat), Some(325));
+        assert_eq!(parse_cpu_ticks("4242 (x) S 1"), None);
+    }
+
+    #[test]
+    fn urls_become_stream_urls() {
+        let ok = |given: &str, want: &str| assert_eq!(stream_url(given).expect(given), want);
+        ok("http://127.0.0.1:7400", "ws://127.0.0.1:7400/v1/stream");
+        ok("ws://127.0.0.1:7400/", "ws://127.0.0.1:7400/v1/stream");
+        ok("ws://[::1]:9/v1/stream?token=x", "ws://[::1]:9/v1/stream?token=x");
+        for bad in ["127.0.0.1:7400", "https://h/v1/stream", "ftp://h", "ws://"] {
+            assert!(stream_url(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn the_subscribe_message_carries_only_what_was_asked() {
+        let m: serde_json::Value =
+            serde_json::from_str(&subscribe_message(&[Topic::Joints], None, None)).expect("json");
+        assert_eq!(
+            m,
+            serde_json::json!({"op":"subscribe","id":"handd-load","topics":["joints"]})
+        );
+        let m: serde_json::Value = serde_json::from_str(&subscribe_message(
+            &[Topic::Estimate, Topic::Status],
+            Some(&[1, 3]),
+            Some(250.0),
+        ))
+        .expect("json");
+        assert_eq!(m["topics"], serde_json::json!(["estimate", "status"]));
+        assert_eq!(m["fingers"], serde_json::json!([1, 3]));
+        assert_eq!(m["rate_hz"], serde_json::json!(250.0));
+    }
+
+    /// A stand-in for the daemon's `/v1/stream`: hello, subscribed, then
+    /// 4-finger batches at 1 kHz with finger 1 losing seq 300 silently and
+    /// finger 2 losing 400–401 behind a `dropped` notice.
+    async fn fake_stream(listener: tokio::net::TcpListener) {
+        loop {
+            let Ok((tcp, _)) = listener.accept().await else { return };
+            tokio::spawn(async move {
+                let Ok(mut ws) = tokio_tungstenite::accept_async(tcp).await else { return };
+                let hello = r#"{"op":"hello","version":"0.1.0","topics":["estimate","joints","raw","status","job"],"fingers":4,"rate_hz":1000}"#;
+                if ws.send(Message::text(hello)).await.is_err() {
+                    return;
+                }
+                let Some(Ok(Message::Text(sub))) = ws.next().await else { return };
+                let sub: serde_json::Value = serde_json::from_str(sub.as_str()).unwrap_or_default();
+                assert_eq!(sub["topics"], serde_json::json!(["joints"]));
+                let ack = r#"{"op":"subscribed","id":"handd-load","topics":["joints"],"fingers":[0,1,2,3],"rate_hz":1000.0}"#;
+                if ws.send(Message::text(ack)).await.is_err() {
+                    return;
+                }
+                let mut tick = tokio::time::interval(Duration::from_millis(1));
+                for seq in 0..30_000u64 {
+                    tick.tick().await;
+                    let mut msgs = Vec::new();
+                    for f in 0..4 {
+                        if (f == 1 && seq == 300) || (f == 2 && (seq == 400 || seq == 401)) {
+                            continue;
+                        }
+                        if f == 2 && seq == 402 {
+                            msgs.push(r#"{"op":"dropped","topic":"joints","finger":2,"count":2}"#.to_string());
+                        }
+                        msgs.push(joints(f, seq, unix_now()));
+                    }
+                    if ws.send(Message::text(batch(&msgs))).await.is_err() {
+                        return;
+                    }
+                }
+            });
+        }
+    }
+
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn clients_against_a_stand_in_stream() {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind");
+        let addr = listener.local_addr().expect("addr");
+        let server = tokio::spawn(fake_stream(listener));
+        let plan = Plan {
+            url: stream_url(&format!("http://{addr}")).expect("url"),
+            token: Some("a-token-of-sixteen-chars".into()),
+            subscribe: subscribe_message(&[Topic::Joints], None, None),
+            clients: 3,
+            stalled: 2,
+            seconds: 1,
+            connect_timeout: Duration::from_secs(5),
+        };
+        let run = tokio::time::timeout(Duration::from_secs(20), drive(plan.clone(), None));
+        let (outcomes, window_s, track) = run.await.expect("bounded").expect("run");
+        server.abort();
+        assert!(track.is_none());
+        assert!((1.0..1.5).contains(&window_s), "{window_s}");
+        assert_eq!(outcomes.len(), 3);
+        for o in &outcomes {
+            assert!(o.connect_error.is_none() && o.closed.is_none(), "{o:?}");
+            let t = &o.tracker;
+            assert!(t.hello && t.subscribed && t.bad_frames == 0, "{t:?}");
+            assert_eq!(t.streams.len(), 4);
+            // The window opens once every client has subscribed, so the
+            // losses (0.3–0.4 s after subscribing) may fall before it; seq
+            // is followed from the first message anyway.
+            let f1 = &t.streams[&(Topic::Joints, Some(1))];
+            let f2 = &t.streams[&(Topic::Joints, Some(2))];
+            assert_eq!((f1.missing, f1.unannounced, f1.dropped_count), (1, 1, 0));
+            assert_eq!((f2.missing, f2.unannounced, f2.dropped_count), (2, 0, 2));
+            assert_eq!(t.lost(), 3);
+            for s in t.streams.values() {
+                // 1 kHz nominally; a loaded test machine ticks slower.
+                assert!(s.in_window > 200, "{s:?}");
+            }
+            assert!(t.latency.n > 800);
+        }
+        let clients: Vec<_> = outcomes
+            .iter()
+            .zip(0..)
+            .map(|(o, i)| client_report(i, o, window_s))
+            .collect();
+        let agg = aggregate(&plan, &outcomes, &clients);
+        assert_eq!((agg.lost, agg.clients_losing, agg.failed_clients), (9, 3, 0));
+        assert_eq!((agg.missing_unannounced, agg.dropped_notices), (3, 3));
+        assert_eq!(agg.streams.len(), 4);
+        assert_eq!(agg.latency.n, clients.iter().map(|c| c.latency.n).sum::<u64>());
+    }
+
+    #[tokio::test]
+    async fn a_refused_connection_is_an_error_not_a_hang() {
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind");
+        let addr = listener.local_addr().expect("addr");
+        drop(listener);
+        let plan = Plan {
+            url: format!("ws://{addr}/v1/stream"),
+            token: None,
+            subscribe: subscribe_message(&[Topic::Joints], None, None),
+            clients: 2,
+            stalled: 0,
+            seconds: 1,
+            connect_timeout: Duration::from_secs(3),
+        };
+        let r = tokio::time::timeout(Duration::from_secs(10), drive(plan, None))
+            .await
+            .expect("bounded");
+        let e = r.err().expect("an error").to_string();
+        assert!(e.contains("connecting to"), "{e}");
+    }
+}
