@@ -19,6 +19,9 @@ trap 'rm -f "$log"' EXIT
 echo "== cargo test"
 cargo test --all-targets --all-features --locked 2>&1 | tee "$log"
 
+echo "== handd-load smoke: 5 clients on the live stream for 3 s (scripts/load.sh is the full run)"
+cargo run -q --locked --bin handd-load -- --spawn --clients 5 --seconds 3
+
 echo "== api/hand.dbc against the code (cantools decodes the simulator's frames)"
 cargo run -q --locked --example dbc_frames | "$py" scripts/dbc_check.py -
 

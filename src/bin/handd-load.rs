@@ -457,7 +457,10 @@ impl Tracker {
                     .entry((topic, m.finger))
                     .or_default()
                     .on_dropped(count),
-                _ => self.bad(format!("dropped notice without topic or count: {:?}", m.topic)),
+                _ => self.bad(format!(
+                    "dropped notice without topic or count: {:?}",
+                    m.topic
+                )),
             },
             "error" => {
                 if self.server_errors.len() < KEEP_ERRORS {
@@ -668,9 +671,8 @@ fn stream_url(given: &str) -> Result<String> {
     Ok(format!("{scheme}://{host}{path}"))
 }
 
-type Ws = tokio_tungstenite::WebSocketStream<
-    tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>,
->;
+type Ws =
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 
 async fn connect(plan: &Plan) -> Result<Ws, String> {
     let mut req = plan
@@ -683,8 +685,7 @@ async fn connect(plan: &Plan) -> Result<Ws, String> {
             .map_err(|_| "the token is not a valid header value".to_string())?;
         req.headers_mut().insert("authorization", v);
     }
-    match tokio::time::timeout(plan.connect_timeout, tokio_tungstenite::connect_async(req)).await
-    {
+    match tokio::time::timeout(plan.connect_timeout, tokio_tungstenite::connect_async(req)).await {
         Ok(Ok((ws, _))) => Ok(ws),
         Ok(Err(e)) => Err(format!("connecting to {}: {e}", plan.url)),
         Err(_) => Err(format!("connecting to {}: timed out", plan.url)),
@@ -948,7 +949,10 @@ fn aggregate(plan: &Plan, outcomes: &[ClientOutcome], clients: &[ClientReport]) 
     }
     let mut rates: BTreeMap<StreamKey, Vec<f64>> = BTreeMap::new();
     for s in clients.iter().flat_map(|c| &c.streams) {
-        rates.entry((s.topic, s.finger)).or_default().push(s.rate_hz);
+        rates
+            .entry((s.topic, s.finger))
+            .or_default()
+            .push(s.rate_hz);
     }
     let streams = rates
         .into_iter()
@@ -1055,7 +1059,10 @@ impl ProcTrack {
 
 /// Connects every client, waits until all have subscribed, measures for
 /// `plan.seconds`, stops them and gathers what they saw.
-async fn drive(plan: Plan, pid: Option<u32>) -> Result<(Vec<ClientOutcome>, f64, Option<ProcTrack>)> {
+async fn drive(
+    plan: Plan,
+    pid: Option<u32>,
+) -> Result<(Vec<ClientOutcome>, f64, Option<ProcTrack>)> {
     let plan = Arc::new(plan);
     let mut track = pid.map(ProcTrack::new).transpose()?;
     let phase = Arc::new(AtomicU8::new(PHASE_WARMUP));
@@ -1230,7 +1237,8 @@ impl SpawnedDaemon {
             unix_now().to_bits() & 0xffff_ffff
         ));
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let log = std::fs::File::create(dir.join("handd.log")).context("creating the daemon log")?;
+        let log =
+            std::fs::File::create(dir.join("handd.log")).context("creating the daemon log")?;
         let mut cmd = Command::new(handd);
         cmd.args(["--listen", "127.0.0.1:0", "--data-dir"])
             .arg(dir.join("data"))
@@ -1250,7 +1258,11 @@ impl SpawnedDaemon {
             base: String::new(),
         };
         daemon.base = wait_listening(stdout).with_context(|| {
-            format!("{} did not start (log: {})", handd.display(), daemon.log_tail())
+            format!(
+                "{} did not start (log: {})",
+                handd.display(),
+                daemon.log_tail()
+            )
         })?;
         Ok(daemon)
     }
@@ -1345,7 +1357,9 @@ fn print_summary(r: &Report) {
         a.reading_clients, a.stalled_clients, r.url, r.window_s
     );
     println!("subscribe: {}", r.subscribe);
-    println!("client   msgs  msg/frame  min Hz/stream  gaps  missing  dropped  p50 ms  p99 ms  max ms  note");
+    println!(
+        "client   msgs  msg/frame  min Hz/stream  gaps  missing  dropped  p50 ms  p99 ms  max ms  note"
+    );
     for c in &r.clients {
         let min_hz = c
             .streams
@@ -1364,7 +1378,8 @@ fn print_summary(r: &Report) {
             "{:>6} {:>6} {:>10} {:>14} {:>5} {:>8} {:>8} {:>7} {:>7} {:>7}  {}",
             c.client,
             c.messages,
-            c.messages_per_frame.map_or("-".into(), |v| format!("{v:.2}")),
+            c.messages_per_frame
+                .map_or("-".into(), |v| format!("{v:.2}")),
             min_hz.map_or("-".into(), |v| format!("{v:.1}")),
             c.streams.iter().map(|s| s.gaps).sum::<u64>(),
             c.streams.iter().map(|s| s.missing).sum::<u64>(),
@@ -1375,7 +1390,10 @@ fn print_summary(r: &Report) {
             note
         );
     }
-    println!("rate per stream over {} clients (Hz): min / mean / max", a.reading_clients);
+    println!(
+        "rate per stream over {} clients (Hz): min / mean / max",
+        a.reading_clients
+    );
     for s in &a.streams {
         println!(
             "  {:<12} {:>8.1} {:>8.1} {:>8.1}",
@@ -1399,7 +1417,13 @@ fn print_summary(r: &Report) {
     );
     println!(
         "lost: {} messages in {} clients ({} gaps, {} missing of which {} unannounced, {} dropped in {} notices)",
-        a.lost, a.clients_losing, a.gaps, a.missing, a.missing_unannounced, a.dropped_count, a.dropped_notices
+        a.lost,
+        a.clients_losing,
+        a.gaps,
+        a.missing,
+        a.missing_unannounced,
+        a.dropped_count,
+        a.dropped_notices
     );
     print_proc(r);
     for t in &r.targets {
@@ -1500,7 +1524,11 @@ fn run(cli: &Cli) -> Result<Report> {
         }
         false => None,
     };
-    let url = stream_url(daemon.as_ref().map_or(cli.url.as_str(), |d| d.base.as_str()))?;
+    let url = stream_url(
+        daemon
+            .as_ref()
+            .map_or(cli.url.as_str(), |d| d.base.as_str()),
+    )?;
     let plan = plan(cli, url)?;
     let pid = daemon.as_ref().map(SpawnedDaemon::pid).or(cli.pid);
     let rt = tokio::runtime::Builder::new_multi_thread()
@@ -1516,13 +1544,22 @@ fn run(cli: &Cli) -> Result<Report> {
     rt.shutdown_timeout(Duration::from_secs(2));
     let died = daemon.as_mut().is_some_and(|d| !d.alive());
     if died && let Some(d) = &daemon {
-        bail!("the daemon exited during the run; its log:\n{}", d.log_tail());
+        bail!(
+            "the daemon exited during the run; its log:\n{}",
+            d.log_tail()
+        );
     }
     if let Some(d) = daemon.as_mut() {
         d.stop();
     }
     let (outcomes, window_s, track) = result?;
-    Ok(build_report(cli, &plan, &outcomes, window_s, track.as_ref()))
+    Ok(build_report(
+        cli,
+        &plan,
+        &outcomes,
+        window_s,
+        track.as_ref(),
+    ))
 }
 
 #[cfg(test)]
@@ -1580,7 +1617,10 @@ mod tests {
         for v in values {
             let (lo, width) = Histogram::bucket(Histogram::index(v));
             assert!(lo <= v && v < lo + width, "{v} outside {lo}+{width}");
-            assert!(width == 1 || width as f64 <= v as f64 / 64.0, "{v}: width {width}");
+            assert!(
+                width == 1 || width as f64 <= v as f64 / 64.0,
+                "{v}: width {width}"
+            );
         }
         // Beyond 2^41 µs everything shares the last bucket; max stays exact.
         let h = hist([1 << 50]);
@@ -1612,14 +1652,25 @@ mod tests {
     #[test]
     fn batches_and_single_messages_follow_seq_per_finger() {
         let mut tr = Tracker::new();
-        tr.on_frame(&batch(&[joints(0, 10, 1.0), joints(1, 10, 1.0)]), 1.001, true);
-        tr.on_frame(&batch(&[joints(0, 11, 1.0), joints(1, 11, 1.0)]), 1.001, true);
+        tr.on_frame(
+            &batch(&[joints(0, 10, 1.0), joints(1, 10, 1.0)]),
+            1.001,
+            true,
+        );
+        tr.on_frame(
+            &batch(&[joints(0, 11, 1.0), joints(1, 11, 1.0)]),
+            1.001,
+            true,
+        );
         // Finger 0 skips 12 and 13.
         tr.on_frame(&joints(0, 14, 1.0), 1.001, true);
         tr.on_frame(&joints(1, 12, 1.0), 1.001, true);
         let f0 = &tr.streams[&(Topic::Joints, Some(0))];
         let f1 = &tr.streams[&(Topic::Joints, Some(1))];
-        assert_eq!((f0.in_window, f0.gaps, f0.missing, f0.unannounced), (3, 1, 2, 2));
+        assert_eq!(
+            (f0.in_window, f0.gaps, f0.missing, f0.unannounced),
+            (3, 1, 2, 2)
+        );
         assert_eq!((f1.in_window, f1.gaps, f1.missing), (3, 0, 0));
         assert_eq!((tr.frames, tr.messages, tr.bad_frames), (4, 6, 0));
         assert_eq!(tr.lost(), 2);
@@ -1716,14 +1767,22 @@ mod tests {
             true,
         );
         assert_eq!(tr.bad_frames, 4);
-        assert!(tr.first_bad.as_deref().is_some_and(|s| s.contains("unparsable")));
-        assert_eq!(tr.server_errors, ["invalid_request: finger 9 does not exist"]);
+        assert!(
+            tr.first_bad
+                .as_deref()
+                .is_some_and(|s| s.contains("unparsable"))
+        );
+        assert_eq!(
+            tr.server_errors,
+            ["invalid_request: finger 9 does not exist"]
+        );
         assert!(tr.streams.is_empty());
     }
 
     #[test]
     fn proc_status_and_stat_parse() {
-        let status = "Name:\thandd\nVmPeak:\t  200000 kB\nVmRSS:\t   12345 kB\nRssAnon:\t 8000 kB\n";
+        let status =
+            "Name:\thandd\nVmPeak:\t  200000 kB\nVmRSS:\t   12345 kB\nRssAnon:\t 8000 kB\n";
         assert_eq!(parse_rss_kib(status), Some(12345));
         assert_eq!(parse_rss_kib("Name:\tx\n"), None);
         // Fields 14 and 15 (utime, stime); the name holds spaces and ')'.
@@ -1737,7 +1796,10 @@ mod tests {
         let ok = |given: &str, want: &str| assert_eq!(stream_url(given).expect(given), want);
         ok("http://127.0.0.1:7400", "ws://127.0.0.1:7400/v1/stream");
         ok("ws://127.0.0.1:7400/", "ws://127.0.0.1:7400/v1/stream");
-        ok("ws://[::1]:9/v1/stream?token=x", "ws://[::1]:9/v1/stream?token=x");
+        ok(
+            "ws://[::1]:9/v1/stream?token=x",
+            "ws://[::1]:9/v1/stream?token=x",
+        );
         for bad in ["127.0.0.1:7400", "https://h/v1/stream", "ftp://h", "ws://"] {
             assert!(stream_url(bad).is_err(), "{bad}");
         }
@@ -1767,14 +1829,20 @@ mod tests {
     /// finger 2 losing 400–401 behind a `dropped` notice.
     async fn fake_stream(listener: tokio::net::TcpListener) {
         loop {
-            let Ok((tcp, _)) = listener.accept().await else { return };
+            let Ok((tcp, _)) = listener.accept().await else {
+                return;
+            };
             tokio::spawn(async move {
-                let Ok(mut ws) = tokio_tungstenite::accept_async(tcp).await else { return };
+                let Ok(mut ws) = tokio_tungstenite::accept_async(tcp).await else {
+                    return;
+                };
                 let hello = r#"{"op":"hello","version":"0.1.0","topics":["estimate","joints","raw","status","job"],"fingers":4,"rate_hz":1000}"#;
                 if ws.send(Message::text(hello)).await.is_err() {
                     return;
                 }
-                let Some(Ok(Message::Text(sub))) = ws.next().await else { return };
+                let Some(Ok(Message::Text(sub))) = ws.next().await else {
+                    return;
+                };
                 let sub: serde_json::Value = serde_json::from_str(sub.as_str()).unwrap_or_default();
                 assert_eq!(sub["topics"], serde_json::json!(["joints"]));
                 let ack = r#"{"op":"subscribed","id":"handd-load","topics":["joints"],"fingers":[0,1,2,3],"rate_hz":1000.0}"#;
@@ -1790,7 +1858,10 @@ mod tests {
                             continue;
                         }
                         if f == 2 && seq == 402 {
-                            msgs.push(r#"{"op":"dropped","topic":"joints","finger":2,"count":2}"#.to_string());
+                            msgs.push(
+                                r#"{"op":"dropped","topic":"joints","finger":2,"count":2}"#
+                                    .to_string(),
+                            );
                         }
                         msgs.push(joints(f, seq, unix_now()));
                     }
@@ -1804,7 +1875,9 @@ mod tests {
 
     #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
     async fn clients_against_a_stand_in_stream() {
-        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind");
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+            .await
+            .expect("bind");
         let addr = listener.local_addr().expect("addr");
         let server = tokio::spawn(fake_stream(listener));
         let plan = Plan {
@@ -1847,15 +1920,23 @@ mod tests {
             .map(|(o, i)| client_report(i, o, window_s))
             .collect();
         let agg = aggregate(&plan, &outcomes, &clients);
-        assert_eq!((agg.lost, agg.clients_losing, agg.failed_clients), (9, 3, 0));
+        assert_eq!(
+            (agg.lost, agg.clients_losing, agg.failed_clients),
+            (9, 3, 0)
+        );
         assert_eq!((agg.missing_unannounced, agg.dropped_notices), (3, 3));
         assert_eq!(agg.streams.len(), 4);
-        assert_eq!(agg.latency.n, clients.iter().map(|c| c.latency.n).sum::<u64>());
+        assert_eq!(
+            agg.latency.n,
+            clients.iter().map(|c| c.latency.n).sum::<u64>()
+        );
     }
 
     #[tokio::test]
     async fn a_refused_connection_is_an_error_not_a_hang() {
-        let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.expect("bind");
+        let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+            .await
+            .expect("bind");
         let addr = listener.local_addr().expect("addr");
         drop(listener);
         let plan = Plan {
