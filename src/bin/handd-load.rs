@@ -1951,7 +1951,7 @@ mod tests {
         let r = tokio::time::timeout(Duration::from_secs(10), drive(plan, None))
             .await
             .expect("bounded");
-        let e = r.err().expect("an error").to_string();
+        let e = r.expect_err("an error").to_string();
         assert!(e.contains("connecting to"), "{e}");
     }
 }
