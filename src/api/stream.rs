@@ -19,6 +19,7 @@ use axum::http::StatusCode;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use futures_util::stream::Stream;
+use futures_util::{SinkExt, StreamExt};
 use serde::Deserialize;
 use serde_json::{Value, json};
 use tokio::time::Instant;
@@ -51,6 +52,9 @@ pub async fn stream(
     };
     ws.max_message_size(MAX_CLIENT_MESSAGE)
         .max_frame_size(MAX_CLIENT_MESSAGE)
+        // Clients send small control messages; the default 128 KiB read
+        // buffer would be cleared on every read.
+        .read_buffer_size(4 * 1024)
         // Bounded per client: a blocked send waits instead of buffering.
         .write_buffer_size(64 * 1024)
         .max_write_buffer_size(2 * MAX_FRAME_BYTES + 64 * 1024)
@@ -67,7 +71,47 @@ pub fn upgrade_required(why: &str) -> Response {
     .into_response()
 }
 
-async fn session(mut socket: WebSocket, s: AppState) {
+/// What the reading half of a session passes on.
+enum Incoming {
+    Message(Message),
+    /// The connection failed; `too_big` if a client frame was over the limit.
+    Failed {
+        too_big: bool,
+    },
+}
+
+type Sender = futures_util::stream::SplitSink<WebSocket, Message>;
+
+async fn session(socket: WebSocket, s: AppState) {
+    // The reading half has its own task, so that sending a frame never
+    // polls (and re-arms) the receive side.
+    let (mut socket, mut incoming) = socket.split();
+    let (to_session, mut from_client) = tokio::sync::mpsc::channel::<Incoming>(16);
+    let reader = tokio::spawn(async move {
+        while let Some(m) = incoming.next().await {
+            let (m, last) = match m {
+                Ok(m) => (Incoming::Message(m), false),
+                Err(e) => {
+                    let text = e.to_string();
+                    tracing::debug!(error = %text, "stream client gone");
+                    let too_big = text.contains("too long") || text.contains("too big");
+                    (Incoming::Failed { too_big }, true)
+                }
+            };
+            if to_session.send(m).await.is_err() || last {
+                break;
+            }
+        }
+    });
+    run_session(&mut socket, &mut from_client, &s).await;
+    reader.abort();
+}
+
+async fn run_session(
+    socket: &mut Sender,
+    from_client: &mut tokio::sync::mpsc::Receiver<Incoming>,
+    s: &AppState,
+) {
     let mut sub = Subscription::new(s.hub.clone());
     let hello = json!({
         "op": "hello",
@@ -76,7 +120,7 @@ async fn session(mut socket: WebSocket, s: AppState) {
         "fingers": s.hub.fingers(),
         "rate_hz": s.hub.sample_rate_hz(),
     });
-    if send(&mut socket, hello.to_string()).await.is_err() {
+    if send(socket, hello.to_string()).await.is_err() {
         return;
     }
     let mut ping = tokio::time::interval_at(Instant::now() + PING_PERIOD, PING_PERIOD);
@@ -85,51 +129,48 @@ async fn session(mut socket: WebSocket, s: AppState) {
     loop {
         tokio::select! {
             () = s.shutdown.cancelled() => {
-                close(&mut socket, CLOSE_GOING_AWAY, "the daemon is stopping").await;
+                close(socket, CLOSE_GOING_AWAY, "the daemon is stopping").await;
                 return;
             }
-            m = socket.recv() => {
+            m = from_client.recv() => {
                 let m = match m {
                     None => return,
-                    Some(Ok(m)) => m,
-                    Some(Err(e)) => {
-                        // Over-long frames are the client's fault, and say so.
-                        let text = e.to_string();
-                        if text.contains("too long") || text.contains("too big") {
-                            close(&mut socket, CLOSE_TOO_BIG, "message over 64 KiB").await;
+                    Some(Incoming::Message(m)) => m,
+                    Some(Incoming::Failed { too_big }) => {
+                        if too_big {
+                            close(socket, CLOSE_TOO_BIG, "message over 64 KiB").await;
                         }
-                        tracing::debug!(error = %text, "stream client gone");
                         return;
                     }
                 };
                 heard = Instant::now();
                 let reply = match m {
-                    Message::Text(t) => handle(&s, &mut sub, t.as_str()).await,
+                    Message::Text(t) => handle(s, &mut sub, t.as_str()).await,
                     Message::Binary(_) => Some(error_op(None, None, "invalid_request", "send JSON in text frames")),
                     Message::Close(_) => return,
                     Message::Ping(_) | Message::Pong(_) => None,
                 };
                 if let Some(r) = reply
-                    && send(&mut socket, r.to_string()).await.is_err()
+                    && send(socket, r.to_string()).await.is_err()
                 {
                     return;
                 }
             }
             more = sub.next(&mut frame, MAX_FRAME_BYTES) => {
                 if !more {
-                    close(&mut socket, CLOSE_GOING_AWAY, "the stream ended").await;
+                    close(socket, CLOSE_GOING_AWAY, "the stream ended").await;
                     return;
                 }
-                if send(&mut socket, frame.take()).await.is_err() {
+                if send(socket, frame.take()).await.is_err() {
                     return;
                 }
             }
             _ = ping.tick() => {
                 if heard.elapsed() > IDLE_TIMEOUT {
-                    close(&mut socket, CLOSE_GOING_AWAY, "no answer to pings").await;
+                    close(socket, CLOSE_GOING_AWAY, "no answer to pings").await;
                     return;
                 }
-                if send_message(&mut socket, Message::Ping(Default::default())).await.is_err() {
+                if send_message(socket, Message::Ping(Default::default())).await.is_err() {
                     return;
                 }
             }
@@ -137,11 +178,11 @@ async fn session(mut socket: WebSocket, s: AppState) {
     }
 }
 
-async fn send(socket: &mut WebSocket, text: String) -> Result<(), ()> {
+async fn send(socket: &mut Sender, text: String) -> Result<(), ()> {
     send_message(socket, Message::Text(text.into())).await
 }
 
-async fn send_message(socket: &mut WebSocket, m: Message) -> Result<(), ()> {
+async fn send_message(socket: &mut Sender, m: Message) -> Result<(), ()> {
     match tokio::time::timeout(SEND_TIMEOUT, socket.send(m)).await {
         Ok(Ok(())) => Ok(()),
         Ok(Err(_)) => Err(()),
@@ -152,7 +193,7 @@ async fn send_message(socket: &mut WebSocket, m: Message) -> Result<(), ()> {
     }
 }
 
-async fn close(socket: &mut WebSocket, code: u16, reason: &'static str) {
+async fn close(socket: &mut Sender, code: u16, reason: &'static str) {
     let frame = CloseFrame {
         code,
         reason: reason.into(),

@@ -156,7 +156,6 @@ struct FingerPipe {
     detector: ContactDetector,
     held: Option<HeldContact>,
     seq: u64,
-    clock: Option<Clock>,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -183,10 +182,16 @@ impl Clock {
         if host - self.last_host > REANCHOR_AFTER || host < self.last_host - REANCHOR_AFTER {
             *self = Clock::new(sync, host);
         }
-        self.unwrapped += u64::from(sync.wrapping_sub(self.last_sync));
-        self.last_sync = sync;
-        self.last_host = host;
-        self.anchor_t + (self.unwrapped - self.anchor_sync) as f64 / rate
+        // Fingers share the clock: a sample of an earlier SYNC than the
+        // newest seen (another finger's frame came first) steps back.
+        let d = i64::from(sync.wrapping_sub(self.last_sync) as i16);
+        let at = self.unwrapped as i64 + d;
+        if d > 0 {
+            self.unwrapped = at as u64;
+            self.last_sync = sync;
+        }
+        self.last_host = self.last_host.max(host);
+        self.anchor_t + (at - self.anchor_sync as i64) as f64 / rate
     }
 }
 
@@ -196,6 +201,9 @@ pub struct Pipeline {
     model: HandModel,
     config: PipelineConfig,
     fingers: Vec<FingerPipe>,
+    /// The hand's sample clock, one for all fingers (the SYNC is the
+    /// hand's), so that samples of one SYNC carry one time.
+    clock: Option<Clock>,
 }
 
 impl Pipeline {
@@ -210,6 +218,7 @@ impl Pipeline {
             model,
             config,
             fingers,
+            clock: None,
         })
     }
 
@@ -283,10 +292,10 @@ impl Pipeline {
         let finger = self.model.fingers.get(fi)?;
         let pipe = self.fingers.get_mut(fi)?;
         let rate = self.config.rate_hz;
-        let t = match &mut pipe.clock {
+        let t = match &mut self.clock {
             Some(c) => c.time(sample.sync, sample.t, rate),
             None => {
-                pipe.clock = Some(Clock::new(sample.sync, sample.t));
+                self.clock = Some(Clock::new(sample.sync, sample.t));
                 sample.t
             }
         };
@@ -389,7 +398,6 @@ fn finger_pipe(i: usize, f: &Finger, config: &PipelineConfig) -> Result<FingerPi
         detector: ContactDetector::new(n, &detection)?,
         held: None,
         seq: 0,
-        clock: None,
     })
 }
 

@@ -58,6 +58,29 @@ fn sample_clock_follows_sync_through_the_wrap_not_host_jitter() {
 }
 
 #[test]
+fn fingers_share_the_hands_clock() {
+    let mut p = Pipeline::new(HandModel::default_sdm(), PipelineConfig::default()).unwrap();
+    let id = Isometry3::identity();
+    let at = |p: &mut Pipeline, finger: u8, sync: u16, host: f64| {
+        let s = Sample {
+            finger,
+            sync,
+            t: host,
+            counts: [30000; 4],
+        };
+        p.process(&s, &id, false).unwrap().t
+    };
+    // Finger 2's first frame arrives 7 ms after finger 0's: same SYNC,
+    // same time.
+    assert_eq!(at(&mut p, 0, 100, 5.0), 5.0);
+    assert!((at(&mut p, 2, 100, 5.007) - 5.0).abs() < 1e-12);
+    assert!((at(&mut p, 0, 101, 5.008) - 5.001).abs() < 1e-12);
+    // A late frame of an earlier SYNC steps back without moving the clock.
+    assert!((at(&mut p, 3, 100, 5.009) - 5.0).abs() < 1e-12);
+    assert!((at(&mut p, 2, 102, 5.010) - 5.002).abs() < 1e-12);
+}
+
+#[test]
 fn uncalibrated_joints_are_flagged_and_zero() {
     let mut p = Pipeline::new(HandModel::default_sdm(), PipelineConfig::default()).unwrap();
     let e = p
