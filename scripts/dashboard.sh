@@ -14,7 +14,7 @@ if [ ! -d tests/browser/node_modules/playwright-core ]; then
     (cd tests/browser && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error)
 fi
 handd=${HANDD_BIN:-target/debug/handd}
-[ -x "$handd" ] || cargo build --locked --bin handd
+[ -x "$handd" ] || cargo build --locked --all-features --bin handd
 tmp=$(mktemp -d)
 pids=()
 cleanup() {

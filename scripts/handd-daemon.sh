@@ -19,7 +19,7 @@ stop_handd() {
 }
 
 start_handd() {
-    [ -n "${HANDD_BIN:-}" ] || cargo build -q --locked --bin handd
+    [ -n "${HANDD_BIN:-}" ] || cargo build -q --locked --all-features --bin handd
     handd_dir=$(mktemp -d)
     trap stop_handd EXIT
     "$(handd_bin)" --listen "${handd_listen:-127.0.0.1:0}" --data-dir "$handd_dir/data" "$@" \

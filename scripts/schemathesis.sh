@@ -16,7 +16,7 @@ cd "$root"
 py=${1:-$(scripts/venv.sh)}
 examples=${2:-25}
 st="$(dirname "$py")/st"
-cargo build -q --locked --bin handd
+cargo build -q --locked --all-features --bin handd
 data=$(mktemp -d)
 out=$(mktemp)
 token=schemathesis-token-0123456789
