@@ -43,3 +43,4 @@ pub mod pipeline;
 pub mod sim;
 #[cfg(feature = "daemon")]
 pub mod store;
+pub mod streams;

@@ -1,0 +1,3 @@
+//! Streams of the live hand (the hub lands here).
+
+pub mod foxglove;
