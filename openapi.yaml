@@ -640,6 +640,36 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
+  /foxglove:
+    get:
+      tags: [estimates]
+      operationId: foxglove
+      summary: Live data for Foxglove / Lichtblick (Foxglove WebSocket protocol)
+      description: |
+        The Foxglove WebSocket protocol (subprotocols `foxglove.sdk.v1` and
+        `foxglove.websocket.v1`): `serverInfo`, an `advertise` of the
+        channels (`/finger{i}/estimate`, `/finger{i}/joints`,
+        `/finger{i}/contact`, `/tf` as `foxglove.FrameTransforms`, `/status`,
+        `/job`; JSON with JSON Schema), then binary MessageData frames for
+        each subscription. Browsers pass the token as `?token=`. A request
+        without one of the subprotocols gets 400; a plain HTTP request 426.
+      responses:
+        '101':
+          description: Switching to the WebSocket protocol.
+        '400':
+          description: No supported subprotocol was asked for.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '426':
+          description: Not a WebSocket upgrade request.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /metrics:
     get:
       tags: [meta]

@@ -15,10 +15,12 @@
 //! | [`compute`] | the stateless `/v1/compute/*` |
 //! | [`metrics`] | `/metrics` (Prometheus text) |
 //! | [`stream`] | `/v1/stream` (WebSocket) and `/v1/estimates/stream` (SSE) |
+//! | [`foxglove`] | `/foxglove` (the Foxglove WebSocket protocol) |
 
 pub mod auth;
 pub mod compute;
 pub mod error;
+pub mod foxglove;
 pub mod hand;
 pub mod metrics;
 pub mod records;
@@ -64,6 +66,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("get", "/v1/estimates/latest"),
     ("get", "/v1/estimates/stream"),
     ("get", "/v1/stream"),
+    ("get", "/foxglove"),
     ("post", "/v1/compute/calibration"),
     ("post", "/v1/compute/force"),
     ("post", "/v1/compute/localize"),
@@ -130,6 +133,7 @@ pub fn router(state: AppState) -> Router {
     let streams = Router::new()
         .route("/v1/stream", get(stream::stream))
         .route("/v1/estimates/stream", get(stream::sse))
+        .merge(foxglove::routes())
         .layer(small);
     let timed =
         Router::new()

@@ -35,6 +35,8 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use serde::Deserialize;
 use serde_json::{Value, json};
 
+use super::Topic;
+
 /// The subprotocols accepted, in order of preference.
 pub const SUBPROTOCOLS: [&str; 2] = ["foxglove.sdk.v1", "foxglove.websocket.v1"];
 
@@ -60,6 +62,31 @@ pub enum Feed {
 }
 
 impl Feed {
+    /// The hub topic that carries this feed.
+    pub fn hub_topic(self) -> Topic {
+        match self {
+            Feed::Estimate => Topic::Estimate,
+            Feed::Joints => Topic::Joints,
+            Feed::Contact => Topic::Contact,
+            Feed::Transforms => Topic::Transforms,
+            Feed::Status => Topic::Status,
+            Feed::Job => Topic::Job,
+        }
+    }
+
+    /// The feed of a hub topic, if Foxglove gets it.
+    pub fn of_topic(topic: Topic) -> Option<Feed> {
+        Some(match topic {
+            Topic::Estimate => Feed::Estimate,
+            Topic::Joints => Feed::Joints,
+            Topic::Contact => Feed::Contact,
+            Topic::Transforms => Feed::Transforms,
+            Topic::Status => Feed::Status,
+            Topic::Job => Feed::Job,
+            Topic::Raw => return None,
+        })
+    }
+
     /// The per-finger channels, in id order within a finger.
     const PER_FINGER: [Feed; 3] = [Feed::Estimate, Feed::Joints, Feed::Contact];
     /// The hand-wide channels, in id order after the fingers'.
@@ -158,6 +185,11 @@ impl Channels {
             Feed::Status => Some(2 + 3 * n),
             Feed::Job => Some(3 + 3 * n),
         }
+    }
+
+    /// The channel of a hub message, if it has one.
+    pub fn route_topic(&self, topic: Topic, finger: Option<usize>) -> Option<u32> {
+        self.route(Feed::of_topic(topic)?, finger)
     }
 
     /// The `advertise` message of every channel, schemas included.
@@ -655,6 +687,11 @@ mod tests {
         assert_eq!(c.route(Feed::Job, None), Some(15));
         assert_eq!(c.route(Feed::Estimate, Some(4)), None);
         assert_eq!(c.route(Feed::Estimate, None), None);
+        assert_eq!(c.route_topic(Topic::Contact, Some(1)), Some(6));
+        assert_eq!(c.route_topic(Topic::Raw, Some(1)), None);
+        for f in Feed::PER_FINGER.into_iter().chain(Feed::HAND_WIDE) {
+            assert_eq!(Feed::of_topic(f.hub_topic()), Some(f));
+        }
         assert!(c.get(0).is_none());
         assert!(c.get(16).is_none());
         assert_eq!(

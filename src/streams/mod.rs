@@ -19,7 +19,9 @@
 //! |---|---|
 //! | [`subscription`] | one client's topic filter, decimation and drop accounting |
 //! | [`transforms`] | the `foxglove.FrameTransforms` payload of an estimate |
+//! | [`foxglove`] | the Foxglove WebSocket protocol (`GET /foxglove`) |
 
+pub mod foxglove;
 pub mod subscription;
 pub mod transforms;
 
@@ -56,16 +58,20 @@ pub enum Topic {
     /// The frames of a finger (`foxglove.FrameTransforms`), per sample; for
     /// Foxglove's 3D panel, not offered on `/v1/stream`.
     Transforms,
+    /// Contact state, point (world) and force of a finger, per sample; for
+    /// Foxglove's plots, not offered on `/v1/stream`.
+    Contact,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 6] = [
+    pub const ALL: [Topic; 7] = [
         Topic::Estimate,
         Topic::Joints,
         Topic::Raw,
         Topic::Status,
         Topic::Job,
         Topic::Transforms,
+        Topic::Contact,
     ];
     /// The topics of `/v1/stream` and the SSE endpoint.
     pub const STREAMED: [Topic; 5] = [
@@ -84,6 +90,7 @@ impl Topic {
             Topic::Status => "status",
             Topic::Job => "job",
             Topic::Transforms => "transforms",
+            Topic::Contact => "contact",
         }
     }
 
@@ -95,7 +102,7 @@ impl Topic {
     pub fn per_finger(self) -> bool {
         matches!(
             self,
-            Topic::Estimate | Topic::Joints | Topic::Raw | Topic::Transforms
+            Topic::Estimate | Topic::Joints | Topic::Raw | Topic::Transforms | Topic::Contact
         )
     }
 
@@ -213,7 +220,7 @@ pub struct HubCounters {
 #[derive(Debug)]
 struct Inner {
     tx: broadcast::Sender<Batch>,
-    interest: [AtomicUsize; 6],
+    interest: [AtomicUsize; Topic::ALL.len()],
     fingers: usize,
     sample_rate_hz: f64,
     model: Arc<RwLock<HandModel>>,
@@ -419,6 +426,7 @@ impl Hub {
                             volts: &e.volts,
                         },
                     ),
+                    Topic::Contact => render_sample(topic, e, &ContactData::of(e)),
                     Topic::Transforms => match &model {
                         Some(m) => render_sample(topic, e, &transforms::frame_transforms(m, e)),
                         None => continue,
@@ -465,6 +473,35 @@ struct RawData<'a> {
     sync: u16,
     counts: &'a [u16; 4],
     volts: &'a [f64],
+}
+
+/// The `contact` payload: the contact part of an estimate.
+#[derive(Debug, Serialize)]
+struct ContactData<'a> {
+    finger: usize,
+    sync: u16,
+    contact: crate::pipeline::ContactState,
+    link: Option<&'a str>,
+    face: Option<&'a str>,
+    point_world: Option<[f64; 3]>,
+    force: Option<[f64; 3]>,
+    force_magnitude: Option<f64>,
+}
+
+impl<'a> ContactData<'a> {
+    fn of(e: &'a Estimate) -> ContactData<'a> {
+        let point = e.contact_point.as_ref();
+        ContactData {
+            finger: e.finger,
+            sync: e.sync,
+            contact: e.contact,
+            link: point.map(|p| p.link.as_str()),
+            face: point.and_then(|p| p.face.as_deref()),
+            point_world: point.map(|p| p.point_world),
+            force: e.force,
+            force_magnitude: e.force_magnitude,
+        }
+    }
 }
 
 #[cfg(test)]
