@@ -1,0 +1,381 @@
+//! `GET /foxglove`: the Foxglove WebSocket protocol (DESIGN.md §6), so
+//! Foxglove and Lichtblick plot and show the hand live.
+//!
+//! The protocol itself (channels, schemas, messages, the binary frame) is
+//! [`crate::streams::foxglove`]; this is the session. On connect the server
+//! sends `serverInfo` and one `advertise` of every channel. A `subscribe`
+//! takes a hub [`Interest`] in each topic a subscribed channel needs, held
+//! only while some subscription needs it; the hub's rendered payloads
+//! (`Published::data()`, rendered once for all clients) go out as
+//! MessageData frames. The session reads the hub's ring at its own pace: a
+//! client that falls more than the ring behind loses the oldest messages
+//! and gets a `status` warning with the count. Client messages over 64 KiB
+//! close the connection (1009); pings every 15 s, 45 s of client silence
+//! or a send blocked for 30 s end the session.
+//!
+//! Auth is the HTTP API's (the bearer header, or `?token=` from browsers).
+//! Mount [`routes`] outside the request timeout.
+
+use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::sync::atomic::Ordering;
+use std::time::Duration;
+
+use axum::Router;
+use axum::extract::State;
+use axum::extract::ws::rejection::WebSocketUpgradeRejection;
+use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade};
+use axum::http::StatusCode;
+use axum::response::{IntoResponse, Response};
+use axum::routing::get;
+use futures_util::SinkExt;
+use tokio::sync::broadcast::{self, error::RecvError, error::TryRecvError};
+use tokio::time::Instant;
+
+use super::AppState;
+use super::error::ApiError;
+use super::stream::{IDLE_TIMEOUT, PING_PERIOD, SEND_TIMEOUT, upgrade_required};
+use crate::streams::foxglove::{
+    self as fg, Channels, ClientMessage, Feed, MAX_CLIENT_MESSAGE, Status, Subscriptions,
+};
+use crate::streams::{Batch, Hub, Interest, Topic};
+
+/// The path served.
+pub const PATH: &str = "/foxglove";
+
+/// Most payload bytes gathered before one flush to the socket.
+const MAX_FLUSH_BYTES: usize = 256 * 1024;
+
+const CLOSE_GOING_AWAY: u16 = 1001;
+const CLOSE_TOO_BIG: u16 = 1009;
+
+/// `GET /foxglove`, to merge into the API router (outside its timeout).
+pub fn routes() -> Router<AppState> {
+    Router::new().route(PATH, get(foxglove))
+}
+
+async fn foxglove(
+    State(s): State<AppState>,
+    ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
+) -> Response {
+    let ws = match ws {
+        Ok(ws) => ws.protocols(fg::SUBPROTOCOLS),
+        Err(e) => return upgrade_required(&e.body_text()),
+    };
+    // axum upgrades even when no subprotocol matched; Foxglove clients
+    // always ask for one.
+    if ws.selected_protocol().is_none() {
+        let asked: Vec<String> = ws
+            .requested_protocols()
+            .map(|p| String::from_utf8_lossy(p.as_bytes()).into_owned())
+            .collect();
+        return ApiError::new(
+            StatusCode::BAD_REQUEST,
+            "unsupported_subprotocol",
+            format!(
+                "the Foxglove WebSocket protocol needs Sec-WebSocket-Protocol {} (asked for: {})",
+                fg::SUBPROTOCOLS.join(" or "),
+                if asked.is_empty() {
+                    "none".to_string()
+                } else {
+                    asked.join(", ")
+                }
+            ),
+        )
+        .into_response();
+    }
+    ws.max_message_size(MAX_CLIENT_MESSAGE)
+        .max_frame_size(MAX_CLIENT_MESSAGE)
+        // Bounded per client: a blocked send waits instead of buffering.
+        .write_buffer_size(64 * 1024)
+        .max_write_buffer_size(2 * MAX_FLUSH_BYTES + 64 * 1024)
+        .on_upgrade(move |socket| session(socket, s))
+}
+
+/// One client's channels, subscriptions and place on the hub's ring.
+#[derive(Debug)]
+struct Session {
+    hub: Hub,
+    channels: Channels,
+    subs: Subscriptions,
+    interests: BTreeMap<Topic, Interest>,
+    rx: Option<broadcast::Receiver<Batch>>,
+    /// Per (channel, finger): the last sequence number sent, and whether
+    /// the ring lagged since.
+    last: HashMap<(u32, Option<usize>), (u64, bool)>,
+}
+
+/// What one pass over the ring produced.
+#[derive(Debug, Default)]
+struct Outgoing {
+    frames: Vec<Vec<u8>>,
+    bytes: usize,
+    /// Messages skipped per channel because the client fell behind.
+    dropped: BTreeMap<u32, u64>,
+}
+
+impl Session {
+    fn new(hub: Hub) -> Session {
+        let channels = Channels::new(hub.fingers());
+        Session {
+            hub,
+            channels,
+            subs: Subscriptions::default(),
+            interests: BTreeMap::new(),
+            rx: None,
+            last: HashMap::new(),
+        }
+    }
+
+    /// Answers one text message of the client: the status messages to send.
+    fn handle_text(&mut self, text: &str) -> Vec<Status> {
+        match fg::parse_client(text) {
+            Ok(ClientMessage::Subscribe(list)) => {
+                let errors = self.subs.subscribe(&self.channels, &list);
+                self.follow_subscriptions();
+                errors
+            }
+            Ok(ClientMessage::Unsubscribe(ids)) => {
+                let warnings = self.subs.unsubscribe(&ids);
+                self.follow_subscriptions();
+                warnings
+            }
+            Ok(ClientMessage::Unsupported(op)) => vec![Status::error(format!(
+                "{op}: not supported by this server (capabilities: none; it only streams)"
+            ))],
+            Err(e) => vec![Status::error(e.to_string())],
+        }
+    }
+
+    /// Takes and releases interests and the ring to match the subscriptions.
+    fn follow_subscriptions(&mut self) {
+        let needed: BTreeSet<Topic> = self
+            .subs
+            .feeds(&self.channels)
+            .into_iter()
+            .map(Feed::hub_topic)
+            .collect();
+        self.interests.retain(|t, _| needed.contains(t));
+        for t in needed {
+            self.interests
+                .entry(t)
+                .or_insert_with(|| self.hub.interest(t));
+        }
+        let subs = &self.subs;
+        self.last.retain(|(c, _), _| subs.of_channel(*c).is_some());
+        if self.subs.is_empty() {
+            self.rx = None;
+        } else if self.rx.is_none() {
+            self.rx = Some(self.hub.subscribe());
+        }
+    }
+
+    /// Waits for the next batch on the ring, frames it and whatever else is
+    /// already there. `false` when the hub has stopped. Cancel-safe (the
+    /// only wait is the ring's); without subscriptions it waits forever.
+    async fn next(&mut self, out: &mut Outgoing) -> bool {
+        let Some(rx) = self.rx.as_mut() else {
+            return std::future::pending().await;
+        };
+        let first = rx.recv().await;
+        if !self.take(first, out) {
+            return false;
+        }
+        while out.bytes < MAX_FLUSH_BYTES {
+            let Some(rx) = self.rx.as_mut() else { break };
+            let r = match rx.try_recv() {
+                Ok(b) => Ok(b),
+                Err(TryRecvError::Lagged(n)) => Err(RecvError::Lagged(n)),
+                Err(TryRecvError::Closed) => Err(RecvError::Closed),
+                Err(TryRecvError::Empty) => break,
+            };
+            if !self.take(r, out) {
+                return false;
+            }
+        }
+        true
+    }
+
+    fn take(&mut self, r: Result<Batch, RecvError>, out: &mut Outgoing) -> bool {
+        match r {
+            Ok(batch) => {
+                for p in batch.iter() {
+                    self.frame(p, out);
+                }
+                true
+            }
+            Err(RecvError::Lagged(_)) => {
+                for v in self.last.values_mut() {
+                    v.1 = true;
+                }
+                true
+            }
+            Err(RecvError::Closed) => false,
+        }
+    }
+
+    fn frame(&mut self, p: &crate::streams::Published, out: &mut Outgoing) {
+        let Some(channel) = self.channels.route_topic(p.topic, p.finger) else {
+            return;
+        };
+        let Some(sub) = self.subs.of_channel(channel) else {
+            return;
+        };
+        let key = (channel, p.finger);
+        if let Some(&(last, true)) = self.last.get(&key)
+            && p.seq > last + 1
+        {
+            *out.dropped.entry(channel).or_default() += p.seq - last - 1;
+        }
+        self.last.insert(key, (p.seq, false));
+        let data = p.data().as_bytes();
+        out.bytes += data.len();
+        out.frames
+            .push(fg::message_data(sub, fg::timestamp_ns(p.t), data));
+    }
+
+    /// The warning for messages skipped because the client fell behind.
+    fn dropped_status(&self, dropped: &BTreeMap<u32, u64>) -> Option<Status> {
+        let total: u64 = dropped.values().sum();
+        if total == 0 {
+            return None;
+        }
+        self.hub
+            .counters()
+            .dropped
+            .fetch_add(total, Ordering::Relaxed);
+        let per: Vec<String> = dropped
+            .iter()
+            .filter_map(|(c, n)| Some(format!("{} {n}", self.channels.get(*c)?.topic)))
+            .collect();
+        Some(Status::warning(format!(
+            "this client fell behind the live data: {total} messages skipped ({}); newest data follows",
+            per.join(", ")
+        )))
+    }
+}
+
+async fn session(mut socket: WebSocket, s: AppState) {
+    let mut session = Session::new(s.hub.clone());
+    let meta = BTreeMap::from([
+        (
+            "fingers".to_string(),
+            session.channels.fingers().to_string(),
+        ),
+        (
+            "sample_rate_hz".to_string(),
+            s.hub.sample_rate_hz().to_string(),
+        ),
+        ("version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+    ]);
+    let session_id = format!("{:.0}", s.started_at * 1e3);
+    let hello = [
+        fg::server_info("handd", &session_id, &meta),
+        session.channels.advertise(),
+    ];
+    for m in hello {
+        if send(&mut socket, [Message::Text(m.into())]).await.is_err() {
+            return;
+        }
+    }
+    let mut ping = tokio::time::interval_at(Instant::now() + PING_PERIOD, PING_PERIOD);
+    let mut heard = Instant::now();
+    let mut out = Outgoing::default();
+    loop {
+        tokio::select! {
+            () = s.shutdown.cancelled() => {
+                close(&mut socket, CLOSE_GOING_AWAY, "the daemon is stopping").await;
+                return;
+            }
+            m = socket.recv() => {
+                let m = match m {
+                    None => return,
+                    Some(Ok(m)) => m,
+                    Some(Err(e)) => {
+                        let text = e.to_string();
+                        if text.contains("too long") || text.contains("too big") {
+                            close(&mut socket, CLOSE_TOO_BIG, "message over 64 KiB").await;
+                        }
+                        tracing::debug!(error = %text, "foxglove client gone");
+                        return;
+                    }
+                };
+                heard = Instant::now();
+                let replies = match m {
+                    Message::Text(t) => session.handle_text(t.as_str()),
+                    Message::Binary(_) => vec![Status::error(fg::ClientError::Binary.to_string())],
+                    Message::Close(_) => return,
+                    Message::Ping(_) | Message::Pong(_) => Vec::new(),
+                };
+                let replies: Vec<Message> = replies
+                    .into_iter()
+                    .map(|r| Message::Text(r.to_json().into()))
+                    .collect();
+                if send(&mut socket, replies).await.is_err() {
+                    return;
+                }
+            }
+            more = session.next(&mut out) => {
+                if !more {
+                    close(&mut socket, CLOSE_GOING_AWAY, "the stream ended").await;
+                    return;
+                }
+                let warning = session
+                    .dropped_status(&out.dropped)
+                    .map(|w| Message::Text(w.to_json().into()));
+                let messages: Vec<Message> = warning
+                    .into_iter()
+                    .chain(out.frames.drain(..).map(|f| Message::Binary(f.into())))
+                    .collect();
+                let r = send(&mut socket, messages).await;
+                out.bytes = 0;
+                out.dropped.clear();
+                if r.is_err() {
+                    return;
+                }
+            }
+            _ = ping.tick() => {
+                if heard.elapsed() > IDLE_TIMEOUT {
+                    close(&mut socket, CLOSE_GOING_AWAY, "no answer to pings").await;
+                    return;
+                }
+                if send(&mut socket, [Message::Ping(Default::default())]).await.is_err() {
+                    return;
+                }
+            }
+        }
+    }
+}
+
+/// Queues `messages` and flushes once; gives up after [`SEND_TIMEOUT`]
+/// (the client is not reading).
+async fn send(
+    socket: &mut WebSocket,
+    messages: impl IntoIterator<Item = Message>,
+) -> Result<(), ()> {
+    let all = async {
+        for m in messages {
+            socket.feed(m).await?;
+        }
+        socket.flush().await
+    };
+    match tokio::time::timeout(SEND_TIMEOUT, all).await {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(_)) => Err(()),
+        Err(_) => {
+            tracing::info!("foxglove client not reading for 30 s; dropped");
+            Err(())
+        }
+    }
+}
+
+async fn close(socket: &mut WebSocket, code: u16, reason: &'static str) {
+    let frame = CloseFrame {
+        code,
+        reason: reason.into(),
+    };
+    let _ = tokio::time::timeout(
+        Duration::from_secs(1),
+        socket.send(Message::Close(Some(frame))),
+    )
+    .await;
+}
