@@ -25,6 +25,9 @@ cargo run -q --locked --example dbc_frames | "$py" scripts/dbc_check.py -
 echo "== calibration against numpy.linalg.lstsq"
 "$py" scripts/calibration_vs_numpy.py --n 200000 --check
 
+echo "== /foxglove against the Foxglove reference client (@foxglove/ws-protocol)"
+cargo build -q --locked --bin handd && scripts/foxglove_interop.sh 500 60
+
 echo "== schemathesis: openapi.yaml against a live daemon (all checks)"
 scripts/schemathesis.sh "$py" "${HANDD_ST_EXAMPLES:-10}"
 

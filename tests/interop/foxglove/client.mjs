@@ -7,8 +7,10 @@
 //
 //   node client.mjs ws://127.0.0.1:7400/foxglove [min_messages] [timeout_s]
 
-import { FoxgloveClient } from "@foxglove/ws-protocol";
+import wsProtocol from "@foxglove/ws-protocol";
 import WebSocket from "ws";
+
+const { FoxgloveClient } = wsProtocol;
 
 const url = process.argv[2] ?? "ws://127.0.0.1:7400/foxglove";
 const MIN_MESSAGES = Number(process.argv[3] ?? 500);
