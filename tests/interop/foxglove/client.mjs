@@ -6,6 +6,9 @@
 // Any failure exits 1 with a message; the whole run is bounded in time.
 //
 //   node client.mjs ws://127.0.0.1:7400/foxglove [min_messages] [timeout_s]
+//
+// FOXGLOVE_ALL=1 also subscribes to every other channel (a load
+// measurement: their messages are parsed and counted, not checked).
 
 import wsProtocol from "@foxglove/ws-protocol";
 import WebSocket from "ws";
@@ -15,6 +18,7 @@ const { FoxgloveClient } = wsProtocol;
 const url = process.argv[2] ?? "ws://127.0.0.1:7400/foxglove";
 const MIN_MESSAGES = Number(process.argv[3] ?? 500);
 const TIMEOUT_S = Number(process.argv[4] ?? 30);
+const ALL = process.env.FOXGLOVE_ALL === "1";
 
 const ESTIMATE_KEYS = ["t", "seq", "finger", "joints", "contact", "force", "force_magnitude", "quality"];
 const TRANSFORM_KEYS = ["timestamp", "parent_frame_id", "child_frame_id", "translation", "rotation"];
@@ -42,6 +46,7 @@ let seqGaps = 0;
 let lastTimestamp = 0n;
 let firstAt = null;
 let bytes = 0;
+let others = 0;
 const statuses = [];
 
 function progress() {
@@ -94,7 +99,8 @@ client.on("advertise", (list) => {
   if (channels.get("/tf").schemaName !== "foxglove.FrameTransforms") {
     fail(`/tf schemaName ${channels.get("/tf").schemaName}`);
   }
-  for (const topic of Object.keys(counts)) {
+  const topics = ALL ? [...channels.keys()] : Object.keys(counts);
+  for (const topic of topics) {
     subs.set(client.subscribe(channels.get(topic).id), topic);
   }
 });
@@ -114,6 +120,11 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
   if (timestamp < lastTimestamp - 1_000_000_000n) fail(`${topic}: timestamp went back by > 1 s`);
   lastTimestamp = timestamp > lastTimestamp ? timestamp : lastTimestamp;
   const now = Number(process.hrtime.bigint()) / 1e9;
+  if (firstAt === null) firstAt = now;
+  if (!(topic in counts)) {
+    others += 1;
+    return;
+  }
   if (topic === "/finger0/estimate") {
     for (const k of ESTIMATE_KEYS) if (!(k in msg)) fail(`estimate lacks ${k}: ${JSON.stringify(msg)}`);
     if (msg.finger !== 0) fail(`estimate of finger ${msg.finger} on /finger0/estimate`);
@@ -133,17 +144,14 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
       if (Math.abs(norm - 1) > 1e-6) fail(`transform rotation not unit: ${JSON.stringify(q)}`);
     }
   }
-  if (firstAt === null) firstAt = now;
   counts[topic] += 1;
   if (!done && Object.values(counts).every((c) => c >= MIN_MESSAGES)) {
     done = true;
-    const total = counts["/finger0/estimate"] + counts["/tf"];
+    const total = counts["/finger0/estimate"] + counts["/tf"] + others;
     const secs = now - firstAt;
-    const frames = new Set();
-    for (const [, ch] of channels) frames.add(ch.topic);
     console.log(
       `foxglove interop: ok: ${channels.size} channels, ${total} messages ` +
-        `(${counts["/finger0/estimate"]} estimates, ${counts["/tf"]} transforms) in ${secs.toFixed(2)} s ` +
+        `(${counts["/finger0/estimate"]} estimates, ${counts["/tf"]} transforms, ${others} others) in ${secs.toFixed(2)} s ` +
         `= ${(total / secs).toFixed(0)} msg/s, ${(bytes / secs / 1024).toFixed(0)} KiB/s; ` +
         `estimate seq gaps ${seqGaps}; status messages ${statuses.length}`,
     );
