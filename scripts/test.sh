@@ -34,6 +34,8 @@ target/debug/handd-soak --seconds "${HANDD_SOAK_S:-60}"
 
 echo "== dashboard in headless Chromium (playwright-core)"
 HANDD_BIN=target/debug/handd scripts/dashboard.sh
+echo "== /foxglove against the Foxglove reference client (@foxglove/ws-protocol)"
+cargo build -q --locked --all-features --bin handd && scripts/foxglove_interop.sh 500 60
 
 echo "== schemathesis: openapi.yaml against a live daemon (all checks)"
 scripts/schemathesis.sh "$py" "${HANDD_ST_EXAMPLES:-10}"

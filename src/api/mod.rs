@@ -16,10 +16,12 @@
 //! | [`metrics`] | `/metrics` (Prometheus text) |
 //! | [`sim`] | `/v1/sim/faults` (fault injection into the simulated hand) |
 //! | [`stream`] | `/v1/stream` (WebSocket) and `/v1/estimates/stream` (SSE) |
+//! | [`foxglove`] | `/foxglove` (the Foxglove WebSocket protocol) |
 
 pub mod auth;
 pub mod compute;
 pub mod error;
+pub mod foxglove;
 pub mod hand;
 pub mod metrics;
 pub mod records;
@@ -66,6 +68,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("get", "/v1/estimates/latest"),
     ("get", "/v1/estimates/stream"),
     ("get", "/v1/stream"),
+    ("get", "/foxglove"),
     ("post", "/v1/compute/calibration"),
     ("post", "/v1/compute/force"),
     ("post", "/v1/compute/localize"),
@@ -138,6 +141,7 @@ pub fn router(state: AppState) -> Router {
     let streams = Router::new()
         .route("/v1/stream", get(stream::stream))
         .route("/v1/estimates/stream", get(stream::sse))
+        .merge(foxglove::routes())
         .layer(small);
     let timed =
         Router::new()
