@@ -22,6 +22,8 @@
 //! - [`api`] — the HTTP API (axum) of DESIGN.md §5.
 //! - [`daemon`] — configuration, start-up, the task that owns the bus, and
 //!   the arm/tracker the jobs drive.
+//! - [`recording`] — recordings of the bus (candump logs) and of the
+//!   estimates (MCAP) to files in the data directory.
 //! - [`store`] — persistence in SQLite (§7): calibrations, jobs, tares,
 //!   settings; transactional, migrated on open.
 //!
@@ -40,6 +42,8 @@ pub mod hand;
 #[cfg(feature = "daemon")]
 pub mod jobs;
 pub mod pipeline;
+#[cfg(feature = "daemon")]
+pub mod recording;
 pub mod sim;
 #[cfg(feature = "daemon")]
 pub mod store;

@@ -12,6 +12,7 @@
 //! | [`auth`] | bearer-token check (constant time) |
 //! | [`hand`] | `/v1/hand*`, `/v1/model`, `/v1/estimates/latest`, `/v1/health` |
 //! | [`records`] | `/v1/calibrations*`, `/v1/jobs*` |
+//! | [`recordings`] | `/v1/recordings*` (candump and MCAP files) |
 //! | [`compute`] | the stateless `/v1/compute/*` |
 //! | [`metrics`] | `/metrics` (Prometheus text) |
 
@@ -21,6 +22,7 @@ pub mod error;
 pub mod hand;
 pub mod metrics;
 pub mod records;
+pub mod recordings;
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -60,6 +62,11 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("post", "/v1/jobs/{id}/renew"),
     ("post", "/v1/jobs/{id}/truth"),
     ("get", "/v1/estimates/latest"),
+    ("get", "/v1/recordings"),
+    ("post", "/v1/recordings"),
+    ("get", "/v1/recordings/{id}"),
+    ("post", "/v1/recordings/{id}/stop"),
+    ("get", "/v1/recordings/{id}/file"),
     ("post", "/v1/compute/calibration"),
     ("post", "/v1/compute/force"),
     ("post", "/v1/compute/localize"),
@@ -125,6 +132,7 @@ pub fn router(state: AppState) -> Router {
     Router::new()
         .merge(api)
         .merge(compute)
+        .merge(recordings::routes())
         .merge(docs)
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)

@@ -34,6 +34,18 @@ const COMMAND_REPEAT: Duration = Duration::from_millis(100);
 const POLL_PERIOD: Duration = Duration::from_millis(5);
 /// Estimates buffered for slow subscribers before they lag.
 pub const ESTIMATE_QUEUE: usize = 16384;
+/// Frames buffered for slow frame taps before they lag (≈ 3 s of the bus).
+pub const FRAME_QUEUE: usize = 16384;
+
+/// A frame on the bus as the link saw it, for taps (recordings).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BusFrame {
+    /// Unix time, s, on the link's clock: receipt, or sending for `sent`.
+    pub t: f64,
+    pub frame: CanFrame,
+    /// Put on the bus by the link (heartbeat, commands), not received.
+    pub sent: bool,
+}
 
 /// What can be asked of the link.
 #[derive(Debug)]
@@ -124,6 +136,8 @@ pub struct LinkHandle {
     tx: mpsc::Sender<Command>,
     pub live: Arc<Live>,
     pub estimates: broadcast::Sender<Arc<Estimate>>,
+    /// Every frame received or sent; fed only while someone subscribes.
+    pub frames: broadcast::Sender<BusFrame>,
 }
 
 impl LinkHandle {
@@ -177,6 +191,7 @@ pub fn spawn<B: Bus + 'static>(
     let n = model.fingers.len();
     let (tx, rx) = mpsc::channel(1024);
     let (estimates, _) = broadcast::channel(ESTIMATE_QUEUE);
+    let (frames, _) = broadcast::channel(FRAME_QUEUE);
     let live = Arc::new(Live {
         snapshot: RwLock::new(Snapshot {
             device: DeviceState::new(n),
@@ -200,12 +215,14 @@ pub fn spawn<B: Bus + 'static>(
         tx,
         live: live.clone(),
         estimates: estimates.clone(),
+        frames: frames.clone(),
     };
     let task = Task {
         bus,
         rx,
         live,
         estimates,
+        frames,
         pipeline,
         device: DeviceState::new(n),
         limits: model.actuator,
@@ -220,6 +237,7 @@ pub fn spawn<B: Bus + 'static>(
         bus_off_events: 0,
         ended: false,
         epoch: tokio::time::Instant::now(),
+        unix0: unix_now(),
     };
     let join = tokio::spawn(task.run(shutdown));
     Ok((handle, join))
@@ -230,6 +248,7 @@ struct Task<B> {
     rx: mpsc::Receiver<Command>,
     live: Arc<Live>,
     estimates: broadcast::Sender<Arc<Estimate>>,
+    frames: broadcast::Sender<BusFrame>,
     pipeline: Pipeline,
     device: DeviceState,
     limits: ActuatorLimits,
@@ -240,6 +259,8 @@ struct Task<B> {
     bus_off_events: u64,
     ended: bool,
     epoch: tokio::time::Instant,
+    /// Unix time at `epoch`.
+    unix0: f64,
 }
 
 impl<B: Bus> Task<B> {
@@ -251,7 +272,7 @@ impl<B: Bus> Task<B> {
         let mut poll = tokio::time::interval(POLL_PERIOD);
         poll.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Delay);
         let mut retry_at: Option<tokio::time::Instant> = None;
-        let unix0 = unix_now();
+        let unix0 = self.unix0;
         loop {
             let reading = !self.ended && retry_at.is_none();
             tokio::select! {
@@ -323,6 +344,7 @@ impl<B: Bus> Task<B> {
 
     fn frame(&mut self, frame: &CanFrame, t: f64) {
         self.live.counters.frames.fetch_add(1, Ordering::Relaxed);
+        self.tap(frame, t, false);
         if self.bus_error.take().is_some() {
             tracing::info!("bus recovered");
         }
@@ -478,6 +500,7 @@ impl<B: Bus> Task<B> {
                     .counters
                     .frames_sent
                     .fetch_add(1, Ordering::Relaxed);
+                self.tap(&frame, self.now(self.unix0), true);
             }
             Err(e) => {
                 self.live
@@ -486,6 +509,17 @@ impl<B: Bus> Task<B> {
                     .fetch_add(1, Ordering::Relaxed);
                 tracing::debug!(error = %e, "send failed");
             }
+        }
+    }
+
+    /// Hands a frame to the frame taps; costs nothing without one.
+    fn tap(&self, frame: &CanFrame, t: f64, sent: bool) {
+        if self.frames.receiver_count() > 0 {
+            let _ = self.frames.send(BusFrame {
+                t,
+                frame: *frame,
+                sent,
+            });
         }
     }
 

@@ -58,6 +58,7 @@ pub struct State {
     pub http: crate::api::metrics::HttpCounters,
     /// The simulated hand's firmware, for the simulator-only test hooks.
     pub sim: Option<SharedFirmware>,
+    pub recordings: crate::recording::Recordings,
 }
 
 impl State {
@@ -267,7 +268,9 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         config.default_lease_s,
         shutdown.clone(),
     );
+    let recordings = crate::recording::Recordings::open(&config.data_dir, store.clone(), crate::recording::Sources::new(&link, &jobs, &config.source), shutdown.clone())?;
     Ok(Arc::new(State {
+        recordings,
         config,
         store,
         link,
@@ -317,6 +320,7 @@ pub async fn serve(state: Arc<State>) -> Result<()> {
         }
     })
     .await?;
+    state.recordings.close().await;
     // Let the link send its last disable.
     tokio::time::sleep(std::time::Duration::from_millis(50)).await;
     Ok(())

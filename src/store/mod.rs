@@ -1,6 +1,6 @@
 //! The daemon's persistence (DESIGN.md §7): calibrations, jobs and their
-//! results, tares and small settings, in one SQLite file under the data
-//! directory.
+//! results, tares, small settings and the recordings' records, in one
+//! SQLite file under the data directory.
 //!
 //! Every write is one transaction; the journal is WAL with
 //! `synchronous=FULL`, so a committed write survives a crash or `kill -9`.
@@ -14,6 +14,7 @@
 //! stored as null. The API is synchronous and short; async callers use
 //! `spawn_blocking`. It must not panic: every failure is a [`StoreError`].
 
+mod recordings;
 mod schema;
 #[cfg(test)]
 mod tests;
@@ -25,6 +26,7 @@ use rusqlite::{Connection, OptionalExtension, params};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+pub use recordings::{RecordingEnd, RecordingKind, RecordingRecord, RecordingStatus};
 use schema::{CALIBRATION_COLUMNS, JOB_COLUMNS, TARE_COLUMNS};
 
 /// The schema version this code writes: the number of migrations.

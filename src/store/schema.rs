@@ -56,6 +56,23 @@ pub(super) const MIGRATIONS: &[&str] = &[
     );
     CREATE INDEX tares_by_joint ON tares (finger, joint, id);
     CREATE TABLE settings (key TEXT PRIMARY KEY, value TEXT NOT NULL);",
+    // 2: recordings of the bus (candump) and of the estimates (MCAP).
+    "CREATE TABLE recordings (
+        id INTEGER PRIMARY KEY,
+        kind TEXT NOT NULL CHECK (kind IN ('candump', 'mcap')),
+        file TEXT NOT NULL,
+        status TEXT NOT NULL CHECK (status IN ('recording', 'finished', 'failed')),
+        started_at REAL NOT NULL,
+        stopped_at REAL,
+        duration_s REAL CHECK (duration_s > 0),
+        messages INTEGER NOT NULL DEFAULT 0 CHECK (messages >= 0),
+        bytes INTEGER NOT NULL DEFAULT 0 CHECK (bytes >= 0),
+        lost INTEGER NOT NULL DEFAULT 0 CHECK (lost >= 0),
+        stop_reason TEXT,
+        error TEXT,
+        CHECK ((status = 'recording') = (stopped_at IS NULL))
+    );
+    CREATE INDEX recordings_by_status ON recordings (status);",
 ];
 
 /// Crash safety and concurrency settings, applied on every open.

@@ -442,7 +442,10 @@ fn an_empty_file_is_migrated() {
     assert_eq!(s.schema_version().unwrap(), SCHEMA_VERSION);
     let sql = "SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name";
     let tables = collect(&s.conn(), sql, [], |r| r.get::<_, String>(0)).unwrap();
-    assert_eq!(tables, vec!["calibrations", "jobs", "settings", "tares"]);
+    assert_eq!(
+        tables,
+        vec!["calibrations", "jobs", "recordings", "settings", "tares"]
+    );
 }
 
 #[test]
