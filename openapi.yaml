@@ -12,8 +12,9 @@ info:
     (DESIGN.md §5). This document describes every HTTP endpoint of the
     daemon: health and metrics, the hand's state and commands, the hand
     model, stored calibrations, jobs (calibration, tare, trace, localize,
-    grasp), the newest estimates and the four stateless computations on
-    recorded data. The WebSocket and Server-Sent-Event streams
+    grasp), the newest estimates, recordings (the bus as candump logs, the
+    estimates as MCAP) and the four stateless computations on recorded
+    data. The WebSocket and Server-Sent-Event streams
     (DESIGN.md §6) are not described here.
 
     The stateless compute bodies are also answered on the command line by
@@ -56,7 +57,7 @@ info:
     | 401 | `unauthorized` | missing or wrong token |
     | 404 | `not_found`, `unknown_route` | unknown id; unknown route |
     | 405 | `method_not_allowed` | the route exists, the method does not |
-    | 409 | `conflict`, `not_enabled`, `estopped`, `read_only`, `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm` | the daemon's state forbids the request |
+    | 409 | `conflict`, `not_enabled`, `estopped`, `read_only`, `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm`, `too_many_recordings`, `recording_finished`, `recording_active` | the daemon's state forbids the request |
     | 413 | `payload_too_large` | body larger than the limit: 16 MiB for `/v1/compute/*` and `POST /v1/calibrations`, 1 MiB elsewhere |
     | 415 | `unsupported_media_type` | a body that is not `application/json` |
     | 422 | `unsolvable` | a well-formed body whose data admit no answer (a singular least-squares fit, a failed clock sync, no excitation, a singular stiffness, a shape fit that does not converge to a bounded shape) |
@@ -98,6 +99,8 @@ tags:
     description: The newest estimate of the live pipeline.
   - name: compute
     description: Stateless computations on recorded data.
+  - name: recordings
+    description: Recordings of the bus (candump logs) and of the estimates (MCAP).
 paths:
   /v1/health:
     get:
@@ -567,6 +570,152 @@ paths:
                 $ref: '#/components/schemas/LatestEstimates'
         '401':
           $ref: '#/components/responses/Unauthorized'
+  /v1/recordings:
+    post:
+      tags: [recordings]
+      operationId: startRecording
+      summary: Start a recording
+      description: |
+        Starts recording to a file in `<data_dir>/recordings/`, for
+        `duration_s` seconds or until `POST /v1/recordings/{id}/stop` (or the
+        daemon stops; the file is completed either way).
+
+        - `candump`: every frame on the bus, received and sent, in
+          `candump -l` format (`(1436509052.249713) can0 044#2A366C2BBA`);
+          replay it with `handd --replay FILE`.
+        - `mcap`: MCAP (JSON messages, a `jsonschema` schema per channel) with
+          channels `/finger{i}/estimate` (the estimate as
+          `GET /v1/estimates/latest` gives it), `/finger{i}/joints`
+          (`{"finger","sync","joints"}`, rad) and `/job` (a job record on
+          every change); log time = the estimate's `t`. Foxglove and the
+          `mcap` Python package read it.
+
+        At most 4 recordings run at once (409 `too_many_recordings`). The
+        recorder never slows the bus: what it cannot keep up with is counted
+        in `lost`. Unknown keys are refused.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/RecordingRequest'
+            examples:
+              candump:
+                summary: The bus for 10 s
+                value: {kind: candump, duration_s: 10}
+              mcap:
+                summary: The estimates until stopped
+                value: {kind: mcap}
+      responses:
+        '201':
+          description: The recording has started.
+          headers:
+            Location:
+              description: The recording's URL, `/v1/recordings/{id}`.
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Recording'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: Four recordings are running already (`too_many_recordings`).
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+    get:
+      tags: [recordings]
+      operationId: listRecordings
+      summary: Recordings, newest first
+      description: A running recording shows its counts so far.
+      responses:
+        '200':
+          description: Every recording, newest first.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/RecordingList'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+  /v1/recordings/{id}:
+    parameters:
+      - $ref: '#/components/parameters/RecordingId'
+    get:
+      tags: [recordings]
+      operationId: getRecording
+      summary: One recording
+      responses:
+        '200':
+          $ref: '#/components/responses/Recording'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+  /v1/recordings/{id}/stop:
+    parameters:
+      - $ref: '#/components/parameters/RecordingId'
+    post:
+      tags: [recordings]
+      operationId: stopRecording
+      summary: Stop a recording
+      description: Answers the final record once the file is complete.
+      responses:
+        '200':
+          $ref: '#/components/responses/Recording'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: The recording has already stopped (`recording_finished`).
+  /v1/recordings/{id}/file:
+    parameters:
+      - $ref: '#/components/parameters/RecordingId'
+    get:
+      tags: [recordings]
+      operationId: getRecordingFile
+      summary: Download a recording's file
+      description: |
+        The file, streamed, as an attachment: `text/plain` for a candump log,
+        `application/x-mcap` for MCAP. A recording that was interrupted by a
+        crash (`failed`, `interrupted`) still has its file (an MCAP without
+        its summary).
+      responses:
+        '200':
+          description: The file.
+          headers:
+            Content-Disposition:
+              description: '`attachment; filename="recording-<id>.log"` (or `.mcap`).'
+              schema:
+                type: string
+          content:
+            text/plain:
+              schema:
+                type: string
+            application/x-mcap:
+              schema:
+                type: string
+                format: binary
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '404':
+          $ref: '#/components/responses/NotFound'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: The recording is still recording (`recording_active`); stop it first.
   /metrics:
     get:
       tags: [meta]
@@ -875,6 +1024,15 @@ components:
         type: integer
         format: int64
         minimum: 1
+    RecordingId:
+      name: id
+      in: path
+      required: true
+      description: The recording's id.
+      schema:
+        type: integer
+        format: int64
+        minimum: 1
   responses:
     InvalidRequest:
       description: |
@@ -912,7 +1070,8 @@ components:
       description: |
         The daemon's state forbids the request. The code says why:
         `conflict`, `not_enabled`, `estopped`, `read_only`, `job_finished`,
-        `busy`, `not_calibrated`, `sim_only` or `needs_arm`.
+        `busy`, `not_calibrated`, `sim_only`, `needs_arm`,
+        `too_many_recordings`, `recording_finished` or `recording_active`.
       content:
         application/json:
           schema:
@@ -979,6 +1138,12 @@ components:
         application/json:
           schema:
             $ref: '#/components/schemas/Job'
+    Recording:
+      description: The recording.
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Recording'
   examples:
     CalibrationUpload:
       summary: Finger 0, joint 0, two hall sensors, 16 samples at 100 Hz, clocks already aligned
@@ -2290,6 +2455,60 @@ components:
         status:
           type: string
           const: queued
+    RecordingRequest:
+      type: object
+      additionalProperties: false
+      required: [kind]
+      properties:
+        kind:
+          $ref: '#/components/schemas/RecordingKind'
+        duration_s:
+          type: number
+          exclusiveMinimum: 0
+          maximum: 86400
+          description: Stop after this many seconds; omitted, record until stopped.
+    RecordingKind:
+      type: string
+      enum: [candump, mcap]
+      description: '`candump`: the bus as a `candump -l` log; `mcap`: the estimates, joints and job events as MCAP.'
+    RecordingList:
+      type: object
+      required: [recordings, running, max_running]
+      properties:
+        recordings:
+          type: array
+          description: Newest first.
+          items: {$ref: '#/components/schemas/Recording'}
+        running: {type: integer, minimum: 0, description: Recordings running now.}
+        max_running: {type: integer, minimum: 1, description: Recordings that may run at once.}
+    Recording:
+      type: object
+      required: [id, kind, file, status, started_at, stopped_at, duration_s, messages,
+                 bytes, lost, stop_reason, error]
+      properties:
+        id: {type: integer, minimum: 1}
+        kind:
+          $ref: '#/components/schemas/RecordingKind'
+        file: {type: string, description: 'The file''s name in `<data_dir>/recordings/`.'}
+        status:
+          type: string
+          enum: [recording, finished, failed]
+        started_at: {type: number, description: Unix time, s.}
+        stopped_at: {type: [number, 'null'], description: 'Unix time, s; `null` while recording.'}
+        duration_s: {type: [number, 'null'], description: 'The requested length, s; `null`: until stopped.'}
+        messages: {type: integer, minimum: 0, description: Frames (candump) or messages (MCAP) written so far.}
+        bytes: {type: integer, minimum: 0, description: The file's size.}
+        lost: {type: integer, minimum: 0, description: Frames or messages the recorder could not keep up with.}
+        stop_reason:
+          type: [string, 'null']
+          enum: [request, duration, shutdown, size_limit, error, source_closed, interrupted, null]
+          description: |
+            Why it stopped: `request` (stopped by a client), `duration`
+            (`duration_s` elapsed), `shutdown` (the daemon stopped),
+            `size_limit` (the file reached 4 GiB), `error` (a write failed),
+            `source_closed`, `interrupted` (the daemon died while recording;
+            marked at the next start).
+        error: {type: [string, 'null'], description: Why a failed recording failed.}
     JobList:
       type: object
       required: [jobs]

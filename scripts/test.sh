@@ -25,6 +25,9 @@ cargo run -q --locked --example dbc_frames | "$py" scripts/dbc_check.py -
 echo "== calibration against numpy.linalg.lstsq"
 "$py" scripts/calibration_vs_numpy.py --n 200000 --check
 
+echo "== recordings: MCAP read by the mcap package, candump by python-can"
+scripts/recording_check.sh "$py" 3
+
 echo "== schemathesis: openapi.yaml against a live daemon (all checks)"
 scripts/schemathesis.sh "$py" "${HANDD_ST_EXAMPLES:-10}"
 

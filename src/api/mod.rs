@@ -21,8 +21,8 @@ pub mod compute;
 pub mod error;
 pub mod hand;
 pub mod metrics;
-pub mod records;
 pub mod recordings;
+pub mod records;
 
 use std::sync::Arc;
 use std::time::Duration;

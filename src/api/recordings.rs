@@ -58,10 +58,7 @@ fn record(r: &RecordingRecord) -> Value {
 }
 
 /// `POST /v1/recordings` → 201 and the record.
-async fn create(
-    State(s): State<AppState>,
-    JsonBody(body): JsonBody,
-) -> Result<Response, ApiError> {
+async fn create(State(s): State<AppState>, JsonBody(body): JsonBody) -> Result<Response, ApiError> {
     let b: StartBody = parse_value(body).map_err(ApiError::invalid)?;
     if let Some(d) = b.duration_s {
         if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
@@ -105,7 +102,10 @@ async fn file(State(s): State<AppState>, Id(id): Id) -> Result<Response, ApiErro
         ApiError::new(
             StatusCode::NOT_FOUND,
             "not_found",
-            format!("the file of recording {id} ({}) cannot be read: {e}", rec.file),
+            format!(
+                "the file of recording {id} ({}) cannot be read: {e}",
+                rec.file
+            ),
         )
     })?;
     let len = f.metadata().await.map(|m| m.len()).ok();

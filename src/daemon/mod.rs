@@ -268,7 +268,12 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         config.default_lease_s,
         shutdown.clone(),
     );
-    let recordings = crate::recording::Recordings::open(&config.data_dir, store.clone(), crate::recording::Sources::new(&link, &jobs, &config.source), shutdown.clone())?;
+    let recordings = crate::recording::Recordings::open(
+        &config.data_dir,
+        store.clone(),
+        crate::recording::Sources::new(&link, &jobs, &config.source),
+        shutdown.clone(),
+    )?;
     Ok(Arc::new(State {
         recordings,
         config,

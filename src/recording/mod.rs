@@ -266,8 +266,7 @@ impl Recordings {
         drop(active);
         let run = Run {
             id: rec.id,
-            deadline: duration_s
-                .map(|d| tokio::time::Instant::now() + Duration::from_secs_f64(d)),
+            deadline: duration_s.map(|d| tokio::time::Instant::now() + Duration::from_secs_f64(d)),
             stop,
             shutdown: inner.shutdown.clone(),
             counters,
@@ -410,7 +409,11 @@ enum Next {
     Closed,
 }
 
-fn lagged<T>(r: Result<T, broadcast::error::RecvError>, weight: u64, f: impl FnOnce(T) -> Item) -> Next {
+fn lagged<T>(
+    r: Result<T, broadcast::error::RecvError>,
+    weight: u64,
+    f: impl FnOnce(T) -> Item,
+) -> Next {
     match r {
         Ok(x) => Next::Item(f(x)),
         Err(broadcast::error::RecvError::Lagged(n)) => Next::Lost(n * weight),
@@ -577,7 +580,10 @@ fn open_sink(
         RecordingKind::Mcap => {
             let fingers = sources.link.latest().len();
             let metadata = BTreeMap::from([
-                ("handd_version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+                (
+                    "handd_version".to_string(),
+                    env!("CARGO_PKG_VERSION").to_string(),
+                ),
                 ("started_at".to_string(), format!("{started_at:.6}")),
                 ("fingers".to_string(), fingers.to_string()),
                 ("interface".to_string(), sources.interface.clone()),

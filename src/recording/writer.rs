@@ -10,12 +10,12 @@
 //!   `GET /v1/estimates/latest` gives it), `/finger{i}/joints`
 //!   (`{"finger","sync","joints"}`, rad) and `/job` (a job record on every
 //!   change). Log and publish times are the estimate's `t` (Unix ns, whole
-//!   microseconds); a job
-//!   event's is when the recorder saw it. The MCAP sequence of a per-finger
-//!   message is the estimate's `seq` (mod 2³²). Chunked, uncompressed, with
-//!   message indexes and a summary (chunk indexes, statistics), so seeking
-//!   readers (Foxglove, the `mcap` Python package) can index it; the summary
-//!   and footer are written by [`McapWriter::finish`] only.
+//!   microseconds); a job event's is when the recorder saw it. The MCAP
+//!   sequence of a per-finger message is the estimate's `seq` (mod 2³²).
+//!   Chunked, uncompressed, with message indexes and a summary (chunk
+//!   indexes, statistics), so seeking readers (Foxglove, the `mcap` Python
+//!   package) can index it; the summary and footer are written by
+//!   [`McapWriter::finish`] only.
 
 use std::collections::BTreeMap;
 use std::io::{self, Seek, SeekFrom, Write};
@@ -432,14 +432,27 @@ mod tests {
         let mut joints0 = Vec::new();
         for m in mcap::MessageStream::new(&bytes).unwrap() {
             let m = m.unwrap();
-            let schema = m.channel.schema.as_ref().expect("every channel has a schema");
-            assert_eq!((schema.encoding.as_str(), m.channel.message_encoding.as_str()), ("jsonschema", "json"));
+            let schema = m
+                .channel
+                .schema
+                .as_ref()
+                .expect("every channel has a schema");
+            assert_eq!(
+                (
+                    schema.encoding.as_str(),
+                    m.channel.message_encoding.as_str()
+                ),
+                ("jsonschema", "json")
+            );
             let v: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
             assert_eq!(m.log_time, m.publish_time);
             if m.channel.topic == "/finger0/joints" {
                 joints0.push((m.sequence, m.log_time, v));
             } else if m.channel.topic == "/job" {
-                assert_eq!((v["id"].as_i64(), m.log_time), (Some(4), 1_800_000_000_500_000_000));
+                assert_eq!(
+                    (v["id"].as_i64(), m.log_time),
+                    (Some(4), 1_800_000_000_500_000_000)
+                );
             }
         }
         assert_eq!(joints0.len(), 300);

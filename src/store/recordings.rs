@@ -135,7 +135,10 @@ impl Store {
         started_at: f64,
         duration_s: Option<f64>,
     ) -> Result<RecordingRecord, StoreError> {
-        finite("recording times", [started_at].into_iter().chain(duration_s))?;
+        finite(
+            "recording times",
+            [started_at].into_iter().chain(duration_s),
+        )?;
         if duration_s.is_some_and(|d| d <= 0.0) {
             return Err(invalid("recording duration_s", "must be positive".into()));
         }
@@ -147,7 +150,10 @@ impl Store {
             )?;
             let id = conn.last_insert_rowid();
             let file = format!("recording-{id}.{}", kind.extension());
-            conn.execute("UPDATE recordings SET file = ?2 WHERE id = ?1", params![id, file])?;
+            conn.execute(
+                "UPDATE recordings SET file = ?2 WHERE id = ?1",
+                params![id, file],
+            )?;
             require(get(conn, id)?, "recording", id)
         })
     }
@@ -201,7 +207,8 @@ impl Store {
     /// The recordings still `recording` (at start-up: those a stopped daemon
     /// left behind).
     pub fn unfinished_recordings(&self) -> Result<Vec<RecordingRecord>, StoreError> {
-        let sql = format!("SELECT {COLUMNS} FROM recordings WHERE status = 'recording' ORDER BY id");
+        let sql =
+            format!("SELECT {COLUMNS} FROM recordings WHERE status = 'recording' ORDER BY id");
         collect(&self.conn(), &sql, [], row)
     }
 }
@@ -271,8 +278,14 @@ mod tests {
         assert_eq!(a.file, format!("recording-{}.log", a.id));
         assert_eq!(b.file, format!("recording-{}.mcap", b.id));
         assert_eq!(a.status, RecordingStatus::Recording);
-        assert_eq!((a.stopped_at, a.messages, a.duration_s), (None, 0, Some(2.0)));
-        assert_eq!(s.unfinished_recordings().unwrap(), vec![a.clone(), b.clone()]);
+        assert_eq!(
+            (a.stopped_at, a.messages, a.duration_s),
+            (None, 0, Some(2.0))
+        );
+        assert_eq!(
+            s.unfinished_recordings().unwrap(),
+            vec![a.clone(), b.clone()]
+        );
 
         let done = s
             .finish_recording(a.id, &end(RecordingStatus::Finished, "duration"))
@@ -286,12 +299,19 @@ mod tests {
         assert_eq!(s.recording(a.id).unwrap(), Some(done.clone()));
         // Newest first.
         assert_eq!(
-            s.recordings().unwrap().iter().map(|r| r.id).collect::<Vec<_>>(),
+            s.recordings()
+                .unwrap()
+                .iter()
+                .map(|r| r.id)
+                .collect::<Vec<_>>(),
             vec![b.id, a.id]
         );
         assert_eq!(s.unfinished_recordings().unwrap(), vec![b]);
         let again = s.finish_recording(a.id, &end(RecordingStatus::Failed, "error"));
-        assert!(matches!(again, Err(StoreError::Invalid { .. })), "{again:?}");
+        assert!(
+            matches!(again, Err(StoreError::Invalid { .. })),
+            "{again:?}"
+        );
         assert_eq!(s.recording(a.id).unwrap(), Some(done));
         assert!(matches!(
             s.finish_recording(999, &end(RecordingStatus::Failed, "error")),
