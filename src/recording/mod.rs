@@ -266,7 +266,10 @@ impl Recordings {
         drop(active);
         let run = Run {
             id: rec.id,
-            deadline: duration_s.map(|d| tokio::time::Instant::now() + Duration::from_secs_f64(d)),
+            // A duration too long to represent never elapses.
+            deadline: duration_s
+                .and_then(|d| Duration::try_from_secs_f64(d).ok())
+                .and_then(|d| tokio::time::Instant::now().checked_add(d)),
             stop,
             shutdown: inner.shutdown.clone(),
             counters,
