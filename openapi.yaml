@@ -12,9 +12,8 @@ info:
     (DESIGN.md §5). This document describes every HTTP endpoint of the
     daemon: health and metrics, the hand's state and commands, the hand
     model, stored calibrations, jobs (calibration, tare, trace, localize,
-    grasp), the newest estimates, recordings (the bus as candump logs, the
-    estimates as MCAP) and the four stateless computations on recorded
-    data. The WebSocket and Server-Sent-Event streams
+    grasp), the newest estimates and the four stateless computations on
+    recorded data. The WebSocket and Server-Sent-Event streams
     (DESIGN.md §6) are not described here.
 
     The stateless compute bodies are also answered on the command line by
@@ -570,6 +569,188 @@ paths:
                 $ref: '#/components/schemas/LatestEstimates'
         '401':
           $ref: '#/components/responses/Unauthorized'
+  /v1/estimates/stream:
+    get:
+      tags: [estimates]
+      operationId: streamEstimates
+      summary: Live messages as Server-Sent Events
+      description: |
+        The messages of `/v1/stream` (DESIGN.md §6, `api/asyncapi.yaml`) as
+        Server-Sent Events, for curl and languages without a WebSocket
+        client: each message is an event named after its topic, with its
+        `seq` as the event id and the message envelope
+        `{"topic","finger","seq","t","data"}` as data. A client that falls
+        behind gets an event `dropped` (`{"op":"dropped","topic","finger","count"}`).
+        A `: keepalive` comment comes every 15 s. The stream does not end
+        by itself.
+      parameters:
+        - name: fingers
+          in: query
+          description: Comma-separated finger indices (default all), e.g. `0,2`.
+          schema:
+            type: string
+            pattern: '^[0-9]+(,[0-9]+)*$'
+        - name: rate_hz
+          in: query
+          description: |
+            Rate of the per-sample topics, Hz (default the sensor rate, 1000).
+            The stream takes every k-th sample, k = round(1000 / rate_hz), and
+            numbers the messages it sends consecutively.
+          schema:
+            type: number
+            exclusiveMinimum: 0
+            maximum: 1000
+        - name: topics
+          in: query
+          description: Comma-separated topics (default `estimate`) of estimate, joints, raw, status, job.
+          schema:
+            type: string
+            pattern: '^(estimate|joints|raw|status|job)(,(estimate|joints|raw|status|job))*$'
+      responses:
+        '200':
+          description: The event stream.
+          content:
+            text/event-stream:
+              schema:
+                type: string
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+  /v1/stream:
+    get:
+      tags: [estimates]
+      operationId: stream
+      summary: Live messages over a WebSocket (JSON)
+      description: |
+        The WebSocket stream of DESIGN.md §6, described in full by
+        `api/asyncapi.yaml` and the JSON Schemas in `api/schemas/`. Send
+        `{"op":"subscribe","topics":["estimate"],"fingers":[0],"rate_hz":100}`;
+        receive `{"topic","finger","seq","t","data"}` messages (several may
+        come in one frame as a JSON array), `dropped` notices when the client
+        fell behind, and answers to `publish` (the hand pose) and `command`
+        (`estop`, `enable`, `disable`, `recover`). A plain HTTP request gets
+        426.
+      responses:
+        '101':
+          description: Switching to the WebSocket protocol.
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '426':
+          description: Not a WebSocket upgrade request.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+  /v1/sim/faults:
+    post:
+      tags: [hand]
+      operationId: injectFault
+      summary: Inject a fault into the simulated hand (simulation only)
+      description: |
+        Starts a fault at once, for `duration_s` (at most 10 s): `silent`
+        (one finger's sensor node sends nothing; reported stale within
+        50 ms), `bus_off` (the hand sends nothing), `corrupt` (each step's
+        frames corrupted with `probability`), `drop` (each sample lost with
+        `probability`). The answer gives the window in Unix time (the
+        estimates' clock). 409 `sim_only` on a real or replayed bus.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/FaultRequest'
+            example:
+              kind: silent
+              finger: 1
+              duration_s: 0.3
+      responses:
+        '202':
+          description: Injected.
+          content:
+            application/json:
+              schema:
+                type: object
+                required: [kind, duration_s, from, to, hand_from_t]
+                properties:
+                  kind:
+                    type: string
+                    enum: [silent, bus_off, corrupt, drop]
+                  finger:
+                    type: integer
+                  probability:
+                    type: number
+                  duration_s:
+                    type: number
+                  from:
+                    type: number
+                    description: Unix time the fault starts, s.
+                  to:
+                    type: number
+                    description: Unix time the fault ends, s.
+                  hand_from_t:
+                    type: number
+                    description: The hand's own clock at the start, s.
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          description: Not the simulated hand (code `sim_only`).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+  /:
+    get:
+      tags: [meta]
+      operationId: getDashboard
+      summary: The dashboard (a web page; no token needed for the page itself)
+      description: |
+        The live dashboard, embedded in the daemon: plots, the fingers in
+        their plane of flexion with contact and force, hand and bus status,
+        the calibration in use, jobs and the emergency stop. It uses only
+        this API and `/v1/stream`; with a token configured it asks for it.
+      security: []
+      responses:
+        '200':
+          description: The page.
+          content:
+            text/html:
+              schema:
+                type: string
+  /dashboard/{file}:
+    get:
+      tags: [meta]
+      operationId: getDashboardAsset
+      summary: A dashboard asset (`app.js`, `style.css`)
+      security: []
+      parameters:
+        - name: file
+          in: path
+          required: true
+          schema:
+            type: string
+      responses:
+        '200':
+          description: The asset.
+          content:
+            text/javascript:
+              schema:
+                type: string
+            text/css:
+              schema:
+                type: string
+        '404':
+          description: No such asset.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
   /v1/recordings:
     post:
       tags: [recordings]
@@ -1188,6 +1369,46 @@ components:
           - {"t": 0.14, "angles": [-0.204815, -0.013099, -0.009474]}
           - {"t": 0.15, "angles": [-0.199703, -0.002446, -0.009882]}
   schemas:
+    FaultRequest:
+      oneOf:
+        - type: object
+          additionalProperties: false
+          required: [kind, finger, duration_s]
+          properties:
+            kind:
+              const: silent
+            finger:
+              type: integer
+              minimum: 0
+              maximum: 3
+            duration_s:
+              type: number
+              exclusiveMinimum: 0
+              maximum: 10
+        - type: object
+          additionalProperties: false
+          required: [kind, duration_s]
+          properties:
+            kind:
+              const: bus_off
+            duration_s:
+              type: number
+              exclusiveMinimum: 0
+              maximum: 10
+        - type: object
+          additionalProperties: false
+          required: [kind, probability, duration_s]
+          properties:
+            kind:
+              enum: [corrupt, drop]
+            probability:
+              type: number
+              minimum: 0
+              maximum: 1
+            duration_s:
+              type: number
+              exclusiveMinimum: 0
+              maximum: 10
     Error:
       type: object
       description: Every error answer.

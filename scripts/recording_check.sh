@@ -15,7 +15,7 @@ seconds=${2:-3}
 if [ -n "${HANDD_BIN:-}" ]; then
     bin=$HANDD_BIN
 else
-    cargo build -q --locked --bin handd
+    cargo build -q --locked --all-features --bin handd
     bin="${CARGO_TARGET_DIR:-target}/debug/handd"
 fi
 data=$(mktemp -d)

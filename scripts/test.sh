@@ -4,8 +4,10 @@
 # schemathesis), then runs every test: the Rust unit, property and
 # integration tests (among them the README tour against the real daemon),
 # and the interop checks against independent implementations (cantools on
-# api/hand.dbc, numpy.linalg.lstsq on the calibration fit, schemathesis on
-# openapi.yaml and the live daemon).
+# api/hand.dbc, numpy.linalg.lstsq on the calibration fit, the mcap package
+# and python-can on recordings, schemathesis on openapi.yaml and the live
+# daemon; jsonschema, websockets, the AsyncAPI
+# parser and headless Chromium on the streams and their examples).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -19,17 +21,30 @@ trap 'rm -f "$log"' EXIT
 echo "== cargo test"
 cargo test --all-targets --all-features --locked 2>&1 | tee "$log"
 
+echo "== handd-load smoke: 5 clients on the live stream for 3 s (scripts/load.sh is the full run)"
+cargo run -q --locked --all-features --bin handd-load -- --spawn --clients 5 --seconds 3
+
 echo "== api/hand.dbc against the code (cantools decodes the simulator's frames)"
-cargo run -q --locked --example dbc_frames | "$py" scripts/dbc_check.py -
+cargo run -q --locked --all-features --example dbc_frames | "$py" scripts/dbc_check.py -
 
 echo "== calibration against numpy.linalg.lstsq"
 "$py" scripts/calibration_vs_numpy.py --n 200000 --check
 
+echo "== soak: load, jobs and injected faults (${HANDD_SOAK_S:-60} s)"
+target/debug/handd-soak --seconds "${HANDD_SOAK_S:-60}"
+
+echo "== dashboard in headless Chromium (playwright-core)"
+HANDD_BIN=target/debug/handd scripts/dashboard.sh
+
 echo "== recordings: MCAP read by the mcap package, candump by python-can"
-scripts/recording_check.sh "$py" 3
+HANDD_BIN=target/debug/handd scripts/recording_check.sh "$py" 3
 
 echo "== schemathesis: openapi.yaml against a live daemon (all checks)"
 scripts/schemathesis.sh "$py" "${HANDD_ST_EXAMPLES:-10}"
+
+scripts/asyncapi_check.sh "$py"   # api/asyncapi.yaml and api/schemas/ as documents
+scripts/stream_check.sh "$py"     # every stream message against api/schemas/, the estimate rate
+scripts/examples.sh "$py"         # api/examples/ (Python, curl, browser) against a live daemon
 
 # One closing line over every test binary (cargo prints one per binary).
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i == "passed;") p += $(i-1); if ($i == "failed;") f += $(i-1) } }

@@ -20,10 +20,15 @@
 //! - [`jobs`] — calibration, tare, trace, localize and grasp as persisted,
 //!   cancellable state machines.
 //! - [`api`] — the HTTP API (axum) of DESIGN.md §5.
+//! - [`dashboard`] — the web page at `/`, embedded in the binary; a client
+//!   of the public API and `/v1/stream` only.
 //! - [`daemon`] — configuration, start-up, the task that owns the bus, and
 //!   the arm/tracker the jobs drive.
 //! - [`recording`] — recordings of the bus (candump logs) and of the
 //!   estimates (MCAP) to files in the data directory.
+//! - [`streams`] — the live stream hub of §6: every message rendered once,
+//!   shared by `/v1/stream`, Server-Sent Events, `/foxglove` and recordings
+//!   through a bounded ring that never waits for a client.
 //! - [`store`] — persistence in SQLite (§7): calibrations, jobs, tares,
 //!   settings; transactional, migrated on open.
 //!
@@ -37,6 +42,8 @@ pub mod bus;
 pub mod compute;
 #[cfg(feature = "daemon")]
 pub mod daemon;
+#[cfg(feature = "daemon")]
+pub mod dashboard;
 pub mod estimation;
 pub mod hand;
 #[cfg(feature = "daemon")]
@@ -47,3 +54,5 @@ pub mod recording;
 pub mod sim;
 #[cfg(feature = "daemon")]
 pub mod store;
+#[cfg(feature = "daemon")]
+pub mod streams;

@@ -15,6 +15,8 @@
 //! | [`recordings`] | `/v1/recordings*` (candump and MCAP files) |
 //! | [`compute`] | the stateless `/v1/compute/*` |
 //! | [`metrics`] | `/metrics` (Prometheus text) |
+//! | [`sim`] | `/v1/sim/faults` (fault injection into the simulated hand) |
+//! | [`stream`] | `/v1/stream` (WebSocket) and `/v1/estimates/stream` (SSE) |
 
 pub mod auth;
 pub mod compute;
@@ -23,6 +25,8 @@ pub mod hand;
 pub mod metrics;
 pub mod recordings;
 pub mod records;
+pub mod sim;
+pub mod stream;
 
 use std::sync::Arc;
 use std::time::Duration;
@@ -67,10 +71,15 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("get", "/v1/recordings/{id}"),
     ("post", "/v1/recordings/{id}/stop"),
     ("get", "/v1/recordings/{id}/file"),
+    ("get", "/v1/estimates/stream"),
+    ("get", "/v1/stream"),
     ("post", "/v1/compute/calibration"),
     ("post", "/v1/compute/force"),
     ("post", "/v1/compute/localize"),
     ("post", "/v1/compute/trace"),
+    ("post", "/v1/sim/faults"),
+    ("get", "/"),
+    ("get", "/dashboard/{file}"),
     ("get", "/metrics"),
     ("get", "/openapi.yaml"),
     ("get", "/docs"),
@@ -112,6 +121,9 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/jobs/{id}/cancel", post(records::cancel_job))
         .route("/v1/jobs/{id}/renew", post(records::renew_job))
         .route("/v1/jobs/{id}/truth", post(records::post_truth))
+        .route("/v1/sim/faults", post(sim::inject))
+        .route("/", get(crate::dashboard::index))
+        .route("/dashboard/{file}", get(crate::dashboard::file))
         .route("/metrics", get(metrics::metrics))
         .route("/openapi.yaml", get(openapi))
         .layer(small);
@@ -129,11 +141,24 @@ pub fn router(state: AppState) -> Router {
     let docs: Router<AppState> = utoipa_swagger_ui::SwaggerUi::new("/docs")
         .config(utoipa_swagger_ui::Config::from("/openapi.yaml"))
         .into();
+    // Streams are long-lived: no request timeout on them.
+    let streams = Router::new()
+        .route("/v1/stream", get(stream::stream))
+        .route("/v1/estimates/stream", get(stream::sse))
+        .layer(small);
+    let timed =
+        Router::new()
+            .merge(api)
+            .merge(compute)
+            .merge(recordings::routes())
+            .merge(docs)
+            .layer(TimeoutLayer::with_status_code(
+                StatusCode::REQUEST_TIMEOUT,
+                REQUEST_TIMEOUT,
+            ));
     Router::new()
-        .merge(api)
-        .merge(compute)
-        .merge(recordings::routes())
-        .merge(docs)
+        .merge(timed)
+        .merge(streams)
         .fallback(not_found)
         .method_not_allowed_fallback(method_not_allowed)
         .layer(axum::middleware::from_fn_with_state(
@@ -143,10 +168,6 @@ pub fn router(state: AppState) -> Router {
         .layer(axum::middleware::from_fn_with_state(
             state.clone(),
             metrics::count,
-        ))
-        .layer(TimeoutLayer::with_status_code(
-            StatusCode::REQUEST_TIMEOUT,
-            REQUEST_TIMEOUT,
         ))
         .layer(CatchPanicLayer::custom(panic_response))
         .layer(tower_http::trace::TraceLayer::new_for_http())
