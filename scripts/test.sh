@@ -4,8 +4,9 @@
 # schemathesis), then runs every test: the Rust unit, property and
 # integration tests (among them the README tour against the real daemon),
 # and the interop checks against independent implementations (cantools on
-# api/hand.dbc, numpy.linalg.lstsq on the calibration fit, schemathesis on
-# openapi.yaml and the live daemon; jsonschema, websockets, the AsyncAPI
+# api/hand.dbc, numpy.linalg.lstsq on the calibration fit, the mcap package
+# and python-can on recordings, schemathesis on openapi.yaml and the live
+# daemon; jsonschema, websockets, the AsyncAPI
 # parser and headless Chromium on the streams and their examples).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -36,6 +37,9 @@ echo "== dashboard in headless Chromium (playwright-core)"
 HANDD_BIN=target/debug/handd scripts/dashboard.sh
 echo "== /foxglove against the Foxglove reference client (@foxglove/ws-protocol)"
 cargo build -q --locked --all-features --bin handd && scripts/foxglove_interop.sh 500 60
+
+echo "== recordings: MCAP read by the mcap package, candump by python-can"
+HANDD_BIN=target/debug/handd scripts/recording_check.sh "$py" 3
 
 echo "== schemathesis: openapi.yaml against a live daemon (all checks)"
 scripts/schemathesis.sh "$py" "${HANDD_ST_EXAMPLES:-10}"

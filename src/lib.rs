@@ -24,6 +24,8 @@
 //!   of the public API and `/v1/stream` only.
 //! - [`daemon`] — configuration, start-up, the task that owns the bus, and
 //!   the arm/tracker the jobs drive.
+//! - [`recording`] — recordings of the bus (candump logs) and of the
+//!   estimates (MCAP) to files in the data directory.
 //! - [`streams`] — the live stream hub of §6: every message rendered once,
 //!   shared by `/v1/stream`, Server-Sent Events, `/foxglove` and recordings
 //!   through a bounded ring that never waits for a client.
@@ -47,6 +49,8 @@ pub mod hand;
 #[cfg(feature = "daemon")]
 pub mod jobs;
 pub mod pipeline;
+#[cfg(feature = "daemon")]
+pub mod recording;
 pub mod sim;
 #[cfg(feature = "daemon")]
 pub mod store;

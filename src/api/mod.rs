@@ -12,6 +12,7 @@
 //! | [`auth`] | bearer-token check (constant time) |
 //! | [`hand`] | `/v1/hand*`, `/v1/model`, `/v1/estimates/latest`, `/v1/health` |
 //! | [`records`] | `/v1/calibrations*`, `/v1/jobs*` |
+//! | [`recordings`] | `/v1/recordings*` (candump and MCAP files) |
 //! | [`compute`] | the stateless `/v1/compute/*` |
 //! | [`metrics`] | `/metrics` (Prometheus text) |
 //! | [`sim`] | `/v1/sim/faults` (fault injection into the simulated hand) |
@@ -24,6 +25,7 @@ pub mod error;
 pub mod foxglove;
 pub mod hand;
 pub mod metrics;
+pub mod recordings;
 pub mod records;
 pub mod sim;
 pub mod stream;
@@ -66,6 +68,11 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("post", "/v1/jobs/{id}/renew"),
     ("post", "/v1/jobs/{id}/truth"),
     ("get", "/v1/estimates/latest"),
+    ("get", "/v1/recordings"),
+    ("post", "/v1/recordings"),
+    ("get", "/v1/recordings/{id}"),
+    ("post", "/v1/recordings/{id}/stop"),
+    ("get", "/v1/recordings/{id}/file"),
     ("get", "/v1/estimates/stream"),
     ("get", "/v1/stream"),
     ("get", "/foxglove"),
@@ -147,6 +154,7 @@ pub fn router(state: AppState) -> Router {
         Router::new()
             .merge(api)
             .merge(compute)
+            .merge(recordings::routes())
             .merge(docs)
             .layer(TimeoutLayer::with_status_code(
                 StatusCode::REQUEST_TIMEOUT,

@@ -60,6 +60,7 @@ pub struct State {
     pub sim: Option<SharedFirmware>,
     /// The live streams.
     pub hub: crate::streams::Hub,
+    pub recordings: crate::recording::Recordings,
 }
 
 impl State {
@@ -270,6 +271,12 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         config.default_lease_s,
         shutdown.clone(),
     );
+    let recordings = crate::recording::Recordings::open(
+        &config.data_dir,
+        store.clone(),
+        crate::recording::Sources::new(&link, &jobs, &config.source),
+        shutdown.clone(),
+    )?;
     let hub = crate::streams::Hub::spawn(
         link.estimates.subscribe(),
         jobs.events(),
@@ -278,6 +285,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         shutdown.clone(),
     );
     let state = Arc::new(State {
+        recordings,
         config,
         store,
         link,
@@ -353,6 +361,7 @@ pub async fn serve(state: Arc<State>) -> Result<()> {
         }
     })
     .await?;
+    state.recordings.close().await;
     // Let the link send its last disable.
     tokio::time::sleep(std::time::Duration::from_millis(50)).await;
     Ok(())
