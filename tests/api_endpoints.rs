@@ -2394,7 +2394,7 @@ async fn a_token_guards_every_route_but_health() {
         let a = d.request("GET", path, None, None, Some(TOKEN)).await;
         let ok = a.status == 200
             || (path == "/docs" && (300..400).contains(&a.status))
-            || (path == "/v1/stream" && a.status == 426);
+            || ((path == "/v1/stream" || path == "/foxglove") && a.status == 426);
         c.that(
             ok,
             format!("GET {path} with the token: {} {}", a.status, a.body),
