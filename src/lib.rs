@@ -14,6 +14,9 @@
 //! - [`compute`] — the stateless `/v1/compute/*` requests and answers as
 //!   serde types over [`estimation`]; the HTTP API and the `handd compute`
 //!   command share them.
+//! - [`config`] — the daemon's configuration (TOML file, command line,
+//!   defaults), pure so that its file format can be fuzzed without the
+//!   daemon; re-exported as `daemon::config`.
 //! - [`sim`] — the physically based simulated hand.
 //! - [`pipeline`] — samples to estimates at the sensor rate: calibrated
 //!   deflections, contact, contact point, force.
@@ -36,6 +39,7 @@
 pub mod api;
 pub mod bus;
 pub mod compute;
+pub mod config;
 #[cfg(feature = "daemon")]
 pub mod daemon;
 pub mod estimation;

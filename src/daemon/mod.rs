@@ -13,7 +13,7 @@
 //! | [`link`] | the task owning the bus: pipeline, heartbeat, commands, limits |
 //! | [`rig`] | the arm and tracker jobs drive (the simulator's, or the client's) |
 
-pub mod config;
+pub use crate::config;
 pub mod link;
 pub mod rig;
 

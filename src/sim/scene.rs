@@ -154,6 +154,11 @@ fn unit_orientation(q: &Quat) -> Result<Quat, SceneError> {
             format!("must be a unit quaternion (norm {n})"),
         ));
     }
+    // Already unit to rounding: kept as given, so that normalising is
+    // idempotent and a saved scene parses back to the same numbers.
+    if (n - 1.0).abs() <= 1e-12 {
+        return Ok(*q);
+    }
     Ok(Quat {
         x: q.x / n,
         y: q.y / n,
@@ -177,6 +182,27 @@ mod tests {
             Scene::from_toml(DEFAULT_TOML).unwrap(),
             Scene::default_scene()
         );
+    }
+
+    /// Found by `fuzz/` (target `scene`): orientations and directions given
+    /// a little off unit were normalised on every parse, and normalising an
+    /// already normalised value moves its last bits, so a saved scene did
+    /// not parse back to itself.
+    #[test]
+    fn normalised_scenes_parse_back_to_themselves() {
+        let text = "[mount]\nposition = [0.1, 0.0, 0.1]\n\
+                    orientation = {x = 0, y = 0, z = 0.2588, w = 0.9659}\n\
+                    [[objects]]\nkind = \"plane\"\npoint = [0, 0, 0]\nnormal = [0, 0.2, 1]\n\
+                    [[objects]]\nkind = \"box\"\ncenter = [0.25, 0, 0.05]\n\
+                    size = [0.05, 0.08, 0.1]\norientation = {x = 0, y = 0.6, z = 0, w = 0.8001}\n\
+                    [[objects]]\nkind = \"cylinder\"\ncenter = [0.3, 0, 0.1]\n\
+                    axis = [0.0, 0.3, 1.0]\nradius = 0.06\nlength = 0.3\n";
+        let s = Scene::from_toml(text).unwrap();
+        // The first parse normalises: |q| = 1 and |axis| = 1 to rounding.
+        assert!((s.mount.orientation.norm() - 1.0).abs() < 1e-15);
+        assert!((s.mount.orientation.z - 0.2588 / 0.2588f64.hypot(0.9659)).abs() < 1e-15);
+        let again = Scene::from_toml(&toml::to_string(&s).unwrap()).unwrap();
+        assert_eq!(again, s);
     }
 
     #[test]

@@ -225,17 +225,22 @@ fn check_positive(x: f64, field: String) -> Result<(), SceneError> {
     }
 }
 
-/// A finite non-zero direction, normalised.
+/// A finite non-zero direction, normalised (unchanged when unit to 1e-12).
 fn normalised(v: &Vec3, field: String) -> Result<Vec3, SceneError> {
     check_finite(v, field.clone())?;
     let n = Vector3::from(*v).norm();
     if !(n > 1e-12 && n.is_finite()) {
         return Err(SceneError::new(field, "must be a non-zero direction"));
     }
+    // As for quaternions: a unit vector is kept as given (idempotent).
+    if (n - 1.0).abs() <= 1e-12 {
+        return Ok(*v);
+    }
     Ok([v[0] / n, v[1] / n, v[2] / n])
 }
 
-/// A unit quaternion within 1e-3 of unit norm, normalised.
+/// A unit quaternion within 1e-3 of unit norm, normalised (unchanged when
+/// unit to 1e-12).
 fn unit_quat(q: &Quat, field: String) -> Result<Quat, SceneError> {
     let n = q.norm();
     if !n.is_finite() || (n - 1.0).abs() > 1e-3 {
@@ -243,6 +248,11 @@ fn unit_quat(q: &Quat, field: String) -> Result<Quat, SceneError> {
             field,
             format!("must be a unit quaternion (norm {n})"),
         ));
+    }
+    // Already unit to rounding: kept as given, so that normalising is
+    // idempotent and a saved scene parses back to the same numbers.
+    if (n - 1.0).abs() <= 1e-12 {
+        return Ok(*q);
     }
     Ok(Quat {
         x: q.x / n,

@@ -99,8 +99,13 @@ impl FileConfig {
             path: path.display().to_string(),
             source,
         })?;
-        toml::from_str(&text).map_err(|e| ConfigError::Parse {
-            path: path.display().to_string(),
+        FileConfig::parse(&text, &path.display().to_string())
+    }
+
+    /// Parses the text of a file; `path` names it in the error.
+    pub fn parse(text: &str, path: &str) -> Result<FileConfig, ConfigError> {
+        toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: path.to_string(),
             message: e.to_string(),
         })
     }
