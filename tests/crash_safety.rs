@@ -31,7 +31,8 @@
 mod common;
 
 use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader};
+use std::io::{BufReader, Read};
+use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -335,7 +336,7 @@ impl Writer {
         };
         let j = &mut self.live[i];
         if status != JobStatus::Queued {
-            j.steps_left -= 1;
+            j.steps_left = j.steps_left.saturating_sub(1);
         }
         apply_update(&mut j.record, &update);
         announce(&Effect::UpdateJob(to_json(&j.record)));
@@ -675,11 +676,15 @@ fn first_difference(found: &Content, want: &Content) -> String {
             }
         }
     }
-    if found.latest_tares != want.latest_tares {
-        return format!(
-            "latest tares: found {:?}, want {:?}",
-            found.latest_tares, want.latest_tares
-        );
+    let (f, w) = (&found.latest_tares, &want.latest_tares);
+    for p in f.keys().chain(w.keys()) {
+        if f.get(p) != w.get(p) {
+            return format!(
+                "latest tare of finger/joint {p:?}: found {}, want {}",
+                f.get(p).map_or("nothing".into(), short),
+                w.get(p).map_or("nothing".into(), short)
+            );
+        }
     }
     format!(
         "tare rows: found {}, want {}",
@@ -717,24 +722,31 @@ fn kill_writer_after(db: &Path, seed: u64, delay: Duration) -> Vec<String> {
         .args(["--exact", "writer_child", "--nocapture", "--test-threads=1"])
         .env(CHILD_DB, db)
         .env(CHILD_SEED, seed.to_string())
+        .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()
         .expect("start the writer");
     let stdout = child.stdout.take().expect("writer stdout");
     let reader = std::thread::spawn(move || {
-        BufReader::new(stdout)
+        let mut out = Vec::new();
+        let _ = BufReader::new(stdout).read_to_end(&mut out);
+        // A line cut by the kill was never complete: an INTENT whose write
+        // had not begun, or an ACK not yet given.
+        let complete = out.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        String::from_utf8_lossy(&out[..complete])
             .lines()
-            .map_while(Result::ok)
+            .map(String::from)
             .collect::<Vec<String>>()
     });
     std::thread::sleep(delay);
     // Child::kill sends SIGKILL on Unix.
     child.kill().expect("SIGKILL the writer");
     let status = child.wait().expect("reap the writer");
-    assert!(
-        !status.success(),
-        "the writer ended on its own before the kill: {status}"
+    assert_eq!(
+        status.signal(),
+        Some(9),
+        "the writer ended before the kill ({status}); seed {seed}"
     );
     reader.join().expect("reader thread")
 }
@@ -941,7 +953,7 @@ async fn sigkill_of_the_daemon_mid_job_keeps_acknowledged_writes() {
         }
         let (_, j) = get(&c, &d.url(&format!("/v1/jobs/{job_id}"))).await;
         if matches!(j["status"].as_str(), Some("succeeded" | "failed" | "cancelled")) {
-            finished.insert(job_id, j);
+            finished.insert(job_id, j.clone());
         } else {
             interrupted.push(job_id);
         }

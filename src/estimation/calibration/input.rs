@@ -17,6 +17,12 @@ pub const DEFAULT_SYNC_WINDOW_S: f64 = 3.0;
 pub const DEFAULT_MAX_OFFSET_S: f64 = 1.0;
 /// Default grid step of the sync cross-correlation (s).
 pub const DEFAULT_SYNC_STEP_S: f64 = 0.001;
+/// Most points (`sync_window_s / sync_step_s`) and most lags
+/// (`2 · max_offset_s / sync_step_s + 1`) of the sync grid.
+pub const MAX_SYNC_POINTS: f64 = 1e6;
+/// Most correlation terms (points × lags) of the sync search: 4·10^8 is
+/// about a second of arithmetic; the defaults need 6·10^6.
+pub const MAX_SYNC_WORK: f64 = 4e8;
 
 /// One sensor reading on the sensor clock: time (s) and one voltage per
 /// sensor (V).
@@ -110,6 +116,19 @@ impl CalibrationInput {
                 name: "sync_step_s",
                 value: o.step_s,
                 reason: "must be at most half of max_offset_s and of sync_window_s",
+            });
+        }
+        // The sync grid has window/step points and 2·offset/step + 1 lags;
+        // bounding both keeps a short request from asking for an unbounded
+        // allocation or hours of correlation.
+        let points = o.window_s / o.step_s;
+        let lags = 2.0 * o.max_offset_s / o.step_s + 1.0;
+        if points > MAX_SYNC_POINTS || lags > MAX_SYNC_POINTS || points * lags > MAX_SYNC_WORK {
+            return Err(CalibrationError::InvalidOption {
+                name: "sync_step_s",
+                value: o.step_s,
+                reason: "too fine for sync_window_s and max_offset_s: the sync grid may have at \
+                         most 10^6 points and 10^6 lags, and points × lags at most 4·10^8",
             });
         }
         Ok(o)

@@ -98,3 +98,29 @@ fn sync_fails_cleanly_without_a_pulse() {
         Err(CalibrationError::InvalidOption { .. })
     ));
 }
+
+/// Found by `fuzz/` (target `requests`): a `sync_window_s` of 5·10^99
+/// overflowed the grid size (a panic), and a fine `sync_step_s` over a
+/// long window asked for an unbounded allocation. Both are refused.
+#[test]
+fn sync_grids_beyond_the_bounds_are_refused() {
+    let refused = |window: f64, offset: f64, step: f64| {
+        let mut input = synced_recording(0.137, 14);
+        input.sync_window_s = window;
+        input.max_offset_s = offset;
+        input.sync_step_s = step;
+        match calibrate(&input) {
+            Err(CalibrationError::InvalidOption { name, .. }) => name == "sync_step_s",
+            _ => false,
+        }
+    };
+    assert!(refused(5e99, 0.03, 0.01));
+    assert!(refused(1e6, 1e6, 1e-3));
+    // 2·10^6 points.
+    assert!(refused(2000.0, 0.01, 1e-3));
+    // 10^6 points, 4001 lags: 4·10^9 terms.
+    assert!(refused(1000.0, 2.0, 1e-3));
+    // The defaults (3001 points, 2001 lags) are fine.
+    let input = synced_recording(0.137, 14);
+    assert!(calibrate(&input).is_ok());
+}
