@@ -669,9 +669,12 @@ impl Content {
     }
 }
 
+/// Records by id.
+type Records = BTreeMap<i64, Value>;
+
 /// The first difference between two contents, for the failure message.
 fn first_difference(found: &Content, want: &Content) -> String {
-    let maps: [(&str, &BTreeMap<i64, Value>, &BTreeMap<i64, Value>); 2] = [
+    let maps: [(&str, &Records, &Records); 2] = [
         ("calibration", &found.calibrations, &want.calibrations),
         ("job", &found.jobs, &want.jobs),
     ];
