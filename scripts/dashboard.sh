@@ -22,21 +22,26 @@ cleanup() {
     rm -rf "$tmp"
 }
 trap cleanup EXIT
+# Starts a daemon in the background (in this shell, so that its PID is
+# kept for the clean-up) and sets $url when it listens.
 start() { # name, extra args...
     local name=$1; shift
     mkdir -p "$tmp/$name"
     "$handd" --listen 127.0.0.1:0 --data-dir "$tmp/$name" "$@" >"$tmp/$name.out" 2>"$tmp/$name.err" &
     pids+=($!)
+    url=
     for _ in $(seq 1 100); do
         url=$(sed -n 's/^handd listening on //p' "$tmp/$name.out")
-        [ -n "$url" ] && { echo "$url"; return; }
+        [ -n "$url" ] && return
         sleep 0.1
     done
     echo "dashboard.sh: handd ($name) did not start" >&2; cat "$tmp/$name.err" >&2; exit 1
 }
-open_url=$(start open)
+start open
+open_url=$url
 token="dashboard-test-token-$RANDOM$RANDOM"
-token_url=$(start token --token "$token")
+start token --token "$token"
+token_url=$url
 shots="$root/target/dashboard-screenshots"
 echo "dashboard test: $open_url/ and $token_url/ (token); screenshots in $shots"
 node tests/browser/dashboard.mjs "$open_url/" "$token_url/" "$token" "$shots"

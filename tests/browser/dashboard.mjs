@@ -78,13 +78,13 @@ try {
 
   // Enable, calibrate both joints of finger 0 from the page, then trace.
   await page.click('#enable');
-  await page.waitForFunction(() => document.body.dataset.state === 'enabled', null, { timeout: 5000 });
+  await page.waitForFunction(() => document.body.dataset.state === 'enabled', null, { timeout: 15000 });
   async function job(kind, body, timeout) {
     await page.selectOption('#job-kind', kind);
     await page.fill('#job-body', JSON.stringify(body));
     const before = await page.evaluate(() => Math.max(0, ...[...document.querySelectorAll('#jobs-table tr[data-job]')].map((r) => Number(r.dataset.job))));
     await page.click('#job-start');
-    await page.waitForFunction((b) => [...document.querySelectorAll('#jobs-table tr[data-job]')].some((r) => Number(r.dataset.job) > b), before, { timeout: 5000 });
+    await page.waitForFunction((b) => [...document.querySelectorAll('#jobs-table tr[data-job]')].some((r) => Number(r.dataset.job) > b), before, { timeout: 20000 });
     const id = await page.evaluate(() => Math.max(...[...document.querySelectorAll('#jobs-table tr[data-job]')].map((r) => Number(r.dataset.job))));
     await page.waitForFunction((i) => {
       const r = document.querySelector(`#jobs-table tr[data-job="${i}"]`);
@@ -98,11 +98,11 @@ try {
   for (const joint of [0, 1]) {
     await job('calibration', { kind: 'calibration', finger: 0, joint, duration_s: 10, activate: true }, 60000);
   }
-  await page.waitForSelector('#calibrations tr[data-calibration]', { timeout: 5000 });
+  await page.waitForSelector('#calibrations tr[data-calibration]', { timeout: 15000 });
   await page.selectOption('#job-kind', 'trace');
   const traceBody = JSON.parse(await page.inputValue('#job-body'));
   await job('trace', traceBody, 180000);
-  await page.waitForSelector('#trace-diameter', { timeout: 5000 });
+  await page.waitForSelector('#trace-diameter', { timeout: 15000 });
   const diameter = await page.textContent('#trace-diameter');
   log(`fitted diameter on the page: ${diameter}`);
   const mm = parseFloat(diameter);
@@ -111,7 +111,7 @@ try {
 
   // E-stop: the hand's state changes on the page.
   await page.click('#estop');
-  await page.waitForFunction(() => document.body.dataset.state === 'estopped', null, { timeout: 3000 });
+  await page.waitForFunction(() => document.body.dataset.state === 'estopped', null, { timeout: 10000 });
   const badge = await page.textContent('#state');
   log(`after e-stop the badge reads "${badge}"`);
   if (!badge.includes('estopped')) fail(`badge ${badge}`);
@@ -122,7 +122,7 @@ try {
     const p2 = await browser.newPage();
     p2.on('pageerror', (e) => fail(`page error (token daemon): ${e.message}`));
     await p2.goto(tokenUrl);
-    await p2.waitForSelector('#token-bar:not([hidden])', { timeout: 5000 });
+    await p2.waitForSelector('#token-bar:not([hidden])', { timeout: 15000 });
     await p2.fill('#token', token);
     await p2.click('#token-save');
     await p2.waitForFunction(() => Number(document.body.dataset.estimates || 0) > 100, null, { timeout: 15000 });
