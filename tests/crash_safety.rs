@@ -250,7 +250,10 @@ impl Writer {
     fn upload_calibration(&mut self) {
         let c = self.calibration(CalibrationSource::Upload, None);
         announce(&Effect::InsertCalibration(expected_calibration(&c, false)));
-        let rec = self.store.insert_calibration(&c).expect("insert_calibration");
+        let rec = self
+            .store
+            .insert_calibration(&c)
+            .expect("insert_calibration");
         self.calibrations.push((rec.id, c.finger, c.joint));
         acknowledge(Some(rec.id), false);
     }
@@ -298,7 +301,10 @@ impl Writer {
         acknowledge(Some(rec.id), false);
         let steps_left = self.rng.range(1, 8) as u32;
         self.live.push(LiveJob {
-            record: JobRecord { id: rec.id, ..record },
+            record: JobRecord {
+                id: rec.id,
+                ..record
+            },
             steps_left,
         });
     }
@@ -624,10 +630,14 @@ impl Content {
         if q("SELECT COUNT(*) FROM pragma_foreign_key_check")? != 0 {
             return Err("PRAGMA foreign_key_check lists violations".into());
         }
-        let doubled = q("SELECT COUNT(*) FROM (SELECT finger, joint FROM calibrations \
-                         WHERE active = 1 GROUP BY finger, joint HAVING COUNT(*) > 1)")?;
+        let doubled = q(
+            "SELECT COUNT(*) FROM (SELECT finger, joint FROM calibrations \
+                         WHERE active = 1 GROUP BY finger, joint HAVING COUNT(*) > 1)",
+        )?;
         if doubled != 0 {
-            return Err(format!("{doubled} finger/joints have two active calibrations"));
+            return Err(format!(
+                "{doubled} finger/joints have two active calibrations"
+            ));
         }
         let (n_cal, n_jobs) = (
             q("SELECT COUNT(*) FROM calibrations")?,
@@ -661,7 +671,7 @@ impl Content {
 
 /// The first difference between two contents, for the failure message.
 fn first_difference(found: &Content, want: &Content) -> String {
-    let maps: [(&str, &BTreeMap<i64, Value>, &BTreeMap<i64, Value>); 2] = [
+    let maps = [
         ("calibration", &found.calibrations, &want.calibrations),
         ("job", &found.jobs, &want.jobs),
     ];
@@ -791,7 +801,12 @@ fn sigkill_during_store_writes_loses_no_acknowledged_write() {
     for it in 0..iterations {
         if it % FRESH_EVERY == 0 {
             dirs.push(TempDir::new("crash"));
-            db = dirs.last().expect("dir").0.join("data").join("handd.sqlite");
+            db = dirs
+                .last()
+                .expect("dir")
+                .0
+                .join("data")
+                .join("handd.sqlite");
             acked = Content::default();
         }
         let delay = Duration::from_millis(rng.range(DELAY_MS.0, DELAY_MS.1));
@@ -802,7 +817,9 @@ fn sigkill_during_store_writes_loses_no_acknowledged_write() {
         let where_ = format!(
             "iteration {it} (seed {seed}, writer seed {child_seed}, kill after {delay:?}, \
              {n} writes acknowledged, in flight: {})",
-            pending.as_ref().map_or("nothing".into(), |e| short(&to_json(e)))
+            pending
+                .as_ref()
+                .map_or("nothing".into(), |e| short(&to_json(e)))
         );
         if !db.exists() {
             assert!(n == 0, "{where_}: no database after acknowledged writes");
@@ -942,8 +959,8 @@ async fn sigkill_of_the_daemon_mid_job_keeps_acknowledged_writes() {
             let id = rec["id"].as_i64().expect("calibration id");
             calibrations.insert(id, rec);
             if n % 2 == 0 {
-                let (s, rec) = post(&c, &d.url(&format!("/v1/calibrations/{id}/activate")), None)
-                    .await;
+                let (s, rec) =
+                    post(&c, &d.url(&format!("/v1/calibrations/{id}/activate")), None).await;
                 assert_eq!(s, 200, "{rec}");
                 active.insert((2, n % 2), id);
             }
@@ -952,7 +969,10 @@ async fn sigkill_of_the_daemon_mid_job_keeps_acknowledged_writes() {
             n += 1;
         }
         let (_, j) = get(&c, &d.url(&format!("/v1/jobs/{job_id}"))).await;
-        if matches!(j["status"].as_str(), Some("succeeded" | "failed" | "cancelled")) {
+        if matches!(
+            j["status"].as_str(),
+            Some("succeeded" | "failed" | "cancelled")
+        ) {
             finished.insert(job_id, j.clone());
         } else {
             interrupted.push(job_id);
@@ -987,10 +1007,21 @@ async fn check_daemon(
     for (id, want) in calibrations {
         let (s, found) = get(c, &d.url(&format!("/v1/calibrations/{id}"))).await;
         assert_eq!(s, 200, "calibration {id}: {found}");
-        for key in ["finger", "joint", "created_at", "features", "matrix", "rest", "report"] {
+        for key in [
+            "finger",
+            "joint",
+            "created_at",
+            "features",
+            "matrix",
+            "rest",
+            "report",
+        ] {
             assert_eq!(found[key], want[key], "calibration {id}: {key}");
         }
-        let p = (want["finger"].as_u64().unwrap(), want["joint"].as_u64().unwrap());
+        let p = (
+            want["finger"].as_u64().unwrap(),
+            want["joint"].as_u64().unwrap(),
+        );
         if let Some(a) = active.get(&p) {
             assert_eq!(found["active"], json!(a == id), "calibration {id}: active");
         }

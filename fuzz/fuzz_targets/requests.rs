@@ -9,8 +9,8 @@
 #![no_main]
 
 use handd::compute::{
-    ForceRequest, LocalizeRequest, TraceRequest, calibration, calibration_request, force,
-    localize, trace,
+    ForceRequest, LocalizeRequest, TraceRequest, calibration, calibration_request, force, localize,
+    trace,
 };
 use handd::estimation::model::HandModel;
 use libfuzzer_sys::fuzz_target;
@@ -26,7 +26,10 @@ const MAX_FACES: usize = 12;
 /// A request's own model, if any, is small: few fingers of few links.
 fn small_model(m: &Option<HandModel>) -> bool {
     m.as_ref().is_none_or(|m| {
-        m.fingers.len() <= 4 && m.fingers.iter().all(|f| f.links.len() <= 3 && f.sensors.len() <= 6)
+        m.fingers.len() <= 4
+            && m.fingers
+                .iter()
+                .all(|f| f.links.len() <= 3 && f.sensors.len() <= 6)
     })
 }
 
