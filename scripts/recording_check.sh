@@ -53,7 +53,7 @@ done
 curl -fsS -o "$data/rec.mcap" "$url/v1/recordings/$mcap_id/file"
 curl -fsS -o "$data/rec.log" "$url/v1/recordings/$candump_id/file"
 status=0
-"$py" scripts/mcap_check.py "$data/rec.mcap" --seconds "$seconds" --min-job-messages 2 || status=1
-"$py" scripts/candump_check.py "$data/rec.log" --seconds "$seconds" || status=1
+"$py" scripts/mcap_check.py "$data/rec.mcap" --seconds "$seconds" --tolerance 0.1 --min-job-messages 2 || status=1
+"$py" scripts/candump_check.py "$data/rec.log" --seconds "$seconds" --tolerance 0.1 || status=1
 kill -0 $pid || { echo "recording_check.sh: handd died"; status=1; }
 exit $status

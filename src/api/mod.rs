@@ -146,16 +146,15 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/stream", get(stream::stream))
         .route("/v1/estimates/stream", get(stream::sse))
         .layer(small);
-    let timed =
-        Router::new()
-            .merge(api)
-            .merge(compute)
-            .merge(recordings::routes())
-            .merge(docs)
-            .layer(TimeoutLayer::with_status_code(
-                StatusCode::REQUEST_TIMEOUT,
-                REQUEST_TIMEOUT,
-            ));
+    let timed = Router::new()
+        .merge(api)
+        .merge(compute)
+        .merge(recordings::routes())
+        .merge(docs)
+        .layer(TimeoutLayer::with_status_code(
+            StatusCode::REQUEST_TIMEOUT,
+            REQUEST_TIMEOUT,
+        ));
     Router::new()
         .merge(timed)
         .merge(streams)
