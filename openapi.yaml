@@ -2710,10 +2710,10 @@ components:
         kind:
           $ref: '#/components/schemas/RecordingKind'
         duration_s:
-          type: number
+          type: [number, 'null']
           exclusiveMinimum: 0
           maximum: 86400
-          description: Stop after this many seconds; omitted, record until stopped.
+          description: Stop after this many seconds; omitted or `null`, record until stopped.
     RecordingKind:
       type: string
       enum: [candump, mcap]
