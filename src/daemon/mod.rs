@@ -111,13 +111,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         },
     };
     let (pose_tx, _) = watch::channel((0.0, Isometry3::identity()));
-    let pipeline = PipelineConfig {
-        detection: crate::estimation::surface::TraceOptions {
-            thresholds: [LIVE_THRESHOLD_DEG.to_radians(); 3],
-            ..Default::default()
-        },
-        ..PipelineConfig::default()
-    };
+    let pipeline = live_pipeline_config();
     let (link, rig, sim) = match &config.source {
         Source::Sim => {
             let scene = match &config.scene {
@@ -287,6 +281,18 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
 /// 0.3° error, so that a light touch shows and noise does not. (The trace
 /// job uses the paper's larger tracing thresholds on its own.)
 pub const LIVE_THRESHOLD_DEG: f64 = 1.5;
+
+/// The pipeline settings of the live estimates, whatever the bus: what an
+/// offline run over a captured log needs to reproduce them.
+pub fn live_pipeline_config() -> PipelineConfig {
+    PipelineConfig {
+        detection: crate::estimation::surface::TraceOptions {
+            thresholds: [LIVE_THRESHOLD_DEG.to_radians(); 3],
+            ..Default::default()
+        },
+        ..PipelineConfig::default()
+    }
+}
 
 /// Binds, serves until SIGINT/SIGTERM, then stops the parts in order.
 pub async fn serve(state: Arc<State>) -> Result<()> {
