@@ -25,17 +25,24 @@ use handd::sim::hand::{SimConfig, SimHand};
 use handd::sim::node;
 use handd::sim::scene::Scene;
 
-/// The lowest wall-clock sample rate per finger the tests accept, Hz: 1 kHz
-/// within 5 %, unless `VCAN_MIN_RATE_HZ` says otherwise. The VM's CPUs are
-/// emulated (TCG); on a busy host they run slower than the hand's 1 kHz
-/// clock, and the hand's simulator with them (the sample clock, the SYNC
-/// counter, stays exact).
-fn min_rate_hz() -> f64 {
+/// The lowest wall-clock sample rate per finger a test accepts, Hz:
+/// `default` unless `VCAN_MIN_RATE_HZ` says otherwise. The VM's CPUs are
+/// emulated (TCG); when they cannot keep up, the hand's simulator runs
+/// slower than its 1 kHz clock (the sample clock, the SYNC counter, stays
+/// exact, and so must every count).
+fn min_rate_hz(default: f64) -> f64 {
     std::env::var("VCAN_MIN_RATE_HZ")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(950.0)
+        .unwrap_or(default)
 }
+
+/// 1 kHz within 5 %: what one process (hand and host) holds in the VM.
+const ONE_PROCESS_MIN_RATE_HZ: f64 = 950.0;
+/// The three processes (handd-sim, handd, candump) need about 3 emulated
+/// CPUs at 1 kHz and the VM has 2: on a 2-core host they ran at 580–680
+/// samples/s per finger (host idle to load 6), 130–435 under heavy load.
+const PROCESSES_MIN_RATE_HZ: f64 = 300.0;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "kernel lane: needs vcan0 (run with --ignored inside vcan-vm-run.sh)"]
@@ -79,10 +86,12 @@ async fn simulated_hand_on_vcan0_at_1khz() {
         f0.len(),
         dev.bus
     );
-    // Wall-clock rate inside an emulated (TCG) VM: 1 kHz within 5 % (see
-    // `min_rate_hz`). No sample is lost either way (counts and SYNC gaps
-    // above).
-    assert!(rate > min_rate_hz() && rate < 1050.0, "{rate} Hz");
+    // Wall-clock rate inside an emulated (TCG) VM (see `min_rate_hz`). No
+    // sample is lost either way (counts and SYNC gaps above).
+    assert!(
+        rate > min_rate_hz(ONE_PROCESS_MIN_RATE_HZ) && rate < 1050.0,
+        "{rate} Hz"
+    );
 
     // The capture replays to the same samples.
     let mut replay = Replay::new(parse_log(&log).unwrap(), ReplaySpeed::AsFastAsPossible);
@@ -303,12 +312,14 @@ fn interrupt(child: &mut std::process::Child) -> std::process::ExitStatus {
 /// The whole stack as separate processes on `vcan0`: `handd-sim serve`
 /// plays the hand, `handd --can vcan0` is the host, can-utils' `candump -l`
 /// records the bus. The daemon gets a calibration of every joint through
-/// the public API first; during the 10 s run it must report 1 kHz per
-/// finger, link health 1.0 and no sequence gaps, and serve calibrated
+/// the public API first; during the 10 s run it must count every sample of
+/// the hand's 1 kHz clock per finger, with link health 1.0 and no sequence
+/// gaps (at the wall-clock rate the emulated CPUs allow, see
+/// [`PROCESSES_MIN_RATE_HZ`]), and serve calibrated
 /// estimates of the simulator's samples. Afterwards candump's log, replayed
 /// through [`Replay`] and the daemon's pipeline with the daemon's stored
 /// calibrations, must give the same estimates the daemon served (golden
-/// comparison, matched on finger and SYNC counter). `.ci/run` sets
+/// comparison, matched on finger and SYNC counter). `.ci/vcan-lane` sets
 /// `VCAN_CANDUMP` to the candump it fetched and copies it in.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "kernel lane: needs vcan0 (run with --ignored inside vcan-vm-run.sh)"]
@@ -509,7 +520,7 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
     }
     for (f, r) in rates.iter().enumerate() {
         assert!(
-            *r > min_rate_hz() && *r < 1050.0,
+            *r > min_rate_hz(PROCESSES_MIN_RATE_HZ) && *r < 1050.0,
             "finger {f}: {r:.1} frames/s"
         );
     }
