@@ -40,7 +40,7 @@ fn min_rate_hz(default: f64) -> f64 {
 /// 1 kHz within 5 %: what one process (hand and host) holds in the VM.
 const ONE_PROCESS_MIN_RATE_HZ: f64 = 950.0;
 /// The three processes (handd-sim, handd, candump) need about 3 emulated
-/// CPUs at 1 kHz and the VM has 2: on a 2-core host they ran at 580–680
+/// CPUs at 1 kHz and the VM has 2: on a 2-core host they ran at 580–720
 /// samples/s per finger (host idle to load 6), 130–435 under heavy load.
 const PROCESSES_MIN_RATE_HZ: f64 = 300.0;
 
