@@ -60,7 +60,7 @@ def numpy_fit(data, reps):
 
 def rust_fit(path, reps):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    cmd = ["cargo", "run", "--quiet", "--release", "--example", "calibration_fit",
+    cmd = ["cargo", "run", "--quiet", "--release", "--all-features", "--example", "calibration_fit",
            "--", path, str(reps)]
     out = subprocess.run(cmd, cwd=root, check=True, capture_output=True, text=True)
     res = json.loads(out.stdout.strip().splitlines()[-1])

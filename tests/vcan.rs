@@ -39,10 +39,12 @@ fn min_rate_hz(default: f64) -> f64 {
 
 /// 1 kHz within 5 %: what one process (hand and host) holds in the VM.
 const ONE_PROCESS_MIN_RATE_HZ: f64 = 950.0;
-/// The three processes (handd-sim, handd, candump) need about 3 emulated
-/// CPUs at 1 kHz and the VM has 2: on a 2-core host they ran at 580–720
-/// samples/s per finger (host idle to load 6), 130–435 under heavy load.
-const PROCESSES_MIN_RATE_HZ: f64 = 300.0;
+/// The three processes (handd-sim, handd, candump; release builds) need
+/// about 2.2 emulated CPUs at 1 kHz and the VM has 2: on a quiet 2-core
+/// host they ran at 720–865 samples/s per finger (560 with a profiler
+/// beside them), so the hand's clock runs slow and every count must still
+/// come out exact.
+const PROCESSES_MIN_RATE_HZ: f64 = 400.0;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "kernel lane: needs vcan0 (run with --ignored inside vcan-vm-run.sh)"]
@@ -118,10 +120,11 @@ async fn simulated_hand_on_vcan0_at_1khz() {
 #[ignore = "kernel lane: needs vcan0 (run with --ignored inside vcan-vm-run.sh)"]
 async fn handd_sim_serves_vcan0() {
     let mut host = KernelCan::open("vcan0").expect("vcan0 in the VM");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_handd-sim"))
-        .args(["serve", "--can", "vcan0", "--seconds", "1.5"])
-        .spawn()
-        .expect("handd-sim runs");
+    let mut child =
+        std::process::Command::new(common::bin("handd-sim", env!("CARGO_BIN_EXE_handd-sim")))
+            .args(["serve", "--can", "vcan0", "--seconds", "1.5"])
+            .spawn()
+            .expect("handd-sim runs");
     let mut dev = DeviceState::new(4);
     let mut n0 = 0usize;
     while let Ok(Ok(rx)) = tokio::time::timeout(Duration::from_millis(800), host.recv()).await {
@@ -384,7 +387,7 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
 
     // The hand, for `run_seconds`.
     tokio::time::sleep(Duration::from_millis(200)).await;
-    let mut sim = Command::new(env!("CARGO_BIN_EXE_handd-sim"))
+    let mut sim = Command::new(common::bin("handd-sim", env!("CARGO_BIN_EXE_handd-sim")))
         .args([
             "serve",
             "--can",

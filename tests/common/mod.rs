@@ -36,6 +36,16 @@ fn rand_u64() -> u128 {
         .map_or(0, |d| d.as_nanos())
 }
 
+/// The binary `name` to spawn: cargo's build of it (`built`, from
+/// `env!("CARGO_BIN_EXE_…")`), or the one in `HANDD_TEST_BIN_DIR` when that
+/// is set (the kernel lane runs the release builds in its VM).
+pub fn bin(name: &str, built: &str) -> PathBuf {
+    match std::env::var_os("HANDD_TEST_BIN_DIR") {
+        Some(dir) => Path::new(&dir).join(name),
+        None => PathBuf::from(built),
+    }
+}
+
 /// A running daemon, killed on drop.
 pub struct Daemon {
     pub child: Child,
@@ -46,7 +56,7 @@ impl Daemon {
     /// Starts `handd` with `args` plus `--listen 127.0.0.1:0 --data-dir dir`
     /// and waits until it listens.
     pub fn start(data_dir: &Path, args: &[&str]) -> Daemon {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_handd"))
+        let mut child = Command::new(bin("handd", env!("CARGO_BIN_EXE_handd")))
             .args(["--listen", "127.0.0.1:0", "--data-dir"])
             .arg(data_dir)
             .args(args)
