@@ -23,7 +23,7 @@ if [[ -n "${RATE_HZ:-}" ]]; then extra+=(--rate-hz "$RATE_HZ"); fi
 if [[ -n "${FINGERS:-}" ]]; then extra+=(--fingers "$FINGERS"); fi
 
 echo "== cargo build --release (handd, handd-load)"
-cargo build --release --locked --bin handd --bin handd-load
+cargo build --release --locked --all-features --bin handd --bin handd-load
 bin=${CARGO_TARGET_DIR:-target}/release
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT

@@ -356,6 +356,13 @@ pub async fn serve(state: Arc<State>) -> Result<()> {
         stop.cancel();
     };
     let stop2 = state.shutdown.clone();
+    // TCP_NODELAY: streams write many small frames, and with Nagle's
+    // algorithm each waited for the client's delayed ACK (up to 40 ms).
+    let listener = axum::serve::ListenerExt::tap_io(listener, |tcp| {
+        if let Err(e) = tcp.set_nodelay(true) {
+            tracing::debug!(error = %e, "TCP_NODELAY not set");
+        }
+    });
     axum::serve(
         listener,
         app.into_make_service_with_connect_info::<SocketAddr>(),
