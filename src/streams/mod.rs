@@ -41,6 +41,25 @@ pub const BATCH_CAPACITY: usize = 2048;
 
 /// Most estimates taken into one batch.
 const MAX_BATCH: usize = 64;
+/// How long the hub waits for the rest of a SYNC's fingers when nothing
+/// more comes (the hand stopped or went silent).
+const GROUP_WAIT: std::time::Duration = std::time::Duration::from_millis(2);
+
+/// Whether `pending` holds a whole sample period: every finger of its last
+/// SYNC, or estimates of more than one SYNC (a finger missed the earlier).
+fn sync_group_done(pending: &[Arc<Estimate>], fingers: usize) -> bool {
+    let Some(last) = pending.last() else {
+        return false;
+    };
+    if pending.iter().any(|e| e.sync != last.sync) {
+        return true;
+    }
+    let mut seen = 0u64;
+    for e in pending {
+        seen |= 1u64 << (e.finger % 64);
+    }
+    seen.count_ones() as usize >= fingers
+}
 
 /// What a client can watch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -381,6 +400,44 @@ impl Hub {
                 }
                 Err(broadcast::error::RecvError::Closed) => return,
             }
+            // The rest of this SYNC's fingers go in the same batch: one
+            // wake-up and one write per client per sample period, not one
+            // per finger. A finger that stays silent costs at most one
+            // sample period (the next SYNC's first estimate ends the wait),
+            // and a hand that stops at most GROUP_WAIT.
+            let mut closed = false;
+            while pending.len() < MAX_BATCH && !sync_group_done(&pending, self.inner.fingers) {
+                let next = match rx.try_recv() {
+                    Ok(e) => Ok(e),
+                    Err(broadcast::error::TryRecvError::Empty) => {
+                        match tokio::time::timeout(GROUP_WAIT, rx.recv()).await {
+                            Ok(r) => r,
+                            Err(_) => break,
+                        }
+                    }
+                    Err(broadcast::error::TryRecvError::Lagged(n)) => {
+                        Err(broadcast::error::RecvError::Lagged(n))
+                    }
+                    Err(broadcast::error::TryRecvError::Closed) => {
+                        Err(broadcast::error::RecvError::Closed)
+                    }
+                };
+                match next {
+                    Ok(e) => pending.push(e),
+                    Err(broadcast::error::RecvError::Lagged(n)) => {
+                        self.inner
+                            .counters
+                            .missed_estimates
+                            .fetch_add(n, Ordering::Relaxed);
+                        tracing::warn!(missed = n, "the stream hub fell behind the pipeline");
+                        break;
+                    }
+                    Err(broadcast::error::RecvError::Closed) => {
+                        closed = true;
+                        break;
+                    }
+                }
+            }
             // Whatever else is already there goes in the same batch.
             while pending.len() < MAX_BATCH {
                 match rx.try_recv() {
@@ -390,6 +447,9 @@ impl Hub {
             }
             self.publish_estimates(&pending);
             pending.clear();
+            if closed {
+                return;
+            }
         }
     }
 

@@ -189,11 +189,14 @@ async fn a_client_that_falls_behind_is_told_what_it_missed() {
     r.est.send(estimate(0, 0)).unwrap();
     let first = collect(&mut sub, 1).await;
     assert_eq!(first[0]["seq"], 0);
-    // Far more than the ring holds, one batch each: the test runtime has
-    // one thread, so yielding after each lets the hub take just that one.
+    // Far more sample periods than the ring holds, one batch each (every
+    // finger of a SYNC, then a yield: the test runtime has one thread, so
+    // the hub takes just that period).
     let total = BATCH_CAPACITY as u64 + 500;
     for seq in 1..=total {
-        r.est.send(estimate(0, seq)).unwrap();
+        for f in 0..4 {
+            r.est.send(estimate(f, seq)).unwrap();
+        }
         tokio::task::yield_now().await;
     }
     tokio::time::sleep(Duration::from_millis(100)).await;
@@ -304,4 +307,61 @@ fn transforms_chain_reaches_the_link_frames() {
         tf[0]["timestamp"],
         serde_json::json!({"sec": 1_700_000_000u64, "nsec": 0})
     );
+}
+
+#[test]
+fn sync_group_done_by_hand() {
+    let e = |finger, sync| estimate(finger, sync);
+    assert!(!sync_group_done(&[], 4));
+    assert!(!sync_group_done(&[e(0, 5)], 4));
+    assert!(!sync_group_done(&[e(0, 5), e(2, 5), e(3, 5)], 4));
+    assert!(sync_group_done(&[e(0, 5), e(2, 5), e(3, 5), e(1, 5)], 4));
+    // The same finger twice is not two fingers.
+    assert!(!sync_group_done(&[e(1, 5), e(1, 5)], 2));
+    // A later SYNC ends the period even with a finger missing.
+    assert!(sync_group_done(&[e(0, 5), e(1, 5), e(0, 6)], 4));
+    assert!(sync_group_done(&[e(0, 5)], 1));
+}
+
+/// The fingers of one SYNC arrive one by one (here 1 ms apart on the
+/// paused clock, within GROUP_WAIT of each other): they leave the hub as
+/// one batch, so each client is woken and written to once per period.
+#[tokio::test(start_paused = true)]
+async fn one_sample_period_goes_out_as_one_batch() {
+    let r = rig();
+    let _interest = r.hub.interest(Topic::Joints);
+    let mut ring = r.hub.subscribe();
+    let gap = Duration::from_millis(1);
+    let batch_of = |b: &Batch| -> Vec<(usize, u64)> {
+        b.iter()
+            .map(|p| {
+                let v: Value = serde_json::from_str(p.envelope()).unwrap();
+                (v["finger"].as_u64().unwrap() as usize, v["seq"].as_u64().unwrap())
+            })
+            .collect()
+    };
+    for f in 0..4 {
+        r.est.send(estimate(f, 10)).unwrap();
+        tokio::time::sleep(gap).await;
+    }
+    let b = ring.recv().await.unwrap();
+    assert_eq!(batch_of(&b), [(0, 10), (1, 10), (2, 10), (3, 10)]);
+
+    // Finger 3 is silent: the next SYNC's first estimate closes the period.
+    for f in 0..3 {
+        r.est.send(estimate(f, 11)).unwrap();
+        tokio::time::sleep(gap).await;
+    }
+    r.est.send(estimate(0, 12)).unwrap();
+    let b = ring.recv().await.unwrap();
+    assert_eq!(batch_of(&b), [(0, 11), (1, 11), (2, 11), (0, 12)]);
+
+    // The hand stops after one finger: it goes out after GROUP_WAIT.
+    let sent = tokio::time::Instant::now();
+    r.est.send(estimate(1, 13)).unwrap();
+    let b = ring.recv().await.unwrap();
+    assert_eq!(batch_of(&b), [(1, 13)]);
+    let waited = sent.elapsed();
+    assert!(waited >= GROUP_WAIT && waited < GROUP_WAIT * 3, "{waited:?}");
+    r.stop.cancel();
 }
