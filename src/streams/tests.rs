@@ -336,7 +336,10 @@ async fn one_sample_period_goes_out_as_one_batch() {
         b.iter()
             .map(|p| {
                 let v: Value = serde_json::from_str(p.envelope()).unwrap();
-                (v["finger"].as_u64().unwrap() as usize, v["seq"].as_u64().unwrap())
+                (
+                    v["finger"].as_u64().unwrap() as usize,
+                    v["seq"].as_u64().unwrap(),
+                )
             })
             .collect()
     };
@@ -362,6 +365,9 @@ async fn one_sample_period_goes_out_as_one_batch() {
     let b = ring.recv().await.unwrap();
     assert_eq!(batch_of(&b), [(1, 13)]);
     let waited = sent.elapsed();
-    assert!(waited >= GROUP_WAIT && waited < GROUP_WAIT * 3, "{waited:?}");
+    assert!(
+        waited >= GROUP_WAIT && waited < GROUP_WAIT * 3,
+        "{waited:?}"
+    );
     r.stop.cancel();
 }

@@ -14,7 +14,8 @@ use super::intersect::{
 use super::prepared::{FaceGeom, PrepareError, Prepared};
 use super::report::{Context, Reason, describe};
 use super::{
-    Candidate, CandidateKind, Localization, LocalizeError, LocalizeOptions, Reading, Stage,
+    Candidate, CandidateKind, Localization, LocalizeError, LocalizeOptions, MAX_TUPLES, Reading,
+    Stage,
 };
 use crate::estimation::geometry::to_array;
 use crate::estimation::model::{FaceRef, Finger};
@@ -58,6 +59,8 @@ struct Run<'a> {
     verdicts: Vec<PointForce>,
     lines: Vec<LineResidual>,
     pruned: u64,
+    /// Tuples evaluated so far, against [`MAX_TUPLES`].
+    evaluated: u64,
 }
 
 /// Algorithm 4.1.1 over every face tuple; `prune` enables the pairwise
@@ -100,9 +103,13 @@ pub(super) fn run(
         verdicts: Vec::new(),
         lines: Vec::new(),
         pruned: 0,
+        evaluated: 0,
     };
     if readings.len() == 2 || !prune {
         let n = run.geoms.len();
+        if (n as u64).saturating_pow(readings.len() as u32) > MAX_TUPLES {
+            return Err(LocalizeError::TooManyTuples { max: MAX_TUPLES });
+        }
         run.works.reserve(n * n);
         run.tuples.reserve(2 * n * n);
         run.reasons.reserve(2 * n * n);
@@ -117,8 +124,8 @@ pub(super) fn run(
             }
             run.evaluate(&tuple);
         }
-    } else {
-        run.enumerate_pruned();
+    } else if !run.enumerate_pruned() {
+        return Err(LocalizeError::TooManyTuples { max: MAX_TUPLES });
     }
     Ok(run.finish())
 }
@@ -360,7 +367,8 @@ impl Run<'_> {
     }
 
     /// Three or more readings: every tuple, pruned by pairs of readings.
-    fn enumerate_pruned(&mut self) {
+    /// The pruned enumeration; `false` when it would exceed [`MAX_TUPLES`].
+    fn enumerate_pruned(&mut self) -> bool {
         let (r, n) = (self.readings(), self.geoms.len());
         let mut feasible = vec![true; r * r * n * n];
         for i in 0..r {
@@ -373,15 +381,21 @@ impl Run<'_> {
             }
         }
         let mut tuple = Vec::with_capacity(r);
-        self.descend(&mut tuple, &feasible);
+        self.descend(&mut tuple, &feasible)
     }
 
-    fn descend(&mut self, tuple: &mut Vec<usize>, feasible: &[bool]) {
+    /// Evaluates every feasible completion of `tuple`; `false` (and stops)
+    /// once the budget is spent.
+    fn descend(&mut self, tuple: &mut Vec<usize>, feasible: &[bool]) -> bool {
         let (r, n) = (self.readings(), self.geoms.len());
         let depth = tuple.len();
         if depth == r {
+            if self.evaluated >= MAX_TUPLES {
+                return false;
+            }
+            self.evaluated += 1;
             self.evaluate(tuple);
-            return;
+            return true;
         }
         let below = (n as u64).saturating_pow((r - depth - 1) as u32);
         for f in 0..n {
@@ -391,12 +405,16 @@ impl Run<'_> {
                 .all(|(i, &a)| feasible[((i * r + depth) * n + a) * n + f]);
             if ok {
                 tuple.push(f);
-                self.descend(tuple, feasible);
+                let within = self.descend(tuple, feasible);
                 tuple.pop();
+                if !within {
+                    return false;
+                }
             } else {
                 self.pruned = self.pruned.saturating_add(below);
             }
         }
+        true
     }
 
     /// Can faces `a` (reading i) and `b` (reading j) hold a point that

@@ -214,7 +214,23 @@ pub enum LocalizeError {
         value: f64,
         expected: &'static str,
     },
+    #[error("at most {max} readings are localised at once, got {got}")]
+    TooManyReadings { got: usize, max: usize },
+    #[error(
+        "more than {max} face tuples would have to be evaluated (their number grows as \
+         faces^readings); name fewer faces or give fewer, more different readings"
+    )]
+    TooManyTuples { max: u64 },
 }
+
+/// The most readings one localisation takes (the localize job makes at
+/// most 9). Bounds the pairwise pre-test's table, readings² · faces².
+pub const MAX_READINGS: usize = 16;
+
+/// The most face tuples one localisation evaluates. Readings that barely
+/// differ prune almost nothing, and the tuples grow as faces^readings; the
+/// budget keeps such a request to about a second instead of forever.
+pub const MAX_TUPLES: u64 = 200_000;
 
 /// Localises a single contact from two or more readings; `faces` restricts
 /// the faces considered (default: every face of every link). See the module
@@ -257,6 +273,12 @@ fn validate_readings(finger: &Finger, readings: &[Reading]) -> Result<(), Locali
     if readings.len() < 2 {
         return Err(LocalizeError::TooFewReadings {
             got: readings.len(),
+        });
+    }
+    if readings.len() > MAX_READINGS {
+        return Err(LocalizeError::TooManyReadings {
+            got: readings.len(),
+            max: MAX_READINGS,
         });
     }
     for (i, r) in readings.iter().enumerate() {

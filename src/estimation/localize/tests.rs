@@ -432,3 +432,33 @@ fn a_face_subset_is_respected() {
     }
     assert_eq!(best(&loc).faces, vec!["distal:-z"; 2]);
 }
+
+#[test]
+fn the_work_of_one_request_is_bounded() {
+    let f = default_finger("f");
+    let r = readings(&f, 1, &OBJECT, &distal_touches(2));
+    let opts = LocalizeOptions::default();
+    let many = vec![r[0].clone(); MAX_READINGS + 1];
+    assert_eq!(
+        localize(&f, &many, None, &opts),
+        Err(LocalizeError::TooManyReadings {
+            got: MAX_READINGS + 1,
+            max: MAX_READINGS
+        })
+    );
+    // Identical readings prune nothing: every face of every reading lies
+    // in the same plane as in the others, so all 12^16 tuples of the
+    // default faces would pass the pairwise pre-test.
+    let same = vec![r[0].clone(); MAX_READINGS];
+    let started = std::time::Instant::now();
+    assert_eq!(
+        localize(&f, &same, None, &opts),
+        Err(LocalizeError::TooManyTuples { max: MAX_TUPLES })
+    );
+    eprintln!("over budget after {:?}", started.elapsed());
+    // One face: one tuple, however many readings.
+    let loc = localize(&f, &same, Some(&[pad(1)]), &opts).unwrap();
+    assert_eq!(loc.candidates.len() + loc.pruned as usize, 1);
+    // Two readings never run over: 12² tuples at most.
+    assert!(localize(&f, &r, None, &opts).is_ok());
+}
