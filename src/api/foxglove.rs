@@ -18,25 +18,21 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::atomic::Ordering;
-use std::time::Duration;
 
 use axum::Router;
 use axum::extract::State;
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
-use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade};
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
 use axum::routing::get;
-use futures_util::SinkExt;
 use tokio::sync::broadcast::{self, error::RecvError, error::TryRecvError};
 use tokio::time::Instant;
 
 use super::AppState;
 use super::error::ApiError;
-use super::stream::{IDLE_TIMEOUT, PING_PERIOD, SEND_TIMEOUT, upgrade_required};
-use crate::streams::foxglove::{
-    self as fg, Channels, ClientMessage, Feed, MAX_CLIENT_MESSAGE, Status, Subscriptions,
-};
+use super::ws::{self, IDLE_TIMEOUT, Incoming, PING_PERIOD, upgrade_required};
+use crate::streams::foxglove::{self as fg, Channels, ClientMessage, Feed, Status, Subscriptions};
 use crate::streams::{Batch, Hub, Interest, Topic};
 
 /// The path served.
@@ -44,9 +40,6 @@ pub const PATH: &str = "/foxglove";
 
 /// Most payload bytes gathered before one flush to the socket.
 const MAX_FLUSH_BYTES: usize = 256 * 1024;
-
-const CLOSE_GOING_AWAY: u16 = 1001;
-const CLOSE_TOO_BIG: u16 = 1009;
 
 /// `GET /foxglove`, to merge into the API router (outside its timeout).
 pub fn routes() -> Router<AppState> {
@@ -83,12 +76,7 @@ async fn foxglove(
         )
         .into_response();
     }
-    ws.max_message_size(MAX_CLIENT_MESSAGE)
-        .max_frame_size(MAX_CLIENT_MESSAGE)
-        // Bounded per client: a blocked send waits instead of buffering.
-        .write_buffer_size(64 * 1024)
-        .max_write_buffer_size(2 * MAX_FLUSH_BYTES + 64 * 1024)
-        .on_upgrade(move |socket| session(socket, s))
+    ws::configure(ws, MAX_FLUSH_BYTES).on_upgrade(move |socket| session(socket, s))
 }
 
 /// One client's channels, subscriptions and place on the hub's ring.
@@ -254,7 +242,8 @@ impl Session {
     }
 }
 
-async fn session(mut socket: WebSocket, s: AppState) {
+async fn session(socket: WebSocket, s: AppState) {
+    let (mut socket, mut from_client, _reader) = ws::split(socket, "foxglove");
     let mut session = Session::new(s.hub.clone());
     let meta = BTreeMap::from([
         (
@@ -273,7 +262,10 @@ async fn session(mut socket: WebSocket, s: AppState) {
         session.channels.advertise(),
     ];
     for m in hello {
-        if send(&mut socket, [Message::Text(m.into())]).await.is_err() {
+        if ws::send(&mut socket, [Message::Text(m.into())], "foxglove")
+            .await
+            .is_err()
+        {
             return;
         }
     }
@@ -283,19 +275,17 @@ async fn session(mut socket: WebSocket, s: AppState) {
     loop {
         tokio::select! {
             () = s.shutdown.cancelled() => {
-                close(&mut socket, CLOSE_GOING_AWAY, "the daemon is stopping").await;
+                ws::close(&mut socket, ws::CLOSE_GOING_AWAY, "the daemon is stopping").await;
                 return;
             }
-            m = socket.recv() => {
+            m = from_client.recv() => {
                 let m = match m {
                     None => return,
-                    Some(Ok(m)) => m,
-                    Some(Err(e)) => {
-                        let text = e.to_string();
-                        if text.contains("too long") || text.contains("too big") {
-                            close(&mut socket, CLOSE_TOO_BIG, "message over 64 KiB").await;
+                    Some(Incoming::Message(m)) => m,
+                    Some(Incoming::Failed { too_big }) => {
+                        if too_big {
+                            ws::close(&mut socket, ws::CLOSE_TOO_BIG, "message over 64 KiB").await;
                         }
-                        tracing::debug!(error = %text, "foxglove client gone");
                         return;
                     }
                 };
@@ -310,13 +300,13 @@ async fn session(mut socket: WebSocket, s: AppState) {
                     .into_iter()
                     .map(|r| Message::Text(r.to_json().into()))
                     .collect();
-                if send(&mut socket, replies).await.is_err() {
+                if ws::send(&mut socket, replies, "foxglove").await.is_err() {
                     return;
                 }
             }
             more = session.next(&mut out) => {
                 if !more {
-                    close(&mut socket, CLOSE_GOING_AWAY, "the stream ended").await;
+                    ws::close(&mut socket, ws::CLOSE_GOING_AWAY, "the stream ended").await;
                     return;
                 }
                 let warning = session
@@ -326,7 +316,7 @@ async fn session(mut socket: WebSocket, s: AppState) {
                     .into_iter()
                     .chain(out.frames.drain(..).map(|f| Message::Binary(f.into())))
                     .collect();
-                let r = send(&mut socket, messages).await;
+                let r = ws::send(&mut socket, messages, "foxglove").await;
                 out.bytes = 0;
                 out.dropped.clear();
                 if r.is_err() {
@@ -335,47 +325,13 @@ async fn session(mut socket: WebSocket, s: AppState) {
             }
             _ = ping.tick() => {
                 if heard.elapsed() > IDLE_TIMEOUT {
-                    close(&mut socket, CLOSE_GOING_AWAY, "no answer to pings").await;
+                    ws::close(&mut socket, ws::CLOSE_GOING_AWAY, "no answer to pings").await;
                     return;
                 }
-                if send(&mut socket, [Message::Ping(Default::default())]).await.is_err() {
+                if ws::send(&mut socket, [Message::Ping(Default::default())], "foxglove").await.is_err() {
                     return;
                 }
             }
         }
     }
-}
-
-/// Queues `messages` and flushes once; gives up after [`SEND_TIMEOUT`]
-/// (the client is not reading).
-async fn send(
-    socket: &mut WebSocket,
-    messages: impl IntoIterator<Item = Message>,
-) -> Result<(), ()> {
-    let all = async {
-        for m in messages {
-            socket.feed(m).await?;
-        }
-        socket.flush().await
-    };
-    match tokio::time::timeout(SEND_TIMEOUT, all).await {
-        Ok(Ok(())) => Ok(()),
-        Ok(Err(_)) => Err(()),
-        Err(_) => {
-            tracing::info!("foxglove client not reading for 30 s; dropped");
-            Err(())
-        }
-    }
-}
-
-async fn close(socket: &mut WebSocket, code: u16, reason: &'static str) {
-    let frame = CloseFrame {
-        code,
-        reason: reason.into(),
-    };
-    let _ = tokio::time::timeout(
-        Duration::from_secs(1),
-        socket.send(Message::Close(Some(frame))),
-    )
-    .await;
 }

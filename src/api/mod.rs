@@ -29,6 +29,7 @@ pub mod recordings;
 pub mod records;
 pub mod sim;
 pub mod stream;
+pub mod ws;
 
 use std::sync::Arc;
 use std::time::Duration;

@@ -5,41 +5,31 @@
 //! A session reads the hub's ring at its own pace and writes to its socket;
 //! the hub never waits for it. While a send is blocked (the client does not
 //! read) the ring moves on, and the client later gets the newest data and a
-//! `dropped` notice. A send blocked for [`SEND_TIMEOUT`], a client silent
+//! `dropped` notice. A send blocked for [`ws::SEND_TIMEOUT`], a client silent
 //! for [`IDLE_TIMEOUT`] (pings go out every [`PING_PERIOD`]), or a client
-//! frame over [`MAX_CLIENT_MESSAGE`] ends the session.
+//! frame over [`ws::MAX_CLIENT_MESSAGE`] ends the session.
 
 use std::convert::Infallible;
-use std::time::Duration;
 
 use axum::extract::State;
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
-use axum::extract::ws::{CloseFrame, Message, WebSocket, WebSocketUpgrade};
-use axum::http::StatusCode;
+use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use futures_util::stream::Stream;
-use futures_util::{SinkExt, StreamExt};
 use serde::Deserialize;
 use serde_json::{Value, json};
 use tokio::time::Instant;
 
 use super::AppState;
 use super::error::{ApiError, JsonBody, Query};
+pub use super::ws::upgrade_required;
+use super::ws::{self, IDLE_TIMEOUT, Incoming, PING_PERIOD, Sender};
 use crate::streams::Topic;
 use crate::streams::subscription::{Frame, Subscribed, Subscription};
 
-/// Largest message a client may send, bytes.
-pub const MAX_CLIENT_MESSAGE: usize = 64 * 1024;
 /// Most bytes gathered into one outgoing frame.
 const MAX_FRAME_BYTES: usize = 256 * 1024;
-pub const PING_PERIOD: Duration = Duration::from_secs(15);
-pub const IDLE_TIMEOUT: Duration = Duration::from_secs(45);
-pub const SEND_TIMEOUT: Duration = Duration::from_secs(30);
-
-/// WebSocket close codes (RFC 6455).
-const CLOSE_GOING_AWAY: u16 = 1001;
-const CLOSE_TOO_BIG: u16 = 1009;
 
 /// `GET /v1/stream`.
 pub async fn stream(
@@ -50,61 +40,12 @@ pub async fn stream(
         Ok(ws) => ws,
         Err(e) => return upgrade_required(&e.body_text()),
     };
-    ws.max_message_size(MAX_CLIENT_MESSAGE)
-        .max_frame_size(MAX_CLIENT_MESSAGE)
-        // Clients send small control messages; the default 128 KiB read
-        // buffer would be cleared on every read.
-        .read_buffer_size(4 * 1024)
-        // Bounded per client: a blocked send waits instead of buffering.
-        .write_buffer_size(64 * 1024)
-        .max_write_buffer_size(2 * MAX_FRAME_BYTES + 64 * 1024)
-        .on_upgrade(move |socket| session(socket, s))
+    ws::configure(ws, MAX_FRAME_BYTES).on_upgrade(move |socket| session(socket, s))
 }
-
-/// A plain request to a WebSocket endpoint: 426 with the error body.
-pub fn upgrade_required(why: &str) -> Response {
-    ApiError::new(
-        StatusCode::UPGRADE_REQUIRED,
-        "upgrade_required",
-        format!("this endpoint is a WebSocket ({why}); connect with a WebSocket client"),
-    )
-    .into_response()
-}
-
-/// What the reading half of a session passes on.
-enum Incoming {
-    Message(Message),
-    /// The connection failed; `too_big` if a client frame was over the limit.
-    Failed {
-        too_big: bool,
-    },
-}
-
-type Sender = futures_util::stream::SplitSink<WebSocket, Message>;
 
 async fn session(socket: WebSocket, s: AppState) {
-    // The reading half has its own task, so that sending a frame never
-    // polls (and re-arms) the receive side.
-    let (mut socket, mut incoming) = socket.split();
-    let (to_session, mut from_client) = tokio::sync::mpsc::channel::<Incoming>(16);
-    let reader = tokio::spawn(async move {
-        while let Some(m) = incoming.next().await {
-            let (m, last) = match m {
-                Ok(m) => (Incoming::Message(m), false),
-                Err(e) => {
-                    let text = e.to_string();
-                    tracing::debug!(error = %text, "stream client gone");
-                    let too_big = text.contains("too long") || text.contains("too big");
-                    (Incoming::Failed { too_big }, true)
-                }
-            };
-            if to_session.send(m).await.is_err() || last {
-                break;
-            }
-        }
-    });
+    let (mut socket, mut from_client, _reader) = ws::split(socket, "stream");
     run_session(&mut socket, &mut from_client, &s).await;
-    reader.abort();
 }
 
 async fn run_session(
@@ -129,7 +70,7 @@ async fn run_session(
     loop {
         tokio::select! {
             () = s.shutdown.cancelled() => {
-                close(socket, CLOSE_GOING_AWAY, "the daemon is stopping").await;
+                ws::close(socket, ws::CLOSE_GOING_AWAY, "the daemon is stopping").await;
                 return;
             }
             m = from_client.recv() => {
@@ -138,7 +79,7 @@ async fn run_session(
                     Some(Incoming::Message(m)) => m,
                     Some(Incoming::Failed { too_big }) => {
                         if too_big {
-                            close(socket, CLOSE_TOO_BIG, "message over 64 KiB").await;
+                            ws::close(socket, ws::CLOSE_TOO_BIG, "message over 64 KiB").await;
                         }
                         return;
                     }
@@ -158,7 +99,7 @@ async fn run_session(
             }
             more = sub.next(&mut frame, MAX_FRAME_BYTES) => {
                 if !more {
-                    close(socket, CLOSE_GOING_AWAY, "the stream ended").await;
+                    ws::close(socket, ws::CLOSE_GOING_AWAY, "the stream ended").await;
                     return;
                 }
                 if send(socket, frame.take()).await.is_err() {
@@ -167,10 +108,10 @@ async fn run_session(
             }
             _ = ping.tick() => {
                 if heard.elapsed() > IDLE_TIMEOUT {
-                    close(socket, CLOSE_GOING_AWAY, "no answer to pings").await;
+                    ws::close(socket, ws::CLOSE_GOING_AWAY, "no answer to pings").await;
                     return;
                 }
-                if send_message(socket, Message::Ping(Default::default())).await.is_err() {
+                if ws::send(socket, [Message::Ping(Default::default())], "stream").await.is_err() {
                     return;
                 }
             }
@@ -179,30 +120,7 @@ async fn run_session(
 }
 
 async fn send(socket: &mut Sender, text: String) -> Result<(), ()> {
-    send_message(socket, Message::Text(text.into())).await
-}
-
-async fn send_message(socket: &mut Sender, m: Message) -> Result<(), ()> {
-    match tokio::time::timeout(SEND_TIMEOUT, socket.send(m)).await {
-        Ok(Ok(())) => Ok(()),
-        Ok(Err(_)) => Err(()),
-        Err(_) => {
-            tracing::info!("stream client not reading for 30 s; dropped");
-            Err(())
-        }
-    }
-}
-
-async fn close(socket: &mut Sender, code: u16, reason: &'static str) {
-    let frame = CloseFrame {
-        code,
-        reason: reason.into(),
-    };
-    let _ = tokio::time::timeout(
-        Duration::from_secs(1),
-        socket.send(Message::Close(Some(frame))),
-    )
-    .await;
+    ws::send(socket, [Message::Text(text.into())], "stream").await
 }
 
 /// What a client may send.
