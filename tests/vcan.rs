@@ -41,9 +41,9 @@ fn min_rate_hz(default: f64) -> f64 {
 const ONE_PROCESS_MIN_RATE_HZ: f64 = 950.0;
 /// The three processes (handd-sim, handd, candump; release builds) need
 /// about 2.2 emulated CPUs at 1 kHz and the VM has 2: on a quiet 2-core
-/// host they ran at 720–865 samples/s per finger (560 with a profiler
-/// beside them), so the hand's clock runs slow and every count must still
-/// come out exact.
+/// host they ran at 720–1014 samples/s per finger (560 with a profiler
+/// beside them); when they fall short the hand's clock runs slow, and
+/// every count must still come out exact.
 const PROCESSES_MIN_RATE_HZ: f64 = 400.0;
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
