@@ -1902,7 +1902,11 @@ components:
         readings:
           type: array
           minItems: 2
-          description: The finger touching one fixed object point, the hand perturbed between readings.
+          maxItems: 16
+          description: >-
+            The finger touching one fixed object point, the hand perturbed between readings.
+            At most 16, and at most 200 000 face tuples (faces^readings, less what the pairwise
+            pre-test prunes) are evaluated; beyond either the answer is 400 with the reason.
           items: {$ref: '#/components/schemas/Reading'}
         faces:
           type: [array, 'null']
