@@ -391,11 +391,7 @@ impl Hub {
             match first {
                 Ok(e) => pending.push(e),
                 Err(broadcast::error::RecvError::Lagged(n)) => {
-                    self.inner
-                        .counters
-                        .missed_estimates
-                        .fetch_add(n, Ordering::Relaxed);
-                    tracing::warn!(missed = n, "the stream hub fell behind the pipeline");
+                    self.fell_behind(n);
                     continue;
                 }
                 Err(broadcast::error::RecvError::Closed) => return,
@@ -407,35 +403,17 @@ impl Hub {
             // and a hand that stops at most GROUP_WAIT.
             let mut closed = false;
             while pending.len() < MAX_BATCH && !sync_group_done(&pending, self.inner.fingers) {
-                let next = match rx.try_recv() {
-                    Ok(e) => Ok(e),
-                    Err(broadcast::error::TryRecvError::Empty) => {
-                        match tokio::time::timeout(GROUP_WAIT, rx.recv()).await {
-                            Ok(r) => r,
-                            Err(_) => break,
-                        }
-                    }
-                    Err(broadcast::error::TryRecvError::Lagged(n)) => {
-                        Err(broadcast::error::RecvError::Lagged(n))
-                    }
-                    Err(broadcast::error::TryRecvError::Closed) => {
-                        Err(broadcast::error::RecvError::Closed)
-                    }
-                };
-                match next {
-                    Ok(e) => pending.push(e),
-                    Err(broadcast::error::RecvError::Lagged(n)) => {
-                        self.inner
-                            .counters
-                            .missed_estimates
-                            .fetch_add(n, Ordering::Relaxed);
-                        tracing::warn!(missed = n, "the stream hub fell behind the pipeline");
+                match tokio::time::timeout(GROUP_WAIT, rx.recv()).await {
+                    Ok(Ok(e)) => pending.push(e),
+                    Ok(Err(broadcast::error::RecvError::Lagged(n))) => {
+                        self.fell_behind(n);
                         break;
                     }
-                    Err(broadcast::error::RecvError::Closed) => {
+                    Ok(Err(broadcast::error::RecvError::Closed)) => {
                         closed = true;
                         break;
                     }
+                    Err(_) => break,
                 }
             }
             // Whatever else is already there goes in the same batch.
@@ -451,6 +429,15 @@ impl Hub {
                 return;
             }
         }
+    }
+
+    /// The pipeline's estimate channel overran the hub by `n`.
+    fn fell_behind(&self, n: u64) {
+        self.inner
+            .counters
+            .missed_estimates
+            .fetch_add(n, Ordering::Relaxed);
+        tracing::warn!(missed = n, "the stream hub fell behind the pipeline");
     }
 
     fn publish_estimates(&self, estimates: &[Arc<Estimate>]) {
