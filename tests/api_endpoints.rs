@@ -18,6 +18,8 @@
 //! - [`server_matches_openapi_where_it_did_not`]: the places where the
 //!   server departed from `openapi.yaml` when these tests were written.
 
+mod common;
+
 use std::collections::BTreeSet;
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -25,7 +27,7 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use handd::daemon::State;
-use handd::daemon::config::{Config, FileConfig, Overrides};
+use handd::daemon::config::Overrides;
 use serde_json::{Value, json};
 
 // ---------------------------------------------------------------------------
@@ -56,32 +58,17 @@ impl Daemon {
 
     async fn start_with(name: &str, token: Option<&str>, replay: Option<PathBuf>) -> Daemon {
         let dir = unique_dir(name);
-        let cli = Overrides {
-            listen: Some("127.0.0.1:0".parse().expect("a socket address")),
+        let common::InProcess {
+            state,
+            addr,
+            server,
+        } = common::in_process(Overrides {
             data_dir: Some(dir.clone()),
             token: token.map(str::to_string),
             replay,
             ..Default::default()
-        };
-        let config = Config::settle(cli, FileConfig::default()).expect("the config settles");
-        let state = handd::daemon::start(config)
-            .await
-            .expect("the daemon starts");
-        let app = handd::api::router(state.clone());
-        let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
-            .await
-            .expect("a loopback port");
-        let addr = listener.local_addr().expect("the bound address");
-        let stop = state.shutdown.clone();
-        let server = tokio::spawn(async move {
-            axum::serve(
-                listener,
-                app.into_make_service_with_connect_info::<SocketAddr>(),
-            )
-            .with_graceful_shutdown(async move { stop.cancelled().await })
-            .await
-            .expect("the server runs");
-        });
+        })
+        .await;
         let http = reqwest::Client::builder()
             .redirect(reqwest::redirect::Policy::none())
             .timeout(Duration::from_secs(60))

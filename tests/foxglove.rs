@@ -8,6 +8,8 @@
 //! Expected values are the Foxglove WebSocket protocol's (docs/spec.md of
 //! foxglove/ws-protocol): the frame layout is decoded here by hand.
 
+mod common;
+
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -15,7 +17,7 @@ use std::time::Duration;
 
 use futures_util::{SinkExt, StreamExt};
 use handd::daemon::State;
-use handd::daemon::config::{Config, FileConfig, Overrides};
+use handd::daemon::config::Overrides;
 use handd::streams::Topic;
 use serde_json::{Value, json};
 use tokio::net::TcpStream;
@@ -44,31 +46,16 @@ impl Daemon {
             "handd-foxglove-{name}-{}-{nanos}",
             std::process::id()
         ));
-        let cli = Overrides {
-            listen: Some("127.0.0.1:0".parse().expect("an address")),
+        let common::InProcess {
+            state,
+            addr,
+            server,
+        } = common::in_process(Overrides {
             data_dir: Some(dir.clone()),
             token: token.map(str::to_string),
             ..Default::default()
-        };
-        let config = Config::settle(cli, FileConfig::default()).expect("the config settles");
-        let state = handd::daemon::start(config)
-            .await
-            .expect("the daemon starts");
-        let app = handd::api::router(state.clone());
-        let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
-            .await
-            .expect("a loopback port");
-        let addr = listener.local_addr().expect("the address");
-        let stop = state.shutdown.clone();
-        let server = tokio::spawn(async move {
-            axum::serve(
-                listener,
-                app.into_make_service_with_connect_info::<SocketAddr>(),
-            )
-            .with_graceful_shutdown(async move { stop.cancelled().await })
-            .await
-            .expect("the server runs");
-        });
+        })
+        .await;
         Daemon {
             state,
             addr,

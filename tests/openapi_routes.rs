@@ -2,11 +2,12 @@
 //! `handd::api::ROUTES`, and the router serves every one of them (no 405,
 //! no 404 `unknown_route`).
 
+mod common;
+
 use std::collections::BTreeSet;
-use std::net::SocketAddr;
 use std::time::Duration;
 
-use handd::daemon::config::{Config, FileConfig, Overrides};
+use handd::daemon::config::Overrides;
 use serde_json::Value;
 
 const METHODS: [&str; 8] = [
@@ -95,30 +96,15 @@ async fn the_router_serves_every_route() {
         .map(|d| d.as_nanos())
         .unwrap_or(0);
     let dir = std::env::temp_dir().join(format!("handd-routes-{}-{nanos}", std::process::id()));
-    let cli = Overrides {
-        listen: Some("127.0.0.1:0".parse().expect("a socket address")),
+    let common::InProcess {
+        state,
+        addr,
+        server,
+    } = common::in_process(Overrides {
         data_dir: Some(dir.clone()),
         ..Default::default()
-    };
-    let config = Config::settle(cli, FileConfig::default()).expect("the config settles");
-    let state = handd::daemon::start(config)
-        .await
-        .expect("the daemon starts");
-    let app = handd::api::router(state.clone());
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
-        .await
-        .expect("a loopback port");
-    let addr = listener.local_addr().expect("the bound address");
-    let stop = state.shutdown.clone();
-    let server = tokio::spawn(async move {
-        axum::serve(
-            listener,
-            app.into_make_service_with_connect_info::<SocketAddr>(),
-        )
-        .with_graceful_shutdown(async move { stop.cancelled().await })
-        .await
-        .expect("the server runs");
-    });
+    })
+    .await;
     let http = reqwest::Client::builder()
         .redirect(reqwest::redirect::Policy::none())
         .timeout(Duration::from_secs(30))

@@ -348,7 +348,6 @@ pub async fn serve(state: Arc<State>) -> Result<()> {
     tracing::info!(%local, source = state.config.source.name(), "handd listening");
     // The line tests and scripts wait for.
     println!("handd listening on http://{local}");
-    let app = crate::api::router(state.clone());
     let stop = state.shutdown.clone();
     let signals = async move {
         shutdown_signal().await;
@@ -356,6 +355,27 @@ pub async fn serve(state: Arc<State>) -> Result<()> {
         stop.cancel();
     };
     let stop2 = state.shutdown.clone();
+    serve_api(listener, state.clone(), async move {
+        tokio::select! {
+            () = signals => {}
+            () = stop2.cancelled() => {}
+        }
+    })
+    .await?;
+    state.recordings.close().await;
+    // Let the link send its last disable.
+    tokio::time::sleep(std::time::Duration::from_millis(50)).await;
+    Ok(())
+}
+
+/// Serves the API of `state` on `listener` until `until` resolves, as the
+/// daemon does (the tests serve in-process daemons through it too).
+pub async fn serve_api(
+    listener: tokio::net::TcpListener,
+    state: Arc<State>,
+    until: impl std::future::Future<Output = ()> + Send + 'static,
+) -> std::io::Result<()> {
+    let app = crate::api::router(state);
     // TCP_NODELAY: streams write many small frames, and with Nagle's
     // algorithm each waited for the client's delayed ACK (up to 40 ms).
     let listener = axum::serve::ListenerExt::tap_io(listener, |tcp| {
@@ -367,17 +387,8 @@ pub async fn serve(state: Arc<State>) -> Result<()> {
         listener,
         app.into_make_service_with_connect_info::<SocketAddr>(),
     )
-    .with_graceful_shutdown(async move {
-        tokio::select! {
-            () = signals => {}
-            () = stop2.cancelled() => {}
-        }
-    })
-    .await?;
-    state.recordings.close().await;
-    // Let the link send its last disable.
-    tokio::time::sleep(std::time::Duration::from_millis(50)).await;
-    Ok(())
+    .with_graceful_shutdown(until)
+    .await
 }
 
 async fn shutdown_signal() {

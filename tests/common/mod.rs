@@ -145,3 +145,43 @@ pub async fn wait_job(c: &reqwest::Client, d: &Daemon, id: i64, timeout_s: u64) 
         tokio::time::sleep(Duration::from_millis(250)).await;
     }
 }
+
+/// A daemon in this process, served on a loopback port exactly as `handd`
+/// serves it (`handd::daemon::serve_api`); stops with `state.shutdown`.
+pub struct InProcess {
+    pub state: std::sync::Arc<handd::daemon::State>,
+    pub addr: std::net::SocketAddr,
+    pub server: tokio::task::JoinHandle<()>,
+}
+
+/// Starts [`InProcess`] with `cli` (give it `data_dir`; the listen address
+/// is a free loopback port).
+pub async fn in_process(mut cli: handd::daemon::config::Overrides) -> InProcess {
+    use handd::daemon::config::{Config, FileConfig};
+    cli.listen = Some("127.0.0.1:0".parse().expect("a socket address"));
+    let config = Config::settle(cli, FileConfig::default()).expect("the config settles");
+    let state = handd::daemon::start(config)
+        .await
+        .expect("the daemon starts");
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
+        .await
+        .expect("a loopback port");
+    let addr = listener.local_addr().expect("the bound address");
+    let stop = state.shutdown.clone();
+    let server = tokio::spawn(handd::daemon::serve_api(
+        listener,
+        state.clone(),
+        async move { stop.cancelled().await },
+    ));
+    let server = tokio::spawn(async move {
+        server
+            .await
+            .expect("the server task")
+            .expect("the server runs");
+    });
+    InProcess {
+        state,
+        addr,
+        server,
+    }
+}
