@@ -209,12 +209,14 @@ impl DeviceState {
     }
 
     fn on_sensors(&mut self, finger: u8, counts: [u16; 4], t: f64) -> Option<Sample> {
-        let sync = self.last_sync?;
         let n = self.nodes.get_mut(usize::from(finger))?;
         n.frames += 1;
-        n.seen_this_sync = true;
         n.last_seen = Some(t);
         n.stale = false;
+        // Before the first SYNC (a log or a capture that starts mid-period)
+        // the frame was received but has no sample time.
+        let sync = self.last_sync?;
+        n.seen_this_sync = true;
         Some(Sample {
             finger,
             sync,
@@ -294,6 +296,27 @@ mod tests {
                 .all(|n| (n.link_health - 1.0).abs() < 1e-12 && !n.stale)
         );
         assert_eq!(dev.hand_state.as_deref(), Some("disabled"));
+    }
+
+    #[test]
+    fn a_sensors_frame_before_the_first_sync_is_received_but_not_a_sample() {
+        use crate::hand::protocol::encode;
+        let sensors = |finger: u8| {
+            encode(&Message::Sensors {
+                finger,
+                counts: [1, 2, 3, 4],
+            })
+        };
+        let mut dev = DeviceState::new(4);
+        // A capture that starts mid-period: finger 1's frame, then SYNC.
+        assert!(dev.on_frame(&sensors(1), 0.0).is_none());
+        assert_eq!(dev.nodes[1].frames, 1);
+        assert!(dev.nodes[1].last_seen.is_some());
+        dev.on_frame(&encode(&Message::Sync { counter: 7 }), 0.001);
+        let s = dev.on_frame(&sensors(1), 0.0011).expect("a sample");
+        assert_eq!((s.finger, s.sync), (1, 7));
+        assert_eq!(dev.nodes[1].frames, 2);
+        assert_eq!(dev.nodes[0].frames, 0);
     }
 
     #[test]
