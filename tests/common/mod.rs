@@ -168,15 +168,10 @@ pub async fn in_process(mut cli: handd::daemon::config::Overrides) -> InProcess 
         .expect("a loopback port");
     let addr = listener.local_addr().expect("the bound address");
     let stop = state.shutdown.clone();
-    let server = tokio::spawn(handd::daemon::serve_api(
-        listener,
-        state.clone(),
-        async move { stop.cancelled().await },
-    ));
+    let served = state.clone();
     let server = tokio::spawn(async move {
-        server
+        handd::daemon::serve_api(listener, served, async move { stop.cancelled().await })
             .await
-            .expect("the server task")
             .expect("the server runs");
     });
     InProcess {
