@@ -13,11 +13,18 @@
 //!   SYNC, or a jump in the SYNC counter, is a gap.
 //! - **Link health** per finger: the fraction of the SYNCs of the last
 //!   second for which its frame arrived (1.0 = perfect).
-//! - **Stale.** A finger whose last frame is older than
-//!   [`STALE_AFTER`] is stale; it is fresh again with its next frame.
+//! - **Stale**, judged on the hand's own clock: a finger whose frame is
+//!   missing from [`STALE_AFTER_SYNCS`] consecutive SYNCs while the hand
+//!   goes on is stale (one stale event); it is fresh again with its next
+//!   frame. A host that is late reading the bus (a busy machine, an
+//!   emulated CPU) sees the frames late, not missing, so lateness alone
+//!   never makes a finger stale. When nothing arrives at all, the host's
+//!   clock is all there is: see the bus below.
 //! - **Bus.** Error frames are counted, frames that do not decode are
 //!   counted by reason, and a bus with no frame at all for
-//!   [`BUS_SILENT_AFTER`] is reported silent (bus-off or unplugged).
+//!   [`BUS_SILENT_AFTER`] of the host's clock is reported silent (bus-off
+//!   or unplugged; one silent event) and every finger is stale until its
+//!   next frame.
 
 use std::collections::VecDeque;
 
@@ -26,8 +33,9 @@ use serde::Serialize;
 use super::protocol::{ActuatorStatus, DecodeError, FaultCode, Message, decode};
 use crate::bus::CanFrame;
 
-/// A finger with no sensor frame for this long is stale, s.
-pub const STALE_AFTER: f64 = 0.020;
+/// A finger missing from this many consecutive SYNCs is stale (20 ms of
+/// the hand's 1 kHz clock).
+pub const STALE_AFTER_SYNCS: u32 = 20;
 /// No frame at all for this long: the bus is silent, s.
 pub const BUS_SILENT_AFTER: f64 = 0.050;
 /// The hand's SYNC rate, Hz (the protocol's, `api/hand.dbc`).
@@ -59,14 +67,32 @@ pub struct NodeHealth {
     /// Samples missed (no frame for a SYNC).
     pub gaps: u64,
     pub stale: bool,
-    /// Times the node went stale.
+    /// Times the node went stale while the hand went on (a silent bus is
+    /// counted as the bus's silent event instead).
     pub stale_events: u64,
     #[serde(skip)]
     last_seen: Option<f64>,
+    /// Consecutive SYNCs without this node's frame.
+    #[serde(skip)]
+    missed_syncs: u32,
     #[serde(skip)]
     seen_this_sync: bool,
     #[serde(skip)]
     history: VecDeque<(f64, bool)>,
+}
+
+impl NodeHealth {
+    /// `k` more SYNCs without this node's frame.
+    fn missed(&mut self, k: u64) {
+        let k = u32::try_from(k).unwrap_or(u32::MAX);
+        self.missed_syncs = self.missed_syncs.saturating_add(k);
+        if self.missed_syncs >= STALE_AFTER_SYNCS && !self.stale {
+            self.stale = true;
+            if self.last_seen.is_some() {
+                self.stale_events += 1;
+            }
+        }
+    }
 }
 
 /// Bus-level counters.
@@ -182,6 +208,7 @@ impl DeviceState {
             for n in &mut self.nodes {
                 if !n.seen_this_sync {
                     n.gaps += 1;
+                    n.missed(1);
                 }
                 n.history.push_back((t, n.seen_this_sync));
                 n.seen_this_sync = false;
@@ -200,6 +227,7 @@ impl DeviceState {
             let missed = u64::from(counter.wrapping_sub(prev).wrapping_sub(1));
             if missed > 0 {
                 self.bus.sync_gaps += missed;
+                // Lost on the whole bus: the bus's loss, not a node's.
                 for n in &mut self.nodes {
                     n.gaps += missed;
                 }
@@ -213,6 +241,7 @@ impl DeviceState {
         n.frames += 1;
         n.last_seen = Some(t);
         n.stale = false;
+        n.missed_syncs = 0;
         // Before the first SYNC (a log or a capture that starts mid-period)
         // the frame was received but has no sample time.
         let sync = self.last_sync?;
@@ -225,20 +254,19 @@ impl DeviceState {
         })
     }
 
-    /// Notices silence: stale nodes and a silent bus, as of time `t`.
+    /// Notices a silent bus, as of time `t` (host clock): then every
+    /// finger is stale, and a finger never heard from is stale anyway.
     pub fn poll(&mut self, t: f64) {
-        for n in &mut self.nodes {
-            let stale = n.last_seen.is_none_or(|s| t - s > STALE_AFTER);
-            if stale && !n.stale && n.last_seen.is_some() {
-                n.stale_events += 1;
-            }
-            n.stale = stale;
-        }
         let silent = self.last_frame.is_none_or(|s| t - s > BUS_SILENT_AFTER);
         if silent && !self.bus.silent && self.last_frame.is_some() {
             self.bus.silent_events += 1;
         }
         self.bus.silent = silent;
+        for n in &mut self.nodes {
+            if silent || n.last_seen.is_none() {
+                n.stale = true;
+            }
+        }
     }
 
     /// Total sample gaps over all fingers.
@@ -376,6 +404,64 @@ mod tests {
         assert!(!dev.nodes[2].stale, "fresh again");
         assert_eq!(dev.nodes[2].stale_events, 1);
         assert_eq!(dev.nodes[0].gaps, 0);
+    }
+
+    /// A host that reads the bus late (descheduled, or on an emulated CPU)
+    /// gets every frame, in a burst: nothing was stale on the hand's clock.
+    /// A stall past [`BUS_SILENT_AFTER`] is a silent bus on the host's
+    /// clock, and still no finger's stale event.
+    #[test]
+    fn a_late_host_sees_no_stale_finger() {
+        for (stall_ms, silent_events) in [(40u64, 0u64), (120, 1)] {
+            let (mut fw, mut dev) = (firmware(), DeviceState::new(4));
+            run(&mut fw, &mut dev, 0, 100);
+            // `stall_ms` of the hand's frames queue up unread while the host
+            // polls its clock every millisecond, then arrive at once.
+            let mut queued = Vec::new();
+            for k in 100..100 + stall_ms {
+                queued.extend(fw.tick().unwrap());
+                dev.poll(k as f64 * 1e-3 + 0.0005);
+            }
+            let t = (100 + stall_ms) as f64 * 1e-3;
+            let got = queued.iter().filter_map(|f| dev.on_frame(f, t)).count();
+            assert_eq!(got, 4 * stall_ms as usize);
+            run(&mut fw, &mut dev, 100 + stall_ms, 50);
+            assert_eq!(dev.gaps(), 0, "stall {stall_ms} ms");
+            assert_eq!(dev.bus.silent_events, silent_events, "stall {stall_ms} ms");
+            for n in &dev.nodes {
+                assert_eq!(n.stale_events, 0, "stall {stall_ms} ms: {n:?}");
+                assert!(!n.stale);
+            }
+        }
+    }
+
+    /// The negative control of the test above: a finger whose frames stop
+    /// while the others go on is stale after exactly
+    /// [`STALE_AFTER_SYNCS`] SYNCs, however fast the host reads.
+    #[test]
+    fn a_finger_missing_from_20_syncs_is_stale_on_the_hand_clock() {
+        use crate::hand::protocol::encode;
+        let mut dev = DeviceState::new(2);
+        let sensors = |finger: u8| {
+            encode(&Message::Sensors {
+                finger,
+                counts: [0; 4],
+            })
+        };
+        for c in 0..100u16 {
+            // All frames at one host instant: only the SYNC counter moves.
+            dev.on_frame(&encode(&Message::Sync { counter: c }), 0.0);
+            dev.on_frame(&sensors(0), 0.0);
+            if c < 50 {
+                dev.on_frame(&sensors(1), 0.0);
+            }
+            let missed = u32::from(c.saturating_sub(50));
+            assert_eq!(dev.nodes[1].stale, missed >= STALE_AFTER_SYNCS, "SYNC {c}");
+        }
+        assert_eq!(dev.nodes[1].stale_events, 1);
+        assert!(!dev.nodes[0].stale);
+        dev.on_frame(&sensors(1), 0.0);
+        assert!(!dev.nodes[1].stale);
     }
 
     #[test]
