@@ -60,8 +60,14 @@ def numpy_fit(data, reps):
 
 def rust_fit(path, reps):
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    cmd = ["cargo", "run", "--quiet", "--release", "--all-features", "--example", "calibration_fit",
-           "--", path, str(reps)]
+    # HANDD_CALIBRATION_FIT: an already built example binary (scripts/test.sh
+    # passes the one of its release build); else cargo builds and runs it.
+    built = os.environ.get("HANDD_CALIBRATION_FIT")
+    if built:
+        cmd = [built, path, str(reps)]
+    else:
+        cmd = ["cargo", "run", "--quiet", "--release", "--all-features", "--example", "calibration_fit",
+               "--", path, str(reps)]
     out = subprocess.run(cmd, cwd=root, check=True, capture_output=True, text=True)
     res = json.loads(out.stdout.strip().splitlines()[-1])
     return np.array(res["matrix"]), res["seconds"], res

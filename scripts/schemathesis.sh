@@ -16,11 +16,16 @@ cd "$root"
 py=${1:-$(scripts/venv.sh)}
 examples=${2:-25}
 st="$(dirname "$py")/st"
-cargo build -q --locked --all-features --bin handd
+# HANDD_BIN: a handd binary to use instead of building one.
+bin=${HANDD_BIN:-}
+if [ -z "$bin" ]; then
+    cargo build -q --locked --all-features --bin handd
+    bin="${CARGO_TARGET_DIR:-target}/debug/handd"
+fi
 data=$(mktemp -d)
 out=$(mktemp)
 token=schemathesis-token-0123456789
-target/debug/handd --listen 127.0.0.1:0 --data-dir "$data" --token "$token" >"$out" 2>"$data/stderr" &
+"$bin" --listen 127.0.0.1:0 --data-dir "$data" --token "$token" >"$out" 2>"$data/stderr" &
 pid=$!
 trap 'kill $pid 2>/dev/null || true; wait $pid 2>/dev/null || true; rm -rf "$data" "$out"' EXIT
 for _ in $(seq 1 100); do

@@ -19,27 +19,32 @@ log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 
 echo "== cargo test"
-cargo test --all-targets --all-features --locked 2>&1 | tee "$log"
+cargo test --workspace --all-targets --all-features --locked 2>&1 | tee "$log"
+
+# Everything after the unit tests runs the one release build.
+echo "== release build (every binary and example, all features)"
+rel=$(scripts/release-build.sh)
+export HANDD_BIN="$rel/handd"
 
 echo "== handd-load smoke: 5 clients on the live stream for 3 s (scripts/load.sh is the full run)"
-cargo run -q --locked --all-features --bin handd-load -- --spawn --clients 5 --seconds 3
+"$rel/handd-load" --spawn --clients 5 --seconds 3
 
 echo "== api/hand.dbc against the code (cantools decodes the simulator's frames)"
-cargo run -q --locked --all-features --example dbc_frames | "$py" scripts/dbc_check.py -
+"$rel/examples/dbc_frames" | "$py" scripts/dbc_check.py -
 
 echo "== calibration against numpy.linalg.lstsq"
-"$py" scripts/calibration_vs_numpy.py --n 200000 --check
+HANDD_CALIBRATION_FIT="$rel/examples/calibration_fit" "$py" scripts/calibration_vs_numpy.py --n 200000 --check
 
 echo "== soak: load, jobs and injected faults (${HANDD_SOAK_S:-60} s)"
-target/debug/handd-soak --seconds "${HANDD_SOAK_S:-60}"
+"$rel/handd-soak" --seconds "${HANDD_SOAK_S:-60}"
 
 echo "== dashboard in headless Chromium (playwright-core)"
-HANDD_BIN=target/debug/handd scripts/dashboard.sh
+scripts/dashboard.sh
 echo "== /foxglove against the Foxglove reference client (@foxglove/ws-protocol)"
-cargo build -q --locked --all-features --bin handd && scripts/foxglove_interop.sh 500 60
+scripts/foxglove_interop.sh 500 60
 
 echo "== recordings: MCAP read by the mcap package, candump by python-can"
-HANDD_BIN=target/debug/handd scripts/recording_check.sh "$py" 3
+scripts/recording_check.sh "$py" 3
 
 echo "== schemathesis: openapi.yaml against a live daemon (all checks)"
 scripts/schemathesis.sh "$py" "${HANDD_ST_EXAMPLES:-10}"

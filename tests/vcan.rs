@@ -1,14 +1,24 @@
 //! The kernel lane: the simulated hand and the host on a real `vcan0`
-//! (SocketCAN), run inside the VM of `../shared/tools/vcan-vm-run.sh` by
+//! (SocketCAN), run inside a small VM with a real Linux kernel by
 //! `.ci/vcan-lane`, which also fetches can-utils' `candump`, copies the
 //! binaries in and names candump in `VCAN_CANDUMP`.
 //!
-//! The host must see 1 kHz per finger without sequence gaps, and the frames
-//! it received, written as a candump log, must replay to the same samples;
-//! end to end, `handd` on `vcan0` with `handd-sim` as the hand must serve
-//! calibrated estimates that candump's capture replays to exactly. The
-//! tests share `vcan0` and see each other's frames: run them one at a
-//! time.
+//! The host must receive every sample of the hand's 1 kHz clock without a
+//! sequence gap, and the frames it received, written as a candump log, must
+//! replay to the same samples; end to end, `handd` on `vcan0` with
+//! `handd-sim` as the hand must serve calibrated estimates that candump's
+//! capture replays to exactly. The tests share `vcan0` and see each other's
+//! frames: run them one at a time.
+//!
+//! What the lane asserts is what handd guarantees, judged on the hand's own
+//! clock (the SYNC counter): every frame counted, no gap, no SYNC gap, no
+//! finger stale, the golden replay. The VM's CPUs are emulated, and how fast
+//! they run depends on the machine that runs them (2–4× between machines of
+//! one kind): when they cannot keep up with 1 kHz, the simulated hand's
+//! clock runs slow with them (its ticks are late, none is skipped) and the
+//! run takes longer. The wall-clock rates are printed, never asserted. Each
+//! test also runs a negative control: the same checks on its capture with
+//! one frame dropped must fail.
 #![cfg(all(feature = "vcan_tests", feature = "daemon"))]
 
 mod common;
@@ -25,26 +35,46 @@ use handd::sim::hand::{SimConfig, SimHand};
 use handd::sim::node;
 use handd::sim::scene::Scene;
 
-/// The lowest wall-clock sample rate per finger a test accepts, Hz:
-/// `default` unless `VCAN_MIN_RATE_HZ` says otherwise. The VM's CPUs are
-/// emulated (TCG); when they cannot keep up, the hand's simulator runs
-/// slower than its 1 kHz clock (the sample clock, the SYNC counter, stays
-/// exact, and so must every count).
-fn min_rate_hz(default: f64) -> f64 {
-    std::env::var("VCAN_MIN_RATE_HZ")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
+/// How long a receiver waits for the next frame before it decides the
+/// hand has stopped. Generous: an emulated CPU on a busy host stalls for
+/// whole seconds, and a stall is late, not lost.
+const FRAME_WAIT: Duration = Duration::from_secs(10);
+
+/// Replays a capture through a fresh host state: the samples' (finger,
+/// SYNC, counts) and the state's sequence gaps.
+async fn replay_samples(
+    entries: Vec<handd::bus::candump::LogEntry>,
+) -> (Vec<(u8, u16, [u16; 4])>, u64) {
+    let mut replay = Replay::new(entries, ReplaySpeed::AsFastAsPossible);
+    let mut dev = DeviceState::new(4);
+    let mut out = Vec::new();
+    while let Ok(rx) = replay.recv().await {
+        out.extend(
+            dev.on_frame(&rx.frame, rx.t)
+                .map(|s| (s.finger, s.sync, s.counts)),
+        );
+    }
+    (out, dev.gaps())
 }
 
-/// 1 kHz within 5 %: what one process (hand and host) holds in the VM.
-const ONE_PROCESS_MIN_RATE_HZ: f64 = 950.0;
-/// The three processes (handd-sim, handd, candump; release builds) need
-/// about 2.2 emulated CPUs at 1 kHz and the VM has 2: on a quiet 2-core
-/// host they ran at 720–1014 samples/s per finger (560 with a profiler
-/// beside them); when they fall short the hand's clock runs slow, and
-/// every count must still come out exact.
-const PROCESSES_MIN_RATE_HZ: f64 = 400.0;
+/// `entries` without the first SENSORS frame of finger 1 after the
+/// `skip`-th entry: one frame lost, for the negative controls.
+fn drop_one_frame(
+    entries: &[handd::bus::candump::LogEntry],
+    skip: usize,
+) -> Vec<handd::bus::candump::LogEntry> {
+    use handd::hand::protocol::{Message, decode};
+    let victim = entries
+        .iter()
+        .enumerate()
+        .skip(skip)
+        .find(|(_, e)| matches!(decode(&e.frame), Ok(Message::Sensors { finger: 1, .. })))
+        .map(|(i, _)| i)
+        .expect("a SENSORS frame of finger 1 to drop");
+    let mut out = entries.to_vec();
+    out.remove(victim);
+    out
+}
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 #[ignore = "kernel lane: needs vcan0 (run with --ignored inside vcan-vm-run.sh)"]
@@ -65,7 +95,7 @@ async fn simulated_hand_on_vcan0_at_1khz() {
     let mut samples: Vec<Sample> = Vec::new();
     let mut log = String::new();
     let origin = Duration::new(1_765_600_000, 0);
-    while let Ok(Ok(rx)) = tokio::time::timeout(Duration::from_millis(500), host.recv()).await {
+    while let Ok(Ok(rx)) = tokio::time::timeout(FRAME_WAIT, host.recv()).await {
         let stamp = origin + Duration::from_secs_f64(rx.t);
         log.push_str(&format_line(stamp, "vcan0", &rx.frame));
         log.push('\n');
@@ -83,34 +113,35 @@ async fn simulated_hand_on_vcan0_at_1khz() {
         .map(|s| s.t)
         .collect();
     let rate = (f0.len() - 1) as f64 / (f0.last().unwrap() - f0.first().unwrap());
+    // The wall-clock rate inside the emulated VM: reported, not asserted
+    // (the counts above are what is guaranteed).
     eprintln!(
-        "vcan0: {} samples per finger at {rate:.1} Hz, bus {:?}",
+        "vcan0: {} samples per finger, {rate:.1} per second of wall clock, bus {:?}",
         f0.len(),
         dev.bus
     );
-    // Wall-clock rate inside an emulated (TCG) VM (see `min_rate_hz`). No
-    // sample is lost either way (counts and SYNC gaps above).
     assert!(
-        rate > min_rate_hz(ONE_PROCESS_MIN_RATE_HZ) && rate < 1050.0,
-        "{rate} Hz"
+        dev.nodes.iter().all(|n| n.stale_events == 0),
+        "{:?}",
+        dev.nodes
     );
 
     // The capture replays to the same samples.
-    let mut replay = Replay::new(parse_log(&log).unwrap(), ReplaySpeed::AsFastAsPossible);
-    let mut again = DeviceState::new(4);
-    let mut replayed = Vec::new();
-    while let Ok(rx) = replay.recv().await {
-        replayed.extend(
-            again
-                .on_frame(&rx.frame, rx.t)
-                .map(|s| (s.finger, s.sync, s.counts)),
-        );
-    }
+    let entries = parse_log(&log).unwrap();
+    let (replayed, gaps) = replay_samples(entries.clone()).await;
     let live: Vec<_> = samples
         .iter()
         .map(|s| (s.finger, s.sync, s.counts))
         .collect();
+    assert_eq!(gaps, 0);
     assert_eq!(replayed, live);
+
+    // Negative control: the same checks on the capture with one frame
+    // dropped fail (one sample short, one gap, not the live samples).
+    let (short, gaps) = replay_samples(drop_one_frame(&entries, entries.len() / 2)).await;
+    assert_eq!(short.len(), 4 * ticks as usize - 1);
+    assert_eq!(gaps, 1);
+    assert_ne!(short, live);
 }
 
 /// `handd-sim serve --can vcan0` as a separate process: the host sees the
@@ -127,7 +158,10 @@ async fn handd_sim_serves_vcan0() {
             .expect("handd-sim runs");
     let mut dev = DeviceState::new(4);
     let mut n0 = 0usize;
-    while let Ok(Ok(rx)) = tokio::time::timeout(Duration::from_millis(800), host.recv()).await {
+    while n0 < 1500 {
+        let Ok(Ok(rx)) = tokio::time::timeout(FRAME_WAIT, host.recv()).await else {
+            break;
+        };
         if dev.on_frame(&rx.frame, rx.t).is_some_and(|s| s.finger == 0) {
             n0 += 1;
         }
@@ -135,7 +169,7 @@ async fn handd_sim_serves_vcan0() {
     assert!(child.wait().unwrap().success());
     assert!(
         (1490..=1500).contains(&n0),
-        "{n0} samples of finger 0 in 1.5 s"
+        "{n0} samples of finger 0 in 1.5 s of the hand's clock"
     );
     assert_eq!(dev.gaps(), 0, "{:?}", dev.bus);
 }
@@ -317,8 +351,8 @@ fn interrupt(child: &mut std::process::Child) -> std::process::ExitStatus {
 /// records the bus. The daemon gets a calibration of every joint through
 /// the public API first; during the 10 s run it must count every sample of
 /// the hand's 1 kHz clock per finger, with link health 1.0 and no sequence
-/// gaps (at the wall-clock rate the emulated CPUs allow, see
-/// [`PROCESSES_MIN_RATE_HZ`]), and serve calibrated
+/// gaps and no stale finger (however slowly the emulated CPUs let the hand's
+/// clock run), and serve calibrated
 /// estimates of the simulator's samples. Afterwards candump's log, replayed
 /// through [`Replay`] and the daemon's pipeline with the daemon's stored
 /// calibrations, must give the same estimates the daemon served (golden
@@ -342,7 +376,7 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
     let lane = Instant::now();
     let dir = TempDir::new("vcan");
     let c = reqwest::Client::builder()
-        .timeout(Duration::from_secs(20))
+        .timeout(Duration::from_secs(120))
         .build()
         .unwrap();
 
@@ -407,6 +441,9 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
     // CPU seconds of each process (handd-sim, handd, candump), last seen.
     let pids = [sim.id(), d.child.id(), dump.id()];
     let mut cpu = [0.0f64; 3];
+    // The run may take as long as the emulated CPUs need, as long as the
+    // daemon keeps counting frames.
+    let mut progress = (0u64, Instant::now());
     let sim_status = loop {
         for (i, pid) in pids.iter().enumerate() {
             cpu[i] = cpu_seconds(*pid).unwrap_or(cpu[i]);
@@ -415,9 +452,15 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
             break s;
         }
         let elapsed = started.elapsed().as_secs_f64();
+        if let Some((_, n, _)) = hands.last() {
+            let total: u64 = n.iter().sum();
+            if total > progress.0 {
+                progress = (total, Instant::now());
+            }
+        }
         assert!(
-            elapsed < 30.0 + 8.0 * run_seconds as f64,
-            "handd-sim still running after {elapsed:.0} s"
+            progress.1.elapsed() < Duration::from_secs(60),
+            "no frame counted for 60 s ({elapsed:.0} s into the run): {hands:?}"
         );
         let (s, latest) = get(&c, &d.url("/v1/estimates/latest")).await;
         assert_eq!(s, 200);
@@ -493,12 +536,16 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
         .iter()
         .flat_map(|(_, _, h)| h.iter().copied())
         .fold(f64::INFINITY, f64::min);
+    // Wall-clock figures: reported, not asserted (the emulated CPUs set
+    // them; the hand's clock runs slow with them).
     eprintln!(
         "vcan lane: calibration capture {capture_s:.1} s, 8 fits + activations {fit_s:.1} s; \
-         the {run_seconds} s run took {run_s:.2} s; daemon frames/s per finger {rates:.1?} \
+         the {run_seconds} s run took {run_s:.2} s (hand clock / wall clock {:.2}); \
+         daemon frames/s per finger of wall clock {rates:.1?} \
          ({:.1} s to {:.1} s), min link health {min_health}; frames {:?}, gaps {:?}, \
          SYNC gaps {}, stale events {:?}, bus silent events {}; CPU s: handd-sim {:.1}, \
          handd {:.1}, candump {:.1}",
+        run_seconds as f64 / run_s,
         first.0,
         last.0,
         field("frames"),
@@ -516,16 +563,15 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
     assert_eq!(bus["error_frames"], 0, "{hand}");
     assert_eq!(field("frames"), [run_samples; 4], "{hand}");
     assert_eq!(field("gaps"), [0; 4], "{hand}");
+    // Stale on the hand's clock: a finger missing from SYNCs. None was.
+    assert_eq!(field("stale_events"), [0; 4], "{hand}");
     for (t, _, health) in &healthy {
         for (f, h) in health.iter().enumerate() {
             assert!(*h >= 0.999, "finger {f} link health {h} at {t:.1} s");
         }
     }
     for (f, r) in rates.iter().enumerate() {
-        assert!(
-            *r > min_rate_hz(PROCESSES_MIN_RATE_HZ) && *r < 1050.0,
-            "finger {f}: {r:.1} frames/s"
-        );
+        assert!(*r > 0.0 && *r < 1050.0, "finger {f}: {r:.1} frames/s");
     }
 
     // The estimates were calibrated and plausible: the fingers hang in free
@@ -611,44 +657,47 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
             e.finger, e.seq, e.sync
         );
     }
-    let model = HandModel::default_sdm();
-    let mut pipeline = Pipeline::new(model, handd::daemon::live_pipeline_config()).unwrap();
-    for r in records["calibrations"].as_array().unwrap() {
-        if r["active"] != true {
-            continue;
-        }
-        let names: Vec<String> = serde_json::from_value(r["features"].clone()).unwrap();
-        let matrix: Vec<Vec<f64>> = serde_json::from_value(r["matrix"].clone()).unwrap();
-        let rest: Vec<f64> = serde_json::from_value(r["rest"].clone()).unwrap();
-        let cal = Calibration::new(FeatureSet::from_names(&names).unwrap(), &matrix, rest).unwrap();
-        let (f, j) = (r["finger"].as_u64().unwrap(), r["joint"].as_u64().unwrap());
-        pipeline
-            .set_calibration(f as usize, j as usize, Some(cal))
-            .unwrap();
-    }
-    let mut replay = Replay::new(entries, ReplaySpeed::AsFastAsPossible);
-    let mut dev = DeviceState::new(4);
-    let mut started = [false; 4];
-    let mut replayed: HashMap<(usize, u64), handd::pipeline::Estimate> = HashMap::new();
-    let mut samples = [0u64; 4];
-    let hand_pose = nalgebra::Isometry3::identity();
-    while let Ok(rx) = replay.recv().await {
-        let Some(s) = dev.on_frame(&rx.frame, rx.t) else {
-            continue;
-        };
-        let f = usize::from(s.finger);
-        samples[f] += 1;
-        if !started[f] {
-            if Some(s.sync) != first_sync[f] {
+    let make_pipeline = || {
+        let model = HandModel::default_sdm();
+        let mut pipeline = Pipeline::new(model, handd::daemon::live_pipeline_config()).unwrap();
+        for r in records["calibrations"].as_array().unwrap() {
+            if r["active"] != true {
                 continue;
             }
-            started[f] = true;
+            let names: Vec<String> = serde_json::from_value(r["features"].clone()).unwrap();
+            let matrix: Vec<Vec<f64>> = serde_json::from_value(r["matrix"].clone()).unwrap();
+            let rest: Vec<f64> = serde_json::from_value(r["rest"].clone()).unwrap();
+            let cal =
+                Calibration::new(FeatureSet::from_names(&names).unwrap(), &matrix, rest).unwrap();
+            let (f, j) = (r["finger"].as_u64().unwrap(), r["joint"].as_u64().unwrap());
+            pipeline
+                .set_calibration(f as usize, j as usize, Some(cal))
+                .unwrap();
         }
-        let e = pipeline.process(&s, &hand_pose, false).unwrap();
-        replayed.insert((f, e.seq), e);
-    }
+        pipeline
+    };
+    // Negative control first: with one frame of finger 1 dropped from the
+    // middle of the log, the same checks fail (a sample short, a gap, and
+    // the served estimates after it no longer match).
+    let (samples, gaps, replayed) = replay_estimates(
+        drop_one_frame(&entries, entries.len() / 2),
+        make_pipeline(),
+        first_sync,
+    )
+    .await;
+    let mut want = [run_samples; 4];
+    want[1] -= 1;
+    assert_eq!(samples, want);
+    assert_eq!(gaps, 1);
+    let mismatched = live
+        .values()
+        .filter(|e| replayed.get(&(e.finger, e.seq)).is_none_or(|r| !same(e, r)))
+        .count();
+    assert!(mismatched > 0, "a dropped frame went unnoticed");
+
+    let (samples, gaps, replayed) = replay_estimates(entries, make_pipeline(), first_sync).await;
     assert_eq!(samples, [run_samples; 4], "the log holds every sample");
-    assert_eq!(dev.gaps(), 0, "{:?}", dev.bus);
+    assert_eq!(gaps, 0);
     let mut equal = 0usize;
     let mut shifted_equal = 0usize;
     for e in live.values() {
@@ -674,9 +723,46 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
     );
     eprintln!(
         "vcan lane: golden comparison of {equal} served estimates ({per_finger:?} per finger, \
-         {polls} polls) with the replay of {} candump lines: all equal within {GOLDEN_TOL:e}; \
-         test took {:.1} s",
+         {polls} polls) with the replay of {} candump lines: all equal within {GOLDEN_TOL:e} \
+         ({mismatched} unequal with one frame dropped); test took {:.1} s",
         text.lines().count(),
         lane.elapsed().as_secs_f64()
     );
+}
+
+/// candump's log through the replay backend and a pipeline: samples per
+/// finger, sequence gaps, and the estimates by (finger, seq). `seq` counts
+/// from the first sample the daemon saw, which need not be the log's first:
+/// each finger starts at the SYNC in `first_sync`.
+async fn replay_estimates(
+    entries: Vec<handd::bus::candump::LogEntry>,
+    mut pipeline: handd::pipeline::Pipeline,
+    first_sync: [Option<u16>; 4],
+) -> (
+    [u64; 4],
+    u64,
+    std::collections::HashMap<(usize, u64), handd::pipeline::Estimate>,
+) {
+    let mut replay = Replay::new(entries, ReplaySpeed::AsFastAsPossible);
+    let mut dev = DeviceState::new(4);
+    let mut started = [false; 4];
+    let mut replayed = std::collections::HashMap::new();
+    let mut samples = [0u64; 4];
+    let hand_pose = nalgebra::Isometry3::identity();
+    while let Ok(rx) = replay.recv().await {
+        let Some(s) = dev.on_frame(&rx.frame, rx.t) else {
+            continue;
+        };
+        let f = usize::from(s.finger);
+        samples[f] += 1;
+        if !started[f] {
+            if Some(s.sync) != first_sync[f] {
+                continue;
+            }
+            started[f] = true;
+        }
+        let e = pipeline.process(&s, &hand_pose, false).unwrap();
+        replayed.insert((f, e.seq), e);
+    }
+    (samples, dev.gaps(), replayed)
 }
