@@ -22,9 +22,8 @@ extra=()
 if [[ -n "${RATE_HZ:-}" ]]; then extra+=(--rate-hz "$RATE_HZ"); fi
 if [[ -n "${FINGERS:-}" ]]; then extra+=(--fingers "$FINGERS"); fi
 
-echo "== cargo build --release (handd, handd-load)"
-cargo build --release --locked --all-features --bin handd --bin handd-load
-bin=${CARGO_TARGET_DIR:-target}/release
+echo "== the release build (handd, handd-load: scripts/release-build.sh)"
+bin=$(scripts/release-build.sh)
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 

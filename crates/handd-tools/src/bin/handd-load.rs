@@ -22,9 +22,8 @@
 
 use std::borrow::Cow;
 use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, ExitCode, Stdio};
+use std::path::PathBuf;
+use std::process::{Command, ExitCode};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU8, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
@@ -32,6 +31,7 @@ use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 use anyhow::{Context, Result, anyhow, bail};
 use clap::{Parser, ValueEnum};
 use futures_util::{SinkExt, StreamExt};
+use handd_tools::spawn::{DaemonLog, SpawnedDaemon, default_handd};
 use serde::{Deserialize, Serialize};
 use tokio::sync::{mpsc, watch};
 use tokio_tungstenite::tungstenite::Message;
@@ -1217,125 +1217,6 @@ fn build_report(
 }
 
 // ---------------------------------------------------------------------------
-// The spawned daemon
-// ---------------------------------------------------------------------------
-
-/// A daemon this program started; stopped (SIGTERM, then SIGKILL) by PID on
-/// drop, and its temporary data directory removed.
-#[derive(Debug)]
-struct SpawnedDaemon {
-    child: Child,
-    dir: PathBuf,
-    base: String,
-}
-
-impl SpawnedDaemon {
-    fn start(handd: &Path, token: Option<&str>) -> Result<SpawnedDaemon> {
-        let dir = std::env::temp_dir().join(format!(
-            "handd-load-{}-{}",
-            std::process::id(),
-            unix_now().to_bits() & 0xffff_ffff
-        ));
-        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-        let log =
-            std::fs::File::create(dir.join("handd.log")).context("creating the daemon log")?;
-        let mut cmd = Command::new(handd);
-        cmd.args(["--listen", "127.0.0.1:0", "--data-dir"])
-            .arg(dir.join("data"))
-            .env("RUST_LOG", "warn")
-            .stdout(Stdio::piped())
-            .stderr(log);
-        if let Some(t) = token {
-            cmd.arg("--token").arg(t);
-        }
-        let mut child = cmd
-            .spawn()
-            .with_context(|| format!("starting {}", handd.display()))?;
-        let stdout = child.stdout.take().context("the daemon's stdout")?;
-        let mut daemon = SpawnedDaemon {
-            child,
-            dir,
-            base: String::new(),
-        };
-        daemon.base = wait_listening(stdout).with_context(|| {
-            format!(
-                "{} did not start (log: {})",
-                handd.display(),
-                daemon.log_tail()
-            )
-        })?;
-        Ok(daemon)
-    }
-
-    fn pid(&self) -> u32 {
-        self.child.id()
-    }
-
-    fn log_tail(&self) -> String {
-        let text = std::fs::read_to_string(self.dir.join("handd.log")).unwrap_or_default();
-        let lines: Vec<&str> = text.lines().collect();
-        lines[lines.len().saturating_sub(10)..].join("\n")
-    }
-
-    /// Whether the daemon is still running.
-    fn alive(&mut self) -> bool {
-        matches!(self.child.try_wait(), Ok(None))
-    }
-
-    fn stop(&mut self) {
-        if !self.alive() {
-            return;
-        }
-        let _ = Command::new("kill")
-            .args(["-TERM", &self.pid().to_string()])
-            .status();
-        let deadline = Instant::now() + Duration::from_secs(5);
-        while Instant::now() < deadline && self.alive() {
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        if self.alive() {
-            let _ = self.child.kill();
-        }
-        let _ = self.child.wait();
-    }
-}
-
-impl Drop for SpawnedDaemon {
-    fn drop(&mut self) {
-        self.stop();
-        let _ = std::fs::remove_dir_all(&self.dir);
-    }
-}
-
-/// Reads the daemon's stdout until "handd listening on URL" (30 s at most),
-/// then keeps draining it on a thread.
-fn wait_listening(stdout: std::process::ChildStdout) -> Result<String> {
-    let (tx, rx) = std::sync::mpsc::channel();
-    std::thread::spawn(move || {
-        let mut sent = false;
-        for line in BufReader::new(stdout).lines() {
-            let Ok(line) = line else { break };
-            if !sent && let Some(url) = line.strip_prefix("handd listening on ") {
-                let _ = tx.send(url.trim().to_string());
-                sent = true;
-            }
-        }
-    });
-    rx.recv_timeout(Duration::from_secs(30))
-        .map_err(|_| anyhow!("no \"handd listening on\" line within 30 s"))
-}
-
-fn default_handd() -> PathBuf {
-    let beside = std::env::current_exe()
-        .ok()
-        .and_then(|p| p.parent().map(|d| d.join("handd")));
-    match beside {
-        Some(p) if p.is_file() => p,
-        _ => PathBuf::from("target/release/handd"),
-    }
-}
-
-// ---------------------------------------------------------------------------
 // Output
 // ---------------------------------------------------------------------------
 
@@ -1520,7 +1401,10 @@ fn run(cli: &Cli) -> Result<Report> {
     let mut daemon = match cli.spawn {
         true => {
             let path = cli.handd.clone().unwrap_or_else(default_handd);
-            Some(SpawnedDaemon::start(&path, cli.token.as_deref())?)
+            Some(match cli.token.as_deref() {
+                Some(t) => SpawnedDaemon::start(&path, &["--token", t], DaemonLog::File)?,
+                None => SpawnedDaemon::start(&path, &[], DaemonLog::File)?,
+            })
         }
         false => None,
     };

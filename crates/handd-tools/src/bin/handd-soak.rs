@@ -1,5 +1,5 @@
 //! handd-soak: the daemon under load, jobs and injected faults, for a
-//! bounded time (issue 8). It starts `handd` on the simulated hand at 1 kHz,
+//! bounded time. It starts `handd` on the simulated hand at 1 kHz,
 //! connects stream clients, runs a job every few seconds, injects faults
 //! (silent node, bus-off, corrupted and dropped frames, a stalled client, a
 //! client that disconnects mid-job), and reports frames, estimates, gaps,
@@ -16,15 +16,15 @@
 //! ```
 
 use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
-use std::process::{Child, Command, ExitCode, Stdio};
+use std::process::ExitCode;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use clap::Parser;
 use futures_util::{SinkExt, StreamExt};
+use handd_tools::spawn::{DaemonLog, SpawnedDaemon, default_handd};
 use serde_json::{Value, json};
 use tokio_tungstenite::tungstenite::Message;
 
@@ -89,58 +89,6 @@ struct Shared {
     messages: u64,
     dropped_to_readers: u64,
     client_errors: Vec<String>,
-}
-
-struct Daemon {
-    child: Child,
-    base: String,
-    _dir: TempDir,
-}
-
-struct TempDir(PathBuf);
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
-impl Drop for Daemon {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-fn start_daemon(bin: &PathBuf) -> Result<Daemon> {
-    let dir = std::env::temp_dir().join(format!("handd-soak-{}", std::process::id()));
-    std::fs::create_dir_all(&dir)?;
-    let mut child = Command::new(bin)
-        .args(["--listen", "127.0.0.1:0", "--data-dir"])
-        .arg(&dir)
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .with_context(|| format!("starting {}", bin.display()))?;
-    let stdout = child.stdout.take().context("daemon stdout")?;
-    let mut lines = BufReader::new(stdout).lines();
-    let base = loop {
-        match lines.next() {
-            Some(Ok(l)) => {
-                if let Some(u) = l.strip_prefix("handd listening on ") {
-                    break u.trim().to_string();
-                }
-            }
-            _ => bail!("the daemon exited before listening"),
-        }
-    };
-    std::thread::spawn(move || for _ in lines {});
-    Ok(Daemon {
-        child,
-        base,
-        _dir: TempDir(dir),
-    })
 }
 
 fn rss_kib(pid: u32) -> Option<u64> {
@@ -479,10 +427,10 @@ async fn run(args: Args) -> Result<bool> {
     }
     let bin = match &args.handd {
         Some(p) => p.clone(),
-        None => std::env::current_exe()?.with_file_name("handd"),
+        None => default_handd(),
     };
-    let daemon = start_daemon(&bin)?;
-    let pid = daemon.child.id();
+    let daemon = SpawnedDaemon::start(&bin, &[], DaemonLog::Inherit)?;
+    let pid = daemon.pid();
     let api = Api {
         c: reqwest::Client::builder()
             .timeout(Duration::from_secs(10))
