@@ -602,10 +602,10 @@ paths:
             maximum: 1000
         - name: topics
           in: query
-          description: Comma-separated topics (default `estimate`) of estimate, joints, raw, status, job.
+          description: Comma-separated topics (default `estimate`) of estimate, joints, raw, status, job, sim_truth (the simulated hand only).
           schema:
             type: string
-            pattern: '^(estimate|joints|raw|status|job)(,(estimate|joints|raw|status|job))*$'
+            pattern: '^(estimate|joints|raw|status|job|sim_truth)(,(estimate|joints|raw|status|job|sim_truth))*$'
       responses:
         '200':
           description: The event stream.
@@ -697,6 +697,89 @@ paths:
           $ref: '#/components/responses/Unauthorized'
         '409':
           description: Not the simulated hand (code `sim_only`).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+        '413':
+          $ref: '#/components/responses/PayloadTooLarge'
+        '415':
+          $ref: '#/components/responses/UnsupportedMediaType'
+  /v1/sim/arm:
+    get:
+      tags: [hand]
+      operationId: getSimArm
+      summary: The simulated arm's hand pose and whether a client's motion is under way (simulation only)
+      responses:
+        '200':
+          description: The arm now.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SimArm'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          description: Not the simulated hand (code `sim_only`).
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Error'
+    post:
+      tags: [hand]
+      operationId: moveSimArm
+      summary: Move the simulated arm through waypoints (simulation only)
+      description: |
+        Moves the hand from its pose now through the waypoints in order:
+        each segment moves the position linearly and the orientation by
+        slerp over its `duration_s`. A new request replaces the rest of the
+        current motion. Needs the hand enabled (409 `not_enabled`) and not
+        emergency-stopped (409 `estopped`); 409 `busy` while a motion job
+        drives the arm; e-stop and disable stop the arm where it is. 409
+        `sim_only` on a real or replayed bus.
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              type: object
+              additionalProperties: false
+              required: [waypoints]
+              properties:
+                waypoints:
+                  type: array
+                  minItems: 1
+                  maxItems: 1000
+                  items:
+                    type: object
+                    additionalProperties: false
+                    required: [pose, duration_s]
+                    properties:
+                      pose:
+                        $ref: '#/components/schemas/Pose'
+                      duration_s:
+                        type: number
+                        exclusiveMinimum: 0
+                        maximum: 600
+            example:
+              waypoints:
+                - pose: {position: [0.0, 0.0, 0.01], orientation: {x: 0, y: 0, z: 0, w: 1}}
+                  duration_s: 0.5
+                - pose: {position: [0.0, 0.0, 0.0], orientation: {x: 0, y: 0, z: 0, w: 1}}
+                  duration_s: 0.5
+      responses:
+        '202':
+          description: The motion started.
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SimArm'
+        '400':
+          $ref: '#/components/responses/InvalidRequest'
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          description: Not the simulated hand (`sim_only`), a motion job drives the arm (`busy`), the hand is not enabled (`not_enabled`) or emergency-stopped (`estopped`).
           content:
             application/json:
               schema:
@@ -1395,6 +1478,15 @@ components:
           - {"t": 0.14, "angles": [-0.204815, -0.013099, -0.009474]}
           - {"t": 0.15, "angles": [-0.199703, -0.002446, -0.009882]}
   schemas:
+    SimArm:
+      type: object
+      required: [pose, moving]
+      properties:
+        pose:
+          $ref: '#/components/schemas/Pose'
+        moving:
+          type: boolean
+          description: Whether a client's waypoint motion is under way.
     FaultRequest:
       oneOf:
         - type: object

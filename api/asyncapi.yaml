@@ -90,6 +90,7 @@ channels:
       raw: {$ref: '#/components/messages/raw'}
       status: {$ref: '#/components/messages/status'}
       job: {$ref: '#/components/messages/job'}
+      sim_truth: {$ref: '#/components/messages/sim_truth'}
       subscribe: {$ref: '#/components/messages/subscribe'}
       unsubscribe: {$ref: '#/components/messages/unsubscribe'}
       publish: {$ref: '#/components/messages/publish'}
@@ -119,6 +120,7 @@ channels:
       raw: {$ref: '#/components/messages/raw'}
       status: {$ref: '#/components/messages/status'}
       job: {$ref: '#/components/messages/job'}
+      sim_truth: {$ref: '#/components/messages/sim_truth'}
       dropped: {$ref: '#/components/messages/dropped'}
 
 operations:
@@ -182,6 +184,7 @@ operations:
       - $ref: '#/channels/stream/messages/raw'
       - $ref: '#/channels/stream/messages/status'
       - $ref: '#/channels/stream/messages/job'
+      - $ref: '#/channels/stream/messages/sim_truth'
       - $ref: '#/channels/stream/messages/dropped'
   receiveEvents:
     action: receive
@@ -193,6 +196,7 @@ operations:
       - $ref: '#/channels/estimatesStream/messages/raw'
       - $ref: '#/channels/estimatesStream/messages/status'
       - $ref: '#/channels/estimatesStream/messages/job'
+      - $ref: '#/channels/estimatesStream/messages/sim_truth'
       - $ref: '#/channels/estimatesStream/messages/dropped'
     bindings:
       http:
@@ -212,7 +216,7 @@ operations:
               description: Messages per second per finger (default the full 1000 Hz).
             topics:
               type: string
-              pattern: '^(estimate|joints|raw|status|job)(,(estimate|joints|raw|status|job))*$'
+              pattern: '^(estimate|joints|raw|status|job|sim_truth)(,(estimate|joints|raw|status|job|sim_truth))*$'
               description: Comma-separated topics (default estimate).
             token:
               type: string
@@ -288,6 +292,13 @@ components:
       payload:
         schemaFormat: application/schema+json;version=2020-12
         schema: {$ref: './schemas/server/estimate.json'}
+    sim_truth:
+      name: sim_truth
+      title: sim_truth
+      summary: The simulator's truth of one finger's sample, with the same t as its estimate (the simulated hand only).
+      payload:
+        schemaFormat: application/schema+json;version=2020-12
+        schema: {$ref: './schemas/server/sim_truth.json'}
     joints:
       name: joints
       title: joints

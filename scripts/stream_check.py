@@ -148,7 +148,7 @@ async def full_rate(args):
             return
         n = hello.get("fingers", 0)
         if sorted(hello.get("topics", [])) != sorted(ss.TOPICS):
-            fail(f"hello offers {hello.get('topics')}, not the five topics")
+            fail(f"hello offers {hello.get('topics')}, not the six topics of the simulated hand")
         await c.send({"op": "subscribe", "id": 1, "topics": list(ss.TOPICS)})
         sub = await c.answer({"subscribed", "error"}, where="subscribe")
         if sub.get("op") != "subscribed" or sub.get("id") != 1:
@@ -198,6 +198,8 @@ async def check_full_rate(recorded, n, args):
     sample_times = collections.defaultdict(list)
     est_joints = {}
     joints_msgs = []
+    est_t = {}
+    truth_msgs = []
     for t, m in msgs:
         validate(m, "full rate")
         if not isinstance(m, dict):
@@ -217,16 +219,26 @@ async def check_full_rate(recorded, n, args):
             if data.get("seq") != m.get("seq"):
                 fail(f"estimate at full rate: envelope seq {m.get('seq')} != data seq {data.get('seq')}")
             est_joints[(finger, data.get("sync"), m.get("seq"))] = data.get("joints")
+            est_t[(finger, m.get("seq"))] = m.get("t")
             if t >= t_start:
                 per_finger[finger] += 1
                 seconds[finger][int(t - t_start)] += 1
                 sample_times[finger].append(m.get("t"))
         elif topic == "joints":
             joints_msgs.append((finger, data.get("sync"), m.get("seq"), data.get("joints")))
+        elif topic == "sim_truth":
+            truth_msgs.append((finger, m.get("seq"), m.get("t"), data.get("t")))
     mismatched = sum(1 for f, s, q, j in joints_msgs if (f, s, q) in est_joints and est_joints[(f, s, q)] != j)
     matched = sum(1 for f, s, q, _ in joints_msgs if (f, s, q) in est_joints)
     if mismatched or matched < len(joints_msgs) * 0.9:
         fail(f"joints messages: {matched} of {len(joints_msgs)} found as estimates, {mismatched} differ")
+    # The simulator's truth comes with the same t (and seq) as its sample's
+    # estimate.
+    unlike = [x for x in truth_msgs if (x[0], x[1]) in est_t and not (est_t[(x[0], x[1])] == x[2] == x[3])]
+    paired = sum(1 for x in truth_msgs if (x[0], x[1]) in est_t)
+    if unlike or paired < len(truth_msgs) * 0.9:
+        fail(f"sim_truth messages: {paired} of {len(truth_msgs)} paired with estimates, "
+             f"{len(unlike)} with another t, first {unlike[:2]}")
     for (topic, finger), s in sorted(seqs.items(), key=lambda kv: (kv[0][0], kv[0][1] or 0)):
         gaps = [(a, b) for a, b in zip(s, s[1:]) if b != a + 1]
         if gaps:

@@ -22,8 +22,8 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 SCHEMAS = ROOT / "api" / "schemas"
 
 SERVER_OPS = ("hello", "subscribed", "unsubscribed", "ok", "error", "dropped")
-TOPICS = ("estimate", "joints", "raw", "status", "job")
-PER_FINGER = ("estimate", "joints", "raw")
+TOPICS = ("estimate", "joints", "raw", "status", "job", "sim_truth")
+PER_FINGER = ("estimate", "joints", "raw", "sim_truth")
 CLIENT_OPS = ("subscribe", "unsubscribe", "publish", "command")
 
 

@@ -103,7 +103,11 @@ struct Outgoing {
 
 impl Session {
     fn new(hub: Hub) -> Session {
-        let channels = Channels::new(hub.fingers());
+        let channels = if hub.has_sim_truth() {
+            Channels::with_sim_truth(hub.fingers())
+        } else {
+            Channels::new(hub.fingers())
+        };
         Session {
             hub,
             channels,

@@ -159,6 +159,9 @@ pub async fn enable(State(s): State<AppState>) -> Result<Json<Value>, ApiError> 
 
 pub async fn disable(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
     s.jobs.stop_motion("the hand was disabled");
+    if let Rig::Sim(r) = &s.rig {
+        r.halt();
+    }
     s.link.send(Command::Disable).await.map_err(link_error)?;
     await_state(&s, "disabled", 300).await;
     hand_json(&s).map(Json)
@@ -171,6 +174,9 @@ pub async fn estop(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
         .await
         .map_err(link_error)?;
     s.jobs.stop_motion("emergency stop");
+    if let Rig::Sim(r) = &s.rig {
+        r.halt();
+    }
     // Answer with the state after the stop: the host's at once, the hand's
     // actuator status within a few of its 10 ms periods.
     let until = tokio::time::Instant::now() + std::time::Duration::from_millis(300);

@@ -19,6 +19,7 @@
 //! | [`stream`] | `/v1/stream` (WebSocket) and `/v1/estimates/stream` (SSE) |
 //! | [`foxglove`] | `/foxglove` (the Foxglove WebSocket protocol) |
 
+pub mod arm;
 pub mod auth;
 pub mod compute;
 pub mod error;
@@ -126,6 +127,7 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/jobs/{id}/renew", post(records::renew_job))
         .route("/v1/jobs/{id}/truth", post(records::post_truth))
         .route("/v1/sim/faults", post(sim::inject))
+        .route("/v1/sim/arm", get(arm::get_arm).post(arm::post_arm))
         .route("/", get(crate::dashboard::index))
         .route("/dashboard/{file}", get(crate::dashboard::file))
         .route("/metrics", get(metrics::metrics))

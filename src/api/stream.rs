@@ -57,7 +57,11 @@ async fn run_session(
     let hello = json!({
         "op": "hello",
         "version": env!("CARGO_PKG_VERSION"),
-        "topics": Topic::STREAMED.iter().map(|t| t.name()).collect::<Vec<_>>(),
+        "topics": Topic::STREAMED
+            .iter()
+            .filter(|t| **t != Topic::SimTruth || s.hub.has_sim_truth())
+            .map(|t| t.name())
+            .collect::<Vec<_>>(),
         "fingers": s.hub.fingers(),
         "rate_hz": s.hub.sample_rate_hz(),
     });
@@ -187,7 +191,7 @@ async fn handle(s: &AppState, sub: &mut Subscription, text: &str) -> Option<Valu
             topics,
             fingers,
             rate_hz,
-        } => match streamed_topics(&topics).and_then(|t| {
+        } => match streamed_topics(&topics, s.hub.has_sim_truth()).and_then(|t| {
             sub.subscribe(&t, fingers.as_deref(), rate_hz)
                 .map_err(|e| e.to_string())
         }) {
@@ -207,7 +211,7 @@ async fn handle(s: &AppState, sub: &mut Subscription, text: &str) -> Option<Valu
             Err(m) => error_op(id, Some("subscribe"), "invalid_request", m),
         },
         ClientOp::Unsubscribe { id, topics } => {
-            match streamed_topics(topics.as_deref().unwrap_or(&[])) {
+            match streamed_topics(topics.as_deref().unwrap_or(&[]), true) {
                 Ok(t) => {
                     let gone = sub.unsubscribe(&t);
                     with_id(
@@ -253,15 +257,19 @@ async fn handle(s: &AppState, sub: &mut Subscription, text: &str) -> Option<Valu
     })
 }
 
-fn streamed_topics(names: &[String]) -> Result<Vec<Topic>, String> {
+/// The topics named, each one the stream offers (`sim_truth` only with the
+/// simulated hand).
+fn streamed_topics(names: &[String], sim: bool) -> Result<Vec<Topic>, String> {
     names
         .iter()
-        .map(|n| {
-            Topic::parse(n)
-                .filter(|t| Topic::STREAMED.contains(t))
-                .ok_or_else(|| {
-                    format!("unknown topic {n:?}; topics are estimate, joints, raw, status, job")
-                })
+        .map(|n| match Topic::parse(n).filter(|t| Topic::STREAMED.contains(t)) {
+            Some(Topic::SimTruth) if !sim => Err(
+                "topic \"sim_truth\" is the simulator's truth: the simulated hand only".to_string(),
+            ),
+            Some(t) => Ok(t),
+            None => Err(format!(
+                "unknown topic {n:?}; topics are estimate, joints, raw, status, job, sim_truth"
+            )),
         })
         .collect()
 }
@@ -313,7 +321,7 @@ pub async fn sse(
 ) -> Result<Response, ApiError> {
     let topics = match &q.topics {
         None => vec![Topic::Estimate],
-        Some(t) => streamed_topics(&split_list(t)).map_err(ApiError::invalid)?,
+        Some(t) => streamed_topics(&split_list(t), s.hub.has_sim_truth()).map_err(ApiError::invalid)?,
     };
     let fingers = match &q.fingers {
         None => None,

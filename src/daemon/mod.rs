@@ -116,7 +116,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
     let (pose_tx, _) = watch::channel((0.0, Isometry3::identity()));
     let pipeline = live_pipeline_config();
     let sample_rate_hz = pipeline.rate_hz;
-    let (link, rig, sim) = match &config.source {
+    let (link, rig, sim, truth) = match &config.source {
         Source::Sim => {
             let scene = match &config.scene {
                 Some(p) => {
@@ -141,9 +141,11 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
             let (tracker_tx, _) = broadcast::channel(1024);
             let (sim_pose_tx, sim_pose_rx) = watch::channel((0.0, Isometry3::identity()));
             let unix0 = unix_now();
+            let (truth_tx, _) = broadcast::channel(256);
             let taps = NodeTaps {
                 pose: sim_pose_tx,
                 tracker: tracker_tx.clone(),
+                truth: truth_tx.clone(),
             };
             // The arm's pose reaches the pipeline as a real arm's would.
             {
@@ -189,7 +191,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                 tracker_tx,
                 unix0,
             )));
-            (link, rig, Some(fw))
+            (link, rig, Some(fw), Some(truth_tx))
         }
         Source::Can(iface) => {
             let bus = crate::bus::KernelCan::open(iface)
@@ -202,7 +204,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                 pose_tx,
                 shutdown.clone(),
             )?;
-            (link, Rig::External, None)
+            (link, Rig::External, None, None)
         }
         Source::Replay { file, fast } => {
             let text = std::fs::read_to_string(file)
@@ -222,7 +224,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                 pose_tx,
                 shutdown.clone(),
             )?;
-            (link, Rig::External, None)
+            (link, Rig::External, None, None)
         }
     };
     // Restore the active calibrations and the newest tares.
@@ -274,6 +276,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
     let hub = crate::streams::Hub::spawn(
         link.estimates.subscribe(),
         jobs.events(),
+        truth.as_ref().map(broadcast::Sender::subscribe),
         model.clone(),
         sample_rate_hz,
         shutdown.clone(),

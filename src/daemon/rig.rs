@@ -27,6 +27,10 @@ pub struct SimRig {
     /// Unix time of the simulator's time 0, s: the tracker's clock is the
     /// simulator's plus its own offset, on this origin.
     unix0: f64,
+    /// The simulator time at which a client's waypoint motion
+    /// (`POST /v1/sim/arm`) ends; `None` when no such motion is under way
+    /// (a job's motion or a halt replaces it).
+    client_motion_until: Arc<std::sync::Mutex<Option<f64>>>,
 }
 
 /// Why a motion stopped early.
@@ -48,7 +52,34 @@ impl SimRig {
             pose,
             tracker,
             unix0,
+            client_motion_until: Arc::default(),
         }
+    }
+
+    fn client_motion(&self) -> std::sync::MutexGuard<'_, Option<f64>> {
+        self.client_motion_until
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    /// A client's motion: from the pose now through `waypoints` (pose,
+    /// duration s), replacing whatever the arm was doing. Returns at once.
+    pub fn drive(&self, waypoints: &[(Isometry3<f64>, f64)]) {
+        let mut fw = lock(&self.firmware);
+        let hand = fw.hand_mut();
+        let mut trajectory = Trajectory::hold(hand.hand_pose());
+        for (pose, duration) in waypoints {
+            trajectory = trajectory.then(*pose, *duration);
+        }
+        let end = hand.time() + trajectory.duration();
+        hand.set_trajectory(trajectory);
+        *self.client_motion() = Some(end);
+    }
+
+    /// Whether a client's waypoint motion is under way.
+    pub fn client_moving(&self) -> bool {
+        let until = *self.client_motion();
+        until.is_some_and(|end| self.time() < end)
     }
 
     /// The arm's hand pose now.
@@ -70,6 +101,7 @@ impl SimRig {
     ) -> Result<(), MotionError> {
         let duration = trajectory.duration();
         lock(&self.firmware).hand_mut().set_trajectory(trajectory);
+        *self.client_motion() = None;
         tokio::select! {
             () = tokio::time::sleep(Duration::from_secs_f64(duration.max(0.0))) => Ok(()),
             () = cancel.cancelled() => {
@@ -96,6 +128,7 @@ impl SimRig {
 
     /// Stops the arm where it is and removes any string excitation.
     pub fn halt(&self) {
+        *self.client_motion() = None;
         let mut fw = lock(&self.firmware);
         let here = fw.hand().hand_pose();
         let hand = fw.hand_mut();

@@ -303,6 +303,11 @@ impl Jobs {
         Ok(Some(job))
     }
 
+    /// Whether a job that moves the hand is running.
+    pub fn motion_running(&self) -> bool {
+        self.running().is_some_and(|r| r.moves)
+    }
+
     /// Stops any motion job at once (e-stop, disable).
     pub fn stop_motion(&self, reason: &str) {
         if let Some(r) = self.running().filter(|r| r.moves) {

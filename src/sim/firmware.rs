@@ -65,9 +65,21 @@ pub struct Firmware {
     corrupt_rng: SimRng,
     /// The tracker's report of the last tick, if it made one.
     last_tracker: Option<TrackerReport>,
+    /// The truth of the last tick.
+    last_truth: Option<TickTruth>,
     /// Frames received that did not decode, or decoded to a hand→host
     /// message (the hand ignores them).
     pub ignored_frames: u64,
+}
+
+/// What the simulator knew during one tick, and the SYNC counter of the
+/// sample its frames carried.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TickTruth {
+    pub sync: u16,
+    /// Sensor-clock time, s.
+    pub t: f64,
+    pub truth: super::hand::SimTruth,
 }
 
 impl Firmware {
@@ -88,6 +100,7 @@ impl Firmware {
             status_counter: 0,
             corrupt_rng: SimRng::fork(seed, "corrupt"),
             last_tracker: None,
+            last_truth: None,
             ignored_frames: 0,
         }
     }
@@ -118,6 +131,12 @@ impl Firmware {
     /// separate instrument: it does not speak on the CAN bus).
     pub fn take_tracker(&mut self) -> Option<TrackerReport> {
         self.last_tracker.take()
+    }
+
+    /// The simulator's truth of the last tick, with the SYNC counter its
+    /// frames carried (for the `sim_truth` topic; never for an estimate).
+    pub fn take_truth(&mut self) -> Option<TickTruth> {
+        self.last_truth.take()
     }
 
     /// A frame from the host.
@@ -181,6 +200,7 @@ impl Firmware {
         out.push(encode(&Message::Sync {
             counter: self.sync_counter,
         }));
+        let sync = self.sync_counter;
         self.sync_counter = self.sync_counter.wrapping_add(1);
         for (finger, counts) in step.counts.iter().enumerate() {
             if let Some(c) = counts.as_ref().filter(|c| c.len() >= 4) {
@@ -200,10 +220,16 @@ impl Firmware {
                 uptime_s: (now as u64 % 65536) as u16,
             }));
         }
-        if step.bus_off {
+        let (bus_off, corrupt) = (step.bus_off, step.corrupt);
+        self.last_truth = Some(TickTruth {
+            sync,
+            t: step.t,
+            truth: step.sim_truth,
+        });
+        if bus_off {
             return Ok(Vec::new());
         }
-        if step.corrupt && !out.is_empty() {
+        if corrupt && !out.is_empty() {
             self.corrupt(&mut out);
         }
         Ok(out)

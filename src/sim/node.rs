@@ -72,6 +72,9 @@ pub struct NodeTaps {
     pub pose: tokio::sync::watch::Sender<(f64, nalgebra::Isometry3<f64>)>,
     /// Every tracker report.
     pub tracker: tokio::sync::broadcast::Sender<super::tracker::TrackerReport>,
+    /// Every tick's truth, sent before the tick's frames go on the bus (so
+    /// a reader of both has the truth of a sample before its estimate).
+    pub truth: tokio::sync::broadcast::Sender<std::sync::Arc<super::firmware::TickTruth>>,
 }
 
 /// Locks the shared firmware, recovering from a poisoned lock (a panic
@@ -92,13 +95,16 @@ pub async fn run_shared<B: Bus>(
     clock.set_missed_tick_behavior(MissedTickBehavior::Burst);
     loop {
         clock.tick().await;
-        let (frames, pose, report) = {
+        let (frames, pose, report, truth) = {
             let mut fw = lock(&firmware);
             let frames = fw.tick()?;
             let hand = fw.hand();
             let pose = (hand.time(), hand.hand_pose());
-            (frames, pose, fw.take_tracker())
+            (frames, pose, fw.take_tracker(), fw.take_truth())
         };
+        if let Some(t) = truth.filter(|_| taps.truth.receiver_count() > 0) {
+            let _ = taps.truth.send(std::sync::Arc::new(t));
+        }
         taps.pose.send_replace(pose);
         if let Some(r) = report {
             // Nobody listening is fine.

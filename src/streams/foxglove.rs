@@ -59,6 +59,8 @@ pub enum Feed {
     Transforms,
     Status,
     Job,
+    /// The simulated hand only; its channels come after the hand-wide ones.
+    SimTruth,
 }
 
 impl Feed {
@@ -71,6 +73,7 @@ impl Feed {
             Feed::Transforms => Topic::Transforms,
             Feed::Status => Topic::Status,
             Feed::Job => Topic::Job,
+            Feed::SimTruth => Topic::SimTruth,
         }
     }
 
@@ -83,6 +86,7 @@ impl Feed {
             Topic::Transforms => Feed::Transforms,
             Topic::Status => Feed::Status,
             Topic::Job => Feed::Job,
+            Topic::SimTruth => Feed::SimTruth,
             Topic::Raw => return None,
         })
     }
@@ -100,6 +104,7 @@ impl Feed {
             Feed::Transforms => "foxglove.FrameTransforms",
             Feed::Status => "handd.Status",
             Feed::Job => "handd.Job",
+            Feed::SimTruth => "handd.SimTruth",
         }
     }
 
@@ -111,6 +116,7 @@ impl Feed {
             (Feed::Transforms, _) => "/tf".to_string(),
             (Feed::Status, _) => "/status".to_string(),
             (Feed::Job, _) => "/job".to_string(),
+            (Feed::SimTruth, Some(i)) => format!("/finger{i}/sim_truth"),
             (f, None) => format!("/{f:?}").to_lowercase(),
         }
     }
@@ -131,18 +137,32 @@ pub struct Channel {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Channels {
     fingers: usize,
+    sim_truth: bool,
     list: Vec<Channel>,
 }
 
 impl Channels {
     pub fn new(fingers: usize) -> Channels {
-        let mut list = Vec::with_capacity(3 * fingers + 3);
+        Channels::build(fingers, false)
+    }
+
+    /// With the `/finger{i}/sim_truth` channels of the simulated hand, after
+    /// the hand-wide ones (the other ids stay as [`Channels::new`] gives).
+    pub fn with_sim_truth(fingers: usize) -> Channels {
+        Channels::build(fingers, true)
+    }
+
+    fn build(fingers: usize, sim_truth: bool) -> Channels {
+        let mut list = Vec::with_capacity(4 * fingers + 3);
         for i in 0..fingers {
             for feed in Feed::PER_FINGER {
                 list.push((feed, Some(i)));
             }
         }
         list.extend(Feed::HAND_WIDE.iter().map(|&f| (f, None)));
+        if sim_truth {
+            list.extend((0..fingers).map(|i| (Feed::SimTruth, Some(i))));
+        }
         let list = list
             .into_iter()
             .enumerate()
@@ -153,7 +173,11 @@ impl Channels {
                 finger,
             })
             .collect();
-        Channels { fingers, list }
+        Channels {
+            fingers,
+            sim_truth,
+            list,
+        }
     }
 
     pub fn fingers(&self) -> usize {
@@ -184,6 +208,11 @@ impl Channels {
             Feed::Transforms => Some(1 + 3 * n),
             Feed::Status => Some(2 + 3 * n),
             Feed::Job => Some(3 + 3 * n),
+            Feed::SimTruth if self.sim_truth => {
+                let i = finger.filter(|&i| i < self.fingers)? as u32;
+                Some(4 + 3 * n + i)
+            }
+            Feed::SimTruth => None,
         }
     }
 
@@ -532,6 +561,31 @@ pub fn schema(feed: Feed) -> Value {
             },
         }),
         Feed::Transforms => frame_transforms_schema(),
+        Feed::SimTruth => json!({
+            "$schema": schema,
+            "title": "handd.SimTruth",
+            "description": "What the simulator knew of one finger's sample (simulated hand only; no estimate reads it)",
+            "type": "object",
+            "required": ["t", "sync", "finger", "hand_pose", "joints", "contacts"],
+            "properties": {
+                "t": {"type": "number", "description": "the sample's estimate's time, Unix s"},
+                "sync": {"type": "integer", "minimum": 0, "maximum": 65535},
+                "finger": {"type": "integer", "minimum": 0},
+                "hand_pose": {"type": "object"},
+                "joints": {"type": "array", "items": vec3(),
+                           "description": "true deflection of each joint, rotation vectors, rad"},
+                "contacts": {"type": "array", "items": {
+                    "type": "object",
+                    "required": ["link", "face", "point", "force"],
+                    "properties": {
+                        "link": {"type": "string"},
+                        "face": {"type": "string"},
+                        "point": vec3(),
+                        "force": vec3(),
+                    },
+                }},
+            },
+        }),
         Feed::Status => json!({
             "$schema": schema,
             "title": "handd.Status",

@@ -80,10 +80,14 @@ pub enum Topic {
     /// Contact state, point (world) and force of a finger, per sample; for
     /// Foxglove's plots, not offered on `/v1/stream`.
     Contact,
+    /// The simulator's truth of a finger's sample (simulated hand only),
+    /// with the same `t` as that sample's estimate. Attached here, after
+    /// the estimate was made: no estimate reads it.
+    SimTruth,
 }
 
 impl Topic {
-    pub const ALL: [Topic; 7] = [
+    pub const ALL: [Topic; 8] = [
         Topic::Estimate,
         Topic::Joints,
         Topic::Raw,
@@ -91,14 +95,16 @@ impl Topic {
         Topic::Job,
         Topic::Transforms,
         Topic::Contact,
+        Topic::SimTruth,
     ];
     /// The topics of `/v1/stream` and the SSE endpoint.
-    pub const STREAMED: [Topic; 5] = [
+    pub const STREAMED: [Topic; 6] = [
         Topic::Estimate,
         Topic::Joints,
         Topic::Raw,
         Topic::Status,
         Topic::Job,
+        Topic::SimTruth,
     ];
 
     pub fn name(self) -> &'static str {
@@ -110,6 +116,7 @@ impl Topic {
             Topic::Job => "job",
             Topic::Transforms => "transforms",
             Topic::Contact => "contact",
+            Topic::SimTruth => "sim_truth",
         }
     }
 
@@ -121,7 +128,12 @@ impl Topic {
     pub fn per_finger(self) -> bool {
         matches!(
             self,
-            Topic::Estimate | Topic::Joints | Topic::Raw | Topic::Transforms | Topic::Contact
+            Topic::Estimate
+                | Topic::Joints
+                | Topic::Raw
+                | Topic::Transforms
+                | Topic::Contact
+                | Topic::SimTruth
         )
     }
 
@@ -246,6 +258,42 @@ struct Inner {
     status_seq: AtomicU64,
     job_seq: AtomicU64,
     counters: HubCounters,
+    /// Whether a simulator's truth feeds the `sim_truth` topic.
+    sim_truth: bool,
+}
+
+/// The simulator's truth of recent ticks, by SYNC counter, for
+/// `sim_truth` messages (the truth of a tick is sent before its frames, so
+/// it is here before its estimates).
+#[derive(Debug)]
+struct TruthRing {
+    rx: broadcast::Receiver<Arc<crate::sim::firmware::TickTruth>>,
+    recent: std::collections::VecDeque<Arc<crate::sim::firmware::TickTruth>>,
+}
+
+/// Ticks of truth kept: more than a batch of estimates spans.
+const TRUTH_KEPT: usize = 256;
+
+impl TruthRing {
+    /// Takes what the simulator sent since the last call.
+    fn drain(&mut self) {
+        loop {
+            match self.rx.try_recv() {
+                Ok(t) => {
+                    if self.recent.len() == TRUTH_KEPT {
+                        self.recent.pop_front();
+                    }
+                    self.recent.push_back(t);
+                }
+                Err(broadcast::error::TryRecvError::Lagged(_)) => continue,
+                Err(_) => return,
+            }
+        }
+    }
+
+    fn at(&self, sync: u16) -> Option<&crate::sim::firmware::TickTruth> {
+        self.recent.iter().rev().find(|t| t.sync == sync).map(|t| &**t)
+    }
 }
 
 /// The stream hub.
@@ -255,10 +303,12 @@ pub struct Hub {
 }
 
 impl Hub {
-    /// Starts the hub on the link's estimates and the jobs' events.
+    /// Starts the hub on the link's estimates and the jobs' events (and,
+    /// with the simulated hand, the simulator's truth).
     pub fn spawn(
         estimates: broadcast::Receiver<Arc<Estimate>>,
         jobs: broadcast::Receiver<crate::jobs::JobEvent>,
+        truth: Option<broadcast::Receiver<Arc<crate::sim::firmware::TickTruth>>>,
         model: Arc<RwLock<HandModel>>,
         sample_rate_hz: f64,
         shutdown: CancellationToken,
@@ -279,9 +329,17 @@ impl Hub {
                 status_seq: AtomicU64::new(0),
                 job_seq: AtomicU64::new(0),
                 counters: HubCounters::default(),
+                sim_truth: truth.is_some(),
             }),
         };
-        tokio::spawn(hub.clone().run_estimates(estimates, shutdown.clone()));
+        let truth = truth.map(|rx| TruthRing {
+            rx,
+            recent: std::collections::VecDeque::with_capacity(TRUTH_KEPT),
+        });
+        tokio::spawn(
+            hub.clone()
+                .run_estimates(estimates, truth, shutdown.clone()),
+        );
         tokio::spawn(hub.clone().run_jobs(jobs, shutdown));
         hub
     }
@@ -307,6 +365,11 @@ impl Hub {
 
     pub fn fingers(&self) -> usize {
         self.inner.fingers
+    }
+
+    /// Whether the `sim_truth` topic has a source (the simulated hand).
+    pub fn has_sim_truth(&self) -> bool {
+        self.inner.sim_truth
     }
 
     /// The sensor rate per finger, Hz.
@@ -380,6 +443,7 @@ impl Hub {
     async fn run_estimates(
         self,
         mut rx: broadcast::Receiver<Arc<Estimate>>,
+        mut truth: Option<TruthRing>,
         shutdown: CancellationToken,
     ) {
         let mut pending: Vec<Arc<Estimate>> = Vec::with_capacity(MAX_BATCH);
@@ -423,7 +487,10 @@ impl Hub {
                     Err(_) => break,
                 }
             }
-            self.publish_estimates(&pending);
+            if let Some(t) = &mut truth {
+                t.drain();
+            }
+            self.publish_estimates(&pending, truth.as_ref());
             pending.clear();
             if closed {
                 return;
@@ -440,7 +507,7 @@ impl Hub {
         tracing::warn!(missed = n, "the stream hub fell behind the pipeline");
     }
 
-    fn publish_estimates(&self, estimates: &[Arc<Estimate>]) {
+    fn publish_estimates(&self, estimates: &[Arc<Estimate>], truth: Option<&TruthRing>) {
         let wanted: Vec<Topic> = Topic::ALL
             .into_iter()
             .filter(|t| t.per_finger() && self.wanted(*t))
@@ -474,6 +541,10 @@ impl Hub {
                         },
                     ),
                     Topic::Contact => render_sample(topic, e, &ContactData::of(e)),
+                    Topic::SimTruth => match truth.and_then(|r| r.at(e.sync)) {
+                        Some(tick) => render_sample(topic, e, &SimTruthData::of(e, tick)),
+                        None => continue,
+                    },
                     Topic::Transforms => match &model {
                         Some(m) => render_sample(topic, e, &transforms::frame_transforms(m, e)),
                         None => continue,
@@ -547,6 +618,53 @@ impl<'a> ContactData<'a> {
             point_world: point.map(|p| p.point_world),
             force: e.force,
             force_magnitude: e.force_magnitude,
+        }
+    }
+}
+
+/// The `sim_truth` payload: what the simulator knew of one finger's
+/// sample.
+#[derive(Debug, Serialize)]
+struct SimTruthData<'a> {
+    /// The sample's estimate's `t` (Unix s).
+    t: f64,
+    sync: u16,
+    finger: usize,
+    hand_pose: crate::estimation::geometry::Pose,
+    joints: &'a [[f64; 3]],
+    contacts: Vec<SimContactData<'a>>,
+}
+
+#[derive(Debug, Serialize)]
+struct SimContactData<'a> {
+    link: &'a str,
+    /// The face nearest the contact point (`"-z"`).
+    face: &'a str,
+    /// World, m.
+    point: [f64; 3],
+    /// The object's force on the finger, world, N.
+    force: [f64; 3],
+}
+
+impl<'a> SimTruthData<'a> {
+    fn of(e: &Estimate, tick: &'a crate::sim::firmware::TickTruth) -> SimTruthData<'a> {
+        let finger = tick.truth.fingers.get(e.finger);
+        SimTruthData {
+            t: e.t,
+            sync: e.sync,
+            finger: e.finger,
+            hand_pose: tick.truth.hand_pose,
+            joints: finger.map_or(&[], |f| f.joints.as_slice()),
+            contacts: finger
+                .and_then(|f| f.contact.as_ref())
+                .map(|c| SimContactData {
+                    link: &c.link,
+                    face: c.face.rsplit(':').next().unwrap_or(&c.face),
+                    point: c.point,
+                    force: c.force,
+                })
+                .into_iter()
+                .collect(),
         }
     }
 }

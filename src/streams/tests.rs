@@ -41,7 +41,7 @@ fn rig() -> Rig {
     let (jobs, jrx) = broadcast::channel(16);
     let stop = CancellationToken::new();
     let model = Arc::new(RwLock::new(HandModel::default_sdm()));
-    let hub = Hub::spawn(rx, jrx, model, 1000.0, stop.clone());
+    let hub = Hub::spawn(rx, jrx, None, model, 1000.0, stop.clone());
     Rig {
         hub,
         est,
