@@ -8,13 +8,13 @@ info:
   description: |
     handd owns the CAN bus of a compliant robot hand (the SDM hand: flexure
     joints read by hall-effect angle sensors, one tendon actuator) and turns
-    the sensor stream into joint deflections, contacts and contact forces
-    (DESIGN.md §5). This document describes every HTTP endpoint of the
+    the sensor stream into joint deflections, contacts and contact forces.
+    This document describes every HTTP endpoint of the
     daemon: health and metrics, the hand's state and commands, the hand
     model, stored calibrations, jobs (calibration, tare, trace, localize,
     grasp), the newest estimates and the four stateless computations on
-    recorded data. The WebSocket and Server-Sent-Event streams
-    (DESIGN.md §6) are not described here.
+    recorded data. The WebSocket and Server-Sent-Event streams are
+    described in `api/asyncapi.yaml`, not here.
 
     The stateless compute bodies are also answered on the command line by
     `handd compute <kind> [FILE]` (`kind` one of `calibration`, `force`,
@@ -23,7 +23,7 @@ info:
     the default hand model), with the same bodies as
     `POST /v1/compute/<kind>`.
 
-    **Conventions** (DESIGN.md §1): JSON in and out. SI units everywhere —
+    **Conventions** (`docs/src/conventions.md`): JSON in and out. SI units everywhere —
     metres (m), radians (rad), newtons (N), newton-metres (N·m), seconds
     (s), volts (V). Some answers add `*_deg` / `*_mm` copies beside the SI
     values, never instead of them. Vectors are `[x, y, z]`; rotations are
@@ -230,7 +230,7 @@ paths:
       operationId: putModel
       summary: Replace the hand model
       description: |
-        Validates and installs a whole hand model (DESIGN.md §1); the live
+        Validates and installs a whole hand model (see `HandModel`); the live
         pipeline and the compute endpoints use it from then on. Refused
         while a job is running (`busy`).
       requestBody:
@@ -558,7 +558,7 @@ paths:
       operationId: getLatestEstimates
       summary: The newest estimate of every finger
       description: |
-        The same estimate messages the streams carry (DESIGN.md §6), one
+        The same estimate messages the streams carry, one
         per finger in model order, `null` for a finger with none yet.
       responses:
         '200':
@@ -575,7 +575,7 @@ paths:
       operationId: streamEstimates
       summary: Live messages as Server-Sent Events
       description: |
-        The messages of `/v1/stream` (DESIGN.md §6, `api/asyncapi.yaml`) as
+        The messages of `/v1/stream` (`api/asyncapi.yaml`) as
         Server-Sent Events, for curl and languages without a WebSocket
         client: each message is an event named after its topic, with its
         `seq` as the event id and the message envelope
@@ -623,7 +623,7 @@ paths:
       operationId: stream
       summary: Live messages over a WebSocket (JSON)
       description: |
-        The WebSocket stream of DESIGN.md §6, described in full by
+        The WebSocket stream of live messages, described in full by
         `api/asyncapi.yaml` and the JSON Schemas in `api/schemas/`. Send
         `{"op":"subscribe","topics":["estimate"],"fingers":[0],"rate_hz":100}`;
         receive `{"topic","finger","seq","t","data"}` messages (several may
@@ -1458,7 +1458,7 @@ components:
               type: string
               description: What is wrong and what to fix, for people.
 
-    # ---- geometry (DESIGN.md §1) ----
+    # ---- geometry (the wire conventions) ----
     Vec3:
       type: array
       description: A 3-vector `[x, y, z]`; the unit is given where it is used.
@@ -1500,7 +1500,7 @@ components:
         orientation:
           $ref: '#/components/schemas/Quat'
 
-    # ---- hand model (DESIGN.md §1) ----
+    # ---- hand model ----
     HandModel:
       type: object
       additionalProperties: false
@@ -1727,7 +1727,7 @@ components:
             pattern: '^\s*V[0-9]+(\^[0-9]+|²|³)?\s*([*·]\s*V[0-9]+(\^[0-9]+|²|³)?\s*)*$'
     CalibrationAnswer:
       type: object
-      description: The calibration report (DESIGN.md §5 keys and extras) and the fitted calibration.
+      description: The calibration report (its fixed keys and extras) and the fitted calibration.
       required: [matrix, features, time_offset_s, condition_number, per_axis, n_samples,
                  rest, rank, method, n_dropped, sync_correlation, calibration]
       properties:

@@ -5,7 +5,7 @@ info:
   license:
     name: MIT OR Apache-2.0
   description: |
-    The live streams of handd (DESIGN.md §6): the estimates of every finger
+    The live streams of handd: the estimates of every finger
     at the sensor rate (1 kHz), joint deflections, raw sensor readings, the
     hand's state and job changes, over a WebSocket (`/v1/stream`) and, for
     curl and any HTTP client, as Server-Sent Events

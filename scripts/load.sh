@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The stream load scenarios of issue 6, side by side in one run (README
+# The stream load scenarios, side by side in one run (docs/src/performance.md,
 # "Streams under load"): each scenario starts its own daemon (the simulated
 # hand at 1 kHz) with `handd-load --spawn`, on the same topic set:
 #   (a) 1 reading client,
@@ -72,7 +72,7 @@ echo "== (c) daemon RSS over time (s: MiB), 100 stalled clients"
 jq -r '.rss.samples | map("\(.[0] | round)s \(.[1] / 1024 | . * 10 | round / 10)") | _nwise(10) | join(", ")' "$out/c.json"
 echo "elapsed $(($(date +%s) - start)) s"
 
-# The issue's targets: no loss with 100 clients, p99 within 2x of 1 client.
+# The targets: no loss with 100 clients, p99 within 2x of 1 client.
 jq -es '
   (.[1].aggregate.latency.p99_ms / .[0].aggregate.latency.p99_ms) as $r |
   (.[0].aggregate.lost == 0 and .[1].aggregate.lost == 0 and .[2].aggregate.lost == 0 and $r <= 2)' \

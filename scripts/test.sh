@@ -2,8 +2,8 @@
 # The project's one test command (README "Run the tests"). Installs what it
 # needs on a fresh machine (a Python venv with numpy, cantools and
 # schemathesis), then runs every test: the Rust unit, property and
-# integration tests (among them the README tour against the real daemon),
-# and the interop checks against independent implementations (cantools on
+# integration tests (among them the tour of docs/src/tour.md against the
+# real daemon), and the interop checks against independent implementations (cantools on
 # api/hand.dbc, numpy.linalg.lstsq on the calibration fit, the mcap package
 # and python-can on recordings, schemathesis on openapi.yaml and the live
 # daemon; jsonschema, websockets, the AsyncAPI

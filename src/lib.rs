@@ -2,7 +2,8 @@
 //!
 //! # Layout
 //!
-//! The parts of DESIGN.md §2, one folder each:
+//! The parts of the daemon, one folder each (the book in `docs/` describes
+//! them from the outside):
 //!
 //! - [`bus`] — the project's CAN frame type and the candump log format; the
 //!   bus backends build on them.
@@ -22,17 +23,17 @@
 //!   deflections, contact, contact point, force.
 //! - [`jobs`] — calibration, tare, trace, localize and grasp as persisted,
 //!   cancellable state machines.
-//! - [`api`] — the HTTP API (axum) of DESIGN.md §5.
+//! - [`api`] — the v1 HTTP API (axum), described by `openapi.yaml`.
 //! - [`dashboard`] — the web page at `/`, embedded in the binary; a client
 //!   of the public API and `/v1/stream` only.
 //! - [`daemon`] — configuration, start-up, the task that owns the bus, and
 //!   the arm/tracker the jobs drive.
 //! - [`recording`] — recordings of the bus (candump logs) and of the
 //!   estimates (MCAP) to files in the data directory.
-//! - [`streams`] — the live stream hub of §6: every message rendered once,
+//! - [`streams`] — the live stream hub: every message rendered once,
 //!   shared by `/v1/stream`, Server-Sent Events, `/foxglove` and recordings
 //!   through a bounded ring that never waits for a client.
-//! - [`store`] — persistence in SQLite (§7): calibrations, jobs, tares,
+//! - [`store`] — persistence in SQLite: calibrations, jobs, tares,
 //!   settings; transactional, migrated on open.
 //!
 //! Units are SI everywhere (metres, radians, newtons, seconds, volts);

@@ -1,7 +1,8 @@
-//! The README's tour against the real binary with the simulated hand, in
-//! real time: calibrate both joints of finger 0 to the paper's accuracy,
-//! trace the 127 mm cylinder from a radius guess 10 % off, then (restarted
-//! on the pin scene, same data directory) localise a contact on a thin pin.
+//! The five-minute tour (docs/src/tour.md) against the real binary with the
+//! simulated hand, in real time: calibrate both joints of finger 0 to the
+//! paper's accuracy, trace the 127 mm cylinder from a radius guess 10 % off,
+//! then (restarted on the pin scene, same data directory) localise a contact
+//! on a thin pin.
 //! Also: the daemon is killed with SIGKILL during a calibration job and
 //! restarts with its database intact.
 

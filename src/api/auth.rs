@@ -1,4 +1,4 @@
-//! The bearer token (DESIGN.md §5): when one is configured, every request
+//! The bearer token of the HTTP API: when one is configured, every request
 //! but `GET /v1/health` and the dashboard's page and assets (which carry no
 //! data) must carry `Authorization: Bearer <token>` (or, for
 //! browsers' WebSockets, a `token` query parameter). Compared in constant

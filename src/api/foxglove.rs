@@ -1,5 +1,5 @@
-//! `GET /foxglove`: the Foxglove WebSocket protocol (DESIGN.md §6), so
-//! Foxglove and Lichtblick plot and show the hand live.
+//! `GET /foxglove`: the Foxglove WebSocket protocol (one of the live
+//! streams), so Foxglove and Lichtblick plot and show the hand live.
 //!
 //! The protocol itself (channels, schemas, messages, the binary frame) is
 //! [`crate::streams::foxglove`]; this is the session. On connect the server

@@ -1,4 +1,4 @@
-//! The HTTP API of DESIGN.md §5 (axum), described by `openapi.yaml`.
+//! The v1 HTTP API (axum), described by `openapi.yaml`.
 //!
 //! Every error is `{"error": {"code", "message"}}`: 4xx for anything the
 //! client can fix, never a stack trace; a panic in a handler becomes a 500

@@ -1,6 +1,6 @@
 //! `GET /v1/stream` (WebSocket, JSON) and `GET /v1/estimates/stream`
-//! (Server-Sent Events): the live messages of the hub (DESIGN.md §6,
-//! `api/asyncapi.yaml`).
+//! (Server-Sent Events): the live messages of the hub, as described by
+//! `api/asyncapi.yaml`.
 //!
 //! A session reads the hub's ring at its own pace and writes to its socket;
 //! the hub never waits for it. While a send is blocked (the client does not

@@ -1,5 +1,5 @@
 //! handd-soak: the daemon under load, jobs and injected faults, for a
-//! bounded time (issue 8). It starts `handd` on the simulated hand at 1 kHz,
+//! bounded time. It starts `handd` on the simulated hand at 1 kHz,
 //! connects stream clients, runs a job every few seconds, injects faults
 //! (silent node, bus-off, corrupted and dropped frames, a stalled client, a
 //! client that disconnects mid-job), and reports frames, estimates, gaps,

@@ -1,4 +1,4 @@
-//! The CAN bus (DESIGN.md §2–3): the project's frame type, the candump log
+//! The CAN bus the daemon owns: the project's frame type, the candump log
 //! format, and the [`Bus`] trait with its backends: in-process, candump
 //! replay, and kernel SocketCAN.
 

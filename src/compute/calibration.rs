@@ -8,8 +8,9 @@ use crate::estimation::calibration::{
     Calibration, CalibrationError, CalibrationInput, CalibrationReport, calibrate,
 };
 
-/// The answer: the report of DESIGN.md §5 at the top level and, beside it,
-/// the fitted calibration (`{matrix, features, rest}`) ready to store.
+/// The answer: the calibration report (its fixed API keys and extras) at the
+/// top level and, beside it, the fitted calibration
+/// (`{matrix, features, rest}`) ready to store.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct CalibrationAnswer {
     #[serde(flatten)]

@@ -1,8 +1,8 @@
-//! The stateless compute requests of DESIGN.md §5 (`POST /v1/compute/*`) as
+//! The stateless compute requests of the HTTP API (`POST /v1/compute/*`) as
 //! serde types, and the functions that answer them from [`crate::estimation`].
 //!
-//! Requests and answers use the wire conventions of DESIGN.md §1: SI units,
-//! `[x, y, z]` vectors, `{x, y, z, w}` quaternions, poses as
+//! Requests and answers use the wire conventions (docs: conventions): SI
+//! units, `[x, y, z]` vectors, `{x, y, z, w}` quaternions, poses as
 //! `{"position", "orientation"}`. Each request takes an optional `model`
 //! (defaults to the caller's, i.e. the daemon's current model).
 //!

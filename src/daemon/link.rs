@@ -1,4 +1,4 @@
-//! The one task that owns the bus (DESIGN.md §2): frames in → device state
+//! The one task that owns the bus: frames in → device state
 //! → pipeline → estimates out; commands in → limits → frames out; the host
 //! heartbeat. Everything else talks to it through [`LinkHandle`].
 //!

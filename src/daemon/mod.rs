@@ -1,5 +1,5 @@
-//! The daemon: configuration, start-up and the wiring of the parts
-//! (DESIGN.md §2, §8).
+//! The daemon: configuration, start-up and the wiring of the library's parts
+//! into the running `handd`.
 //!
 //! [`start`] opens the store, picks the hand model, starts the bus backend
 //! (the simulated hand on the in-process bus, SocketCAN, or a replayed log)

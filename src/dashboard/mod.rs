@@ -1,4 +1,4 @@
-//! The dashboard (issue 7): one page served from assets embedded in the
+//! The dashboard: one page served from assets embedded in the
 //! binary (no separate server, no CDN, works offline) at `/`.
 //!
 //! The page is a client of the public API and `/v1/stream` only: it is also

@@ -1,6 +1,6 @@
 //! Geometric primitives shared by the whole estimation core.
 //!
-//! Conventions (DESIGN.md §1, fixed): SI units; vectors are `[x, y, z]`;
+//! Conventions (fixed; docs: conventions): SI units; vectors are `[x, y, z]`;
 //! rotations are unit quaternions serialised as `{"x","y","z","w"}`; a pose
 //! is `{"position", "orientation"}`; matrices are arrays of rows. A joint
 //! deflection is a rotation vector θ whose rotation is the exponential map
@@ -173,7 +173,7 @@ mod tests {
 
     #[test]
     fn quat_wire_order_is_xyzw() {
-        // 30° about y, as in the DESIGN.md model example.
+        // 30° about y, as in the model example of the conventions.
         let q: Quat = serde_json::from_str(r#"{"x":0,"y":0.2588,"z":0,"w":0.9659}"#).unwrap();
         let r = q.to_unit() * Vector3::x();
         let c = 30f64.to_radians();

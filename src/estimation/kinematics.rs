@@ -1,6 +1,6 @@
 //! Forward kinematics of a finger (the paper's eq. 3–7).
 //!
-//! The frame chain of DESIGN.md §1: `world_T_link1 = world_T_hand ·
+//! The frame chain (docs: conventions): `world_T_link1 = world_T_hand ·
 //! hand_T_j1 · Rot(exp(θ1))`, then `world_T_link(k+1) = world_T_link(k) ·
 //! link(k)_T_j(k+1) · Rot(exp(θ(k+1)))`. Each link frame's origin is its
 //! joint's pivot. The *rest frame* of joint k is the link frame before the

@@ -14,8 +14,8 @@
 //! | [`force`] | eq. 8–9 | contact force from deflections and a contact point |
 //! | [`localize`] | §4, alg. 4.1.1 | contact localisation from several readings |
 //!
-//! Conventions are those of DESIGN.md §1: SI units, rotation vectors θ in
-//! each joint's rest frame with rotation `exp([θ]×)`, `τ = K θ`.
+//! Conventions are the project's (docs: conventions): SI units, rotation
+//! vectors θ in each joint's rest frame with rotation `exp([θ]×)`, `τ = K θ`.
 
 pub mod calibration;
 pub mod force;

@@ -1,7 +1,7 @@
 //! The hand model: fingers, links (box geometry, pad face), flexure joints
 //! (rest pose, 3×3 stiffness), hall sensors, tendon and actuator limits.
 //!
-//! The keys of DESIGN.md §1 are fixed: `fingers[].name`,
+//! These keys are fixed (docs: conventions): `fingers[].name`,
 //! `fingers[].links[].{name, joint{position, orientation, stiffness}, box{min,
 //! max}, pad, tip}`. Added beside them: `fingers[].sensors` (which joint each
 //! group of hall sensors measures and how many), `fingers[].tendon`
@@ -371,11 +371,12 @@ impl HandModel {
     }
 }
 
-/// One SDM-like finger, the DESIGN.md §1 example: a 70 mm proximal link on a
-/// soft flexure (flexion 0.05 N·m/rad, twist 0.3, abduction 0.4) and a 45 mm
-/// distal link preshaped 30° toward the pad on a flexure ten times stiffer in
-/// flexion (0.5, twist 1.5, abduction 2.0). Pads are the −z faces; the tip is
-/// the distal pad's far edge. Two hall sensors per joint; the tendon runs on
+/// One SDM-like finger, the model example of the conventions (docs:
+/// conventions): a 70 mm proximal link on a soft flexure (flexion
+/// 0.05 N·m/rad, twist 0.3, abduction 0.4) and a 45 mm distal link
+/// preshaped 30° toward the pad on a flexure ten times stiffer in flexion
+/// (0.5, twist 1.5, abduction 2.0). Pads are the −z faces; the tip is the
+/// distal pad's far edge. Two hall sensors per joint; the tendon runs on
 /// the pad side so tension flexes both joints toward the pad (+θy: a positive
 /// rotation about y turns x toward −z, the pad side).
 pub fn default_finger(name: &str) -> Finger {
@@ -601,7 +602,7 @@ fn finite3(v: &Vec3, path: &str) -> Result<(), ModelError> {
 mod tests {
     use super::*;
 
-    const DESIGN_EXAMPLE: &str = r#"{"fingers": [{
+    const DOC_EXAMPLE: &str = r#"{"fingers": [{
    "name": "f0",
    "links": [
      {"name": "proximal",
@@ -618,8 +619,8 @@ mod tests {
    ]}]}"#;
 
     #[test]
-    fn design_example_parses_and_gets_default_sensors() {
-        let m = HandModel::from_json(DESIGN_EXAMPLE).unwrap();
+    fn doc_example_parses_and_gets_default_sensors() {
+        let m = HandModel::from_json(DOC_EXAMPLE).unwrap();
         assert_eq!(m.fingers.len(), 1);
         let f = &m.fingers[0];
         assert_eq!(f.links[1].pad, Face::NegZ);
@@ -629,7 +630,7 @@ mod tests {
 
     #[test]
     fn default_finger_matches_design_example_geometry() {
-        let m = HandModel::from_json(DESIGN_EXAMPLE).unwrap();
+        let m = HandModel::from_json(DOC_EXAMPLE).unwrap();
         let d = default_finger("f0");
         for (a, b) in m.fingers[0].links.iter().zip(&d.links) {
             assert_eq!(a.geometry, b.geometry);
@@ -661,32 +662,32 @@ mod tests {
 
     #[test]
     fn errors_name_the_field() {
-        let bad = DESIGN_EXAMPLE.replace("[0,0.5,0]", "[0,-0.5,0]");
+        let bad = DOC_EXAMPLE.replace("[0,0.5,0]", "[0,-0.5,0]");
         let e = HandModel::from_json(&bad).unwrap_err();
         assert_eq!(e.field, "fingers[0].links[1].joint.stiffness");
         assert!(e.message.contains("positive definite"), "{e}");
 
-        let bad = DESIGN_EXAMPLE.replace(r#""pad": "-z","#, r#""pad": "-q","#);
+        let bad = DOC_EXAMPLE.replace(r#""pad": "-z","#, r#""pad": "-q","#);
         let e = HandModel::from_json(&bad).unwrap_err();
         assert_eq!(e.field, "fingers[0].links[1].pad", "{e}");
 
-        let bad = DESIGN_EXAMPLE.replace(
+        let bad = DOC_EXAMPLE.replace(
             r#""max": [0.07,0.01,0.008]"#,
             r#""max": [0.07,-0.02,0.008]"#,
         );
         let e = HandModel::from_json(&bad).unwrap_err();
         assert_eq!(e.field, "fingers[0].links[0].box");
 
-        let bad = DESIGN_EXAMPLE.replace(r#""w":0.9659"#, r#""w":0.5"#);
+        let bad = DOC_EXAMPLE.replace(r#""w":0.9659"#, r#""w":0.5"#);
         let e = HandModel::from_json(&bad).unwrap_err();
         assert_eq!(e.field, "fingers[0].links[1].joint.orientation");
 
-        let bad = DESIGN_EXAMPLE.replace("stiffness", "stifness");
+        let bad = DOC_EXAMPLE.replace("stiffness", "stifness");
         let e = HandModel::from_json(&bad).unwrap_err();
         assert!(e.field.starts_with("fingers[0].links[0].joint"), "{e}");
         assert!(e.message.contains("stifness"), "{e}");
 
-        let bad = DESIGN_EXAMPLE.replace("[0.045, 0, -0.007]", "[0.06, 0, -0.007]");
+        let bad = DOC_EXAMPLE.replace("[0.045, 0, -0.007]", "[0.06, 0, -0.007]");
         let e = HandModel::from_json(&bad).unwrap_err();
         assert_eq!(e.field, "fingers[0].links[1].tip");
     }

@@ -89,7 +89,7 @@
 //! | total | | | 646 200 |
 //!
 //! 646 200 bit/s is 64.6 % of 1 Mbit/s ([`bus_load_budget`]), under the
-//! 70 % limit of DESIGN.md §3. ESTOP and FAULT are events outside the
+//! 70 % the bus may carry. ESTOP and FAULT are events outside the
 //! periodic budget; the remaining 5.4 % below the limit leaves room for
 //! about 380 of them per second.
 

@@ -1,6 +1,6 @@
 //! Jobs: calibration, tare, trace, localize and grasp as persisted state
-//! machines — queued → running → succeeded | failed | cancelled
-//! (DESIGN.md §2, §5).
+//! machines — queued → running → succeeded | failed | cancelled — behind
+//! `/v1/jobs`.
 //!
 //! One job runs at a time (the hand has one arm and one tendon); the rest
 //! wait in order. Every transition is written to the store before it is

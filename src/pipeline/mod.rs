@@ -1,5 +1,5 @@
 //! The live pipeline: one sensor sample in, one estimate out, at the sensor
-//! rate (DESIGN.md §2).
+//! rate.
 //!
 //! ADC counts → volts → calibrated joint deflections (the active
 //! calibration of each joint, with the newest tare's rest voltages) →

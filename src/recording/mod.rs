@@ -1,4 +1,4 @@
-//! Recordings (DESIGN.md §7): the bus as a `candump -l` log (replayable
+//! Recordings: the bus as a `candump -l` log (replayable
 //! with `handd --replay FILE`), or the estimates, joint deflections and job
 //! events as MCAP (Foxglove, the `mcap` Python package), written to files
 //! in `<data_dir>/recordings/` and recorded in the store.

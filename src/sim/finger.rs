@@ -1,4 +1,4 @@
-//! The quasi-static compliant finger with one contact (DESIGN.md §4).
+//! The quasi-static compliant finger with one contact.
 //!
 //! Each flexure is a 3-DOF rotational spring with the model's stiffness K
 //! and a viscoelastic lag: the flexure torque in the joint's rest frame is
@@ -13,12 +13,12 @@
 //!     K_j (θ_j + β (θ_j − θ_prev,j)) = T m_j + R_jᵀ Σ_loads on links ≥ j (c − p_j) × F
 //! ```
 //!
-//! — the same convention as the estimator (`τ = K θ` in the rest frame,
-//! DESIGN.md §1), so that a static estimate from the simulator's deflections
-//! is exact up to sensor noise. Loads are the tendon (tension T through the
-//! model's moment arms m_j), an optional external force at the tip (the
-//! string of the calibration experiment) and at most one contact with a
-//! rigid object. (Strictly, minimising ½θᵀKθ would give `K θ = J(θ)ᵀ τ`
+//! — the same convention as the estimator (`τ = K θ` in the rest frame;
+//! docs: conventions), so that a static estimate from the simulator's
+//! deflections is exact up to sensor noise. Loads are the tendon (tension T
+//! through the model's moment arms m_j), an optional external force at the
+//! tip (the string of the calibration experiment) and at most one contact
+//! with a rigid object. (Strictly, minimising ½θᵀKθ would give `K θ = J(θ)ᵀ τ`
 //! with the exponential map's Jacobian J; the flexure is *defined* here by
 //! the estimator's linear law instead, which agrees to second order.)
 //!

@@ -26,7 +26,8 @@ use super::tracker::{Tracker, TrackerConfig, TrackerReport};
 use crate::estimation::geometry::{Pose, Vec3, to_array};
 use crate::estimation::model::{Face, Finger, HandModel};
 
-/// Tunables of the simulated hand, with the defaults stated in the README.
+/// Tunables of the simulated hand, with the defaults the book states (docs:
+/// the simulator, noise and where it comes from).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SimConfig {

@@ -1,4 +1,4 @@
-//! The physically based simulated hand (DESIGN.md §4), which the daemon runs
+//! The physically based simulated hand, which the daemon runs
 //! by default and every end-to-end test runs against.
 //!
 //! Pure and deterministic — except [`node`], the async loop that puts the

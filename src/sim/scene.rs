@@ -1,4 +1,4 @@
-//! The simulator's scene file (DESIGN.md §4): where the hand is mounted at
+//! The simulator's scene file: where the hand is mounted at
 //! the start, which rigid objects stand around it, the friction coefficient
 //! and the seed of the simulator's noise.
 //!

@@ -1,4 +1,4 @@
-//! The daemon's persistence (DESIGN.md §7): calibrations, jobs and their
+//! The daemon's persistence: calibrations, jobs and their
 //! results, tares, small settings and the recordings' records, in one
 //! SQLite file under the data directory.
 //!

@@ -1,4 +1,4 @@
-//! The stream hub (DESIGN.md §6): every live message a client can watch,
+//! The stream hub: every live message a client can watch,
 //! rendered once and shared by all subscribers.
 //!
 //! One task takes the link's estimates (and the jobs' events) and renders,

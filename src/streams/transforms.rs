@@ -1,7 +1,8 @@
 //! The frames of one finger for one estimate, as Foxglove's
 //! `foxglove.FrameTransforms` (JSON): `world → hand` (the hand pose used)
 //! and `hand → finger{i}_link0 → finger{i}_link1 → …`, each link frame at
-//! its joint's pivot, rotated by the estimated deflection (DESIGN.md §1).
+//! its joint's pivot, rotated by the estimated deflection (the frame chain;
+//! docs: conventions).
 //! A 3D panel shows the fingers from these. Metres; quaternions `{x,y,z,w}`.
 
 use nalgebra::{Isometry3, Vector3};

@@ -77,7 +77,7 @@ const scale = (a, s) => [a[0] * s, a[1] * s, a[2] * s];
 const compose = (A, B) => ({ p: add(A.p, qrot(A.q, B.p)), q: qmul(A.q, B.q) });
 const apply = (T, v) => add(T.p, qrot(T.q, v));
 
-// The link frames of a finger in the hand frame (DESIGN.md §1: each link's
+// The link frames of a finger in the hand frame (the frame chain: each link's
 // frame is its joint's rest pose in the parent, rotated by exp(θ)).
 function linkFrames(finger, joints) {
   let T = { p: [0, 0, 0], q: { w: 1, x: 0, y: 0, z: 0 } };

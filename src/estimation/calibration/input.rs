@@ -40,8 +40,8 @@ pub struct TruthSample {
     pub angles: [f64; 3],
 }
 
-/// The calibration request (DESIGN.md §5), with tunables beside the fixed
-/// keys.
+/// The calibration request of `POST /v1/compute/calibration`, with tunables
+/// beside its fixed keys.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationInput {
@@ -135,7 +135,7 @@ impl CalibrationInput {
     }
 }
 
-/// The calibration answer: the §5 keys (`matrix`, `features`,
+/// The calibration answer: the fixed API keys (`matrix`, `features`,
 /// `time_offset_s`, `condition_number`, `per_axis`, `n_samples`) and extras.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationReport {

@@ -119,7 +119,7 @@ impl Default for LocalizeOptions {
     }
 }
 
-/// The answer of `POST /v1/compute/localize` (DESIGN.md §5).
+/// The answer of `POST /v1/compute/localize`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Localization {
     /// Ranked: consistent candidates by score, then the rejected ones, those

@@ -50,7 +50,7 @@ pub struct TraceSample {
 }
 
 /// What a trace found. `contact` and `points` are the keys of the
-/// `/v1/compute/trace` answer (DESIGN.md §5).
+/// `/v1/compute/trace` answer.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TraceResult {
     /// One flag per input sample.

@@ -42,7 +42,7 @@ const MAX_RADIUS_OVER_SPREAD: f64 = 1e6;
 const COLLINEAR_TOL: f64 = 1e-20;
 
 /// A fitted circle or cylinder, world frame. `center`, `axis`, `radius` and
-/// `rms_residual` are the keys of DESIGN.md §5; the rest are beside them.
+/// `rms_residual` are the fixed keys of the API; the rest are beside them.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ShapeFit {
     /// The point of the axis in the plane through the points' centroid

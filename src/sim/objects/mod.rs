@@ -1,8 +1,8 @@
 //! Rigid objects of a simulated scene (plane, box, cylinder, sphere) and the
 //! single contact between one of them and a link box.
 //!
-//! The quasi-static contact solver of the simulator (DESIGN.md §4: "rigid
-//! objects … with single-point contact … subject to non-penetration") asks,
+//! The quasi-static contact solver of the simulator (rigid objects, a
+//! single-point contact, no penetration) asks,
 //! for a link box at a world pose and an object, for one [`BoxContact`]: the
 //! signed distance, a point pair and the object's outward normal. It uses the
 //! distance as a constraint in Newton iterations, so the distance is
