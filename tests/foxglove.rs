@@ -217,8 +217,11 @@ async fn server_info_and_advertise() {
         .map(|c| c["topic"].as_str().expect("a topic").to_string())
         .collect();
     topics.sort();
+    // The simulated hand adds the simulator's truth per finger.
     let mut want: Vec<String> = (0..4)
-        .flat_map(|i| ["estimate", "joints", "contact"].map(|k| format!("/finger{i}/{k}")))
+        .flat_map(|i| {
+            ["estimate", "joints", "contact", "sim_truth"].map(|k| format!("/finger{i}/{k}"))
+        })
         .chain(["/tf", "/status", "/job"].map(String::from))
         .collect();
     want.sort();
@@ -226,7 +229,7 @@ async fn server_info_and_advertise() {
     let mut ids: Vec<u64> = channels.iter().filter_map(|c| c["id"].as_u64()).collect();
     ids.sort_unstable();
     ids.dedup();
-    assert_eq!(ids.len(), 15, "ids are unique");
+    assert_eq!(ids.len(), 19, "ids are unique");
     for c in &channels {
         assert_eq!(c["encoding"], "json");
         assert_eq!(c["schemaEncoding"], "jsonschema");

@@ -52,7 +52,11 @@ async fn the_arm_goes_through_the_waypoints_needs_the_hand_enabled_and_stops_on_
 
     // Motion needs the hand enabled.
     let (s, e) = post(&c, &url, Some(motion.clone())).await;
-    assert_eq!((s, e["error"]["code"].as_str()), (409, Some("not_enabled")), "{e}");
+    assert_eq!(
+        (s, e["error"]["code"].as_str()),
+        (409, Some("not_enabled")),
+        "{e}"
+    );
     let (s, _) = post(&c, &d.url("/v1/hand/enable"), None).await;
     assert_eq!(s, 200);
 
@@ -66,7 +70,11 @@ async fn the_arm_goes_through_the_waypoints_needs_the_hand_enabled_and_stops_on_
     ] {
         let (s, e) = post(&c, &url, Some(bad.clone())).await;
         assert_eq!(s, 400, "{bad} → {e}");
-        assert!(e["error"]["message"].as_str().is_some_and(|m| !m.is_empty()));
+        assert!(
+            e["error"]["message"]
+                .as_str()
+                .is_some_and(|m| !m.is_empty())
+        );
     }
 
     // One waypoint: 202 at once, then the arm ends exactly at the waypoint.
@@ -108,7 +116,11 @@ async fn the_arm_goes_through_the_waypoints_needs_the_hand_enabled_and_stops_on_
         Some(json!({"waypoints": [{"pose": pose0, "duration_s": 0.2}]})),
     )
     .await;
-    assert_eq!((s, e["error"]["code"].as_str()), (409, Some("estopped")), "{e}");
+    assert_eq!(
+        (s, e["error"]["code"].as_str()),
+        (409, Some("estopped")),
+        "{e}"
+    );
 }
 
 /// Reads Server-Sent Events until `n` data messages arrived.
@@ -179,7 +191,11 @@ async fn sim_truth_comes_with_its_estimates_time_and_the_true_state() {
             paired += 1;
         }
     }
-    assert!(paired >= truths.len() * 9 / 10, "{paired} of {}", truths.len());
+    assert!(
+        paired >= truths.len() * 9 / 10,
+        "{paired} of {}",
+        truths.len()
+    );
 }
 
 #[tokio::test]
@@ -192,14 +208,22 @@ async fn arm_and_sim_truth_are_for_the_simulated_hand_only() {
     let d = Daemon::start(&data, &["--replay", log.to_str().unwrap()]);
     let c = reqwest::Client::new();
     let (s, e) = get(&c, &d.url("/v1/sim/arm")).await;
-    assert_eq!((s, e["error"]["code"].as_str()), (409, Some("sim_only")), "{e}");
+    assert_eq!(
+        (s, e["error"]["code"].as_str()),
+        (409, Some("sim_only")),
+        "{e}"
+    );
     let (s, e) = post(
         &c,
         &d.url("/v1/sim/arm"),
         Some(json!({"waypoints": [{"pose": {"position": [0, 0, 0], "orientation": {"x": 0, "y": 0, "z": 0, "w": 1}}, "duration_s": 1.0}]})),
     )
     .await;
-    assert_eq!((s, e["error"]["code"].as_str()), (409, Some("sim_only")), "{e}");
+    assert_eq!(
+        (s, e["error"]["code"].as_str()),
+        (409, Some("sim_only")),
+        "{e}"
+    );
     let r = c
         .get(d.url("/v1/estimates/stream?topics=sim_truth"))
         .send()

@@ -262,15 +262,18 @@ async fn handle(s: &AppState, sub: &mut Subscription, text: &str) -> Option<Valu
 fn streamed_topics(names: &[String], sim: bool) -> Result<Vec<Topic>, String> {
     names
         .iter()
-        .map(|n| match Topic::parse(n).filter(|t| Topic::STREAMED.contains(t)) {
-            Some(Topic::SimTruth) if !sim => Err(
-                "topic \"sim_truth\" is the simulator's truth: the simulated hand only".to_string(),
-            ),
-            Some(t) => Ok(t),
-            None => Err(format!(
-                "unknown topic {n:?}; topics are estimate, joints, raw, status, job, sim_truth"
-            )),
-        })
+        .map(
+            |n| match Topic::parse(n).filter(|t| Topic::STREAMED.contains(t)) {
+                Some(Topic::SimTruth) if !sim => Err(
+                    "topic \"sim_truth\" is the simulator's truth: the simulated hand only"
+                        .to_string(),
+                ),
+                Some(t) => Ok(t),
+                None => Err(format!(
+                    "unknown topic {n:?}; topics are estimate, joints, raw, status, job, sim_truth"
+                )),
+            },
+        )
         .collect()
 }
 
@@ -321,7 +324,9 @@ pub async fn sse(
 ) -> Result<Response, ApiError> {
     let topics = match &q.topics {
         None => vec![Topic::Estimate],
-        Some(t) => streamed_topics(&split_list(t), s.hub.has_sim_truth()).map_err(ApiError::invalid)?,
+        Some(t) => {
+            streamed_topics(&split_list(t), s.hub.has_sim_truth()).map_err(ApiError::invalid)?
+        }
     };
     let fingers = match &q.fingers {
         None => None,

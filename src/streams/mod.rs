@@ -292,7 +292,11 @@ impl TruthRing {
     }
 
     fn at(&self, sync: u16) -> Option<&crate::sim::firmware::TickTruth> {
-        self.recent.iter().rev().find(|t| t.sync == sync).map(|t| &**t)
+        self.recent
+            .iter()
+            .rev()
+            .find(|t| t.sync == sync)
+            .map(|t| &**t)
     }
 }
 
