@@ -3,6 +3,7 @@
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use serde::Deserialize;
 
@@ -34,6 +35,46 @@ pub const DEFAULT_MAX_BODY: usize = 16 * 1024 * 1024;
 /// Largest body of every other endpoint, bytes.
 pub const SMALL_BODY: usize = 1024 * 1024;
 
+/// What one client connection may hold and how long it may wait: the
+/// caps on open connections and stream sessions (for the whole daemon and
+/// per client address) and the timeouts of every HTTP connection.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NetLimits {
+    /// Open HTTP connections (upgraded WebSockets included).
+    pub max_connections: usize,
+    /// Open HTTP connections from one client address.
+    pub max_connections_per_address: usize,
+    /// Open stream sessions: `/v1/stream`, `/foxglove` and
+    /// `/v1/estimates/stream` together.
+    pub max_sessions: usize,
+    /// Open stream sessions from one client address.
+    pub max_sessions_per_address: usize,
+    /// Longest time from a connection's accept, or from the first byte of
+    /// a later request, until the request's head is complete.
+    pub header_timeout: Duration,
+    /// Longest a kept-alive connection may wait idle between requests.
+    pub idle_timeout: Duration,
+    /// Longest wait for the next piece of a request body being read.
+    pub body_timeout: Duration,
+    /// Longest a WebSocket session may stay without a subscription.
+    pub subscribe_timeout: Duration,
+}
+
+impl Default for NetLimits {
+    fn default() -> NetLimits {
+        NetLimits {
+            max_connections: 512,
+            max_connections_per_address: 256,
+            max_sessions: 256,
+            max_sessions_per_address: 128,
+            header_timeout: Duration::from_secs(10),
+            idle_timeout: Duration::from_secs(60),
+            body_timeout: Duration::from_secs(10),
+            subscribe_timeout: Duration::from_secs(30),
+        }
+    }
+}
+
 /// The settled configuration.
 #[derive(Debug, Clone)]
 pub struct Config {
@@ -47,6 +88,7 @@ pub struct Config {
     pub max_body: usize,
     /// Lease of motion jobs when the request names none, s.
     pub default_lease_s: f64,
+    pub net: NetLimits,
 }
 
 /// The TOML file: every key optional, named as the long options.
@@ -64,6 +106,104 @@ pub struct FileConfig {
     pub seed: Option<u64>,
     pub max_body: Option<usize>,
     pub default_lease_s: Option<f64>,
+    pub max_connections: Option<usize>,
+    pub max_connections_per_address: Option<usize>,
+    pub max_sessions: Option<usize>,
+    pub max_sessions_per_address: Option<usize>,
+    pub header_timeout_s: Option<f64>,
+    pub idle_timeout_s: Option<f64>,
+    pub body_timeout_s: Option<f64>,
+    pub subscribe_timeout_s: Option<f64>,
+}
+
+impl FileConfig {
+    /// The file's connection caps and timeouts.
+    pub fn net(&self) -> NetOverrides {
+        NetOverrides {
+            max_connections: self.max_connections,
+            max_connections_per_address: self.max_connections_per_address,
+            max_sessions: self.max_sessions,
+            max_sessions_per_address: self.max_sessions_per_address,
+            header_timeout_s: self.header_timeout_s,
+            idle_timeout_s: self.idle_timeout_s,
+            body_timeout_s: self.body_timeout_s,
+            subscribe_timeout_s: self.subscribe_timeout_s,
+        }
+    }
+}
+
+/// The connection caps and timeouts as the file or the command line give
+/// them (every one optional; timeouts in seconds).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct NetOverrides {
+    pub max_connections: Option<usize>,
+    pub max_connections_per_address: Option<usize>,
+    pub max_sessions: Option<usize>,
+    pub max_sessions_per_address: Option<usize>,
+    pub header_timeout_s: Option<f64>,
+    pub idle_timeout_s: Option<f64>,
+    pub body_timeout_s: Option<f64>,
+    pub subscribe_timeout_s: Option<f64>,
+}
+
+impl NetOverrides {
+    /// `self` over `under`, key by key.
+    fn or(self, under: NetOverrides) -> NetOverrides {
+        NetOverrides {
+            max_connections: self.max_connections.or(under.max_connections),
+            max_connections_per_address: self
+                .max_connections_per_address
+                .or(under.max_connections_per_address),
+            max_sessions: self.max_sessions.or(under.max_sessions),
+            max_sessions_per_address: self
+                .max_sessions_per_address
+                .or(under.max_sessions_per_address),
+            header_timeout_s: self.header_timeout_s.or(under.header_timeout_s),
+            idle_timeout_s: self.idle_timeout_s.or(under.idle_timeout_s),
+            body_timeout_s: self.body_timeout_s.or(under.body_timeout_s),
+            subscribe_timeout_s: self.subscribe_timeout_s.or(under.subscribe_timeout_s),
+        }
+    }
+
+    /// Over the defaults, checked: counts at least 1, timeouts positive
+    /// and at most an hour.
+    fn settle(self) -> Result<NetLimits, ConfigError> {
+        let d = NetLimits::default();
+        let count = |v: Option<usize>, default: usize, key: &str| match v {
+            None => Ok(default),
+            Some(0) => Err(ConfigError::Invalid(format!("{key} must be at least 1"))),
+            Some(n) => Ok(n),
+        };
+        let secs = |v: Option<f64>, default: Duration, key: &str| match v {
+            None => Ok(default),
+            Some(s) if s.is_finite() && s > 0.0 && s <= 3600.0 => Ok(Duration::from_secs_f64(s)),
+            Some(s) => Err(ConfigError::Invalid(format!(
+                "{key} must be a number of seconds above 0 and at most 3600 (got {s})"
+            ))),
+        };
+        Ok(NetLimits {
+            max_connections: count(self.max_connections, d.max_connections, "max-connections")?,
+            max_connections_per_address: count(
+                self.max_connections_per_address,
+                d.max_connections_per_address,
+                "max-connections-per-address",
+            )?,
+            max_sessions: count(self.max_sessions, d.max_sessions, "max-sessions")?,
+            max_sessions_per_address: count(
+                self.max_sessions_per_address,
+                d.max_sessions_per_address,
+                "max-sessions-per-address",
+            )?,
+            header_timeout: secs(self.header_timeout_s, d.header_timeout, "header-timeout-s")?,
+            idle_timeout: secs(self.idle_timeout_s, d.idle_timeout, "idle-timeout-s")?,
+            body_timeout: secs(self.body_timeout_s, d.body_timeout, "body-timeout-s")?,
+            subscribe_timeout: secs(
+                self.subscribe_timeout_s,
+                d.subscribe_timeout,
+                "subscribe-timeout-s",
+            )?,
+        })
+    }
 }
 
 /// What the command line (and the environment, through clap) gave.
@@ -78,6 +218,7 @@ pub struct Overrides {
     pub model: Option<PathBuf>,
     pub data_dir: Option<PathBuf>,
     pub seed: Option<u64>,
+    pub net: NetOverrides,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -127,6 +268,7 @@ impl Config {
     /// Merges the command line over the file over the defaults and checks
     /// the result (one source; a token when listening beyond loopback).
     pub fn settle(cli: Overrides, file: FileConfig) -> Result<Config, ConfigError> {
+        let net = cli.net.or(file.net()).settle()?;
         let listen = match cli.listen.or(file.listen) {
             Some(a) => a,
             None => DEFAULT_LISTEN
@@ -175,6 +317,7 @@ impl Config {
             ));
         }
         Ok(Config {
+            net,
             listen,
             token,
             source,

@@ -75,6 +75,41 @@ struct DaemonArgs {
     /// default info).
     #[arg(long)]
     log_json: bool,
+    #[command(flatten)]
+    net: NetArgs,
+}
+
+/// Caps on connections and stream sessions, and the timeouts of every
+/// HTTP connection (defaults in brackets).
+#[derive(Debug, clap::Args)]
+struct NetArgs {
+    /// Open HTTP connections, upgraded WebSockets included; beyond it a
+    /// client gets 503 with Retry-After [512].
+    #[arg(long, env = "HANDD_MAX_CONNECTIONS", value_name = "N")]
+    max_connections: Option<usize>,
+    /// Open HTTP connections from one client address (IPv6: one /64) [256].
+    #[arg(long, env = "HANDD_MAX_CONNECTIONS_PER_ADDRESS", value_name = "N")]
+    max_connections_per_address: Option<usize>,
+    /// Open stream sessions (/v1/stream, /foxglove, /v1/estimates/stream
+    /// together) [256].
+    #[arg(long, env = "HANDD_MAX_SESSIONS", value_name = "N")]
+    max_sessions: Option<usize>,
+    /// Open stream sessions from one client address [128].
+    #[arg(long, env = "HANDD_MAX_SESSIONS_PER_ADDRESS", value_name = "N")]
+    max_sessions_per_address: Option<usize>,
+    /// Seconds a client has to send a request's head, from its connection
+    /// or the request's first byte [10].
+    #[arg(long, env = "HANDD_HEADER_TIMEOUT_S", value_name = "S")]
+    header_timeout_s: Option<f64>,
+    /// Seconds a kept-alive connection may stay idle between requests [60].
+    #[arg(long, env = "HANDD_IDLE_TIMEOUT_S", value_name = "S")]
+    idle_timeout_s: Option<f64>,
+    /// Seconds a request body may pause while it is read; then 408 [10].
+    #[arg(long, env = "HANDD_BODY_TIMEOUT_S", value_name = "S")]
+    body_timeout_s: Option<f64>,
+    /// Seconds a WebSocket session may stay without a subscription [30].
+    #[arg(long, env = "HANDD_SUBSCRIBE_TIMEOUT_S", value_name = "S")]
+    subscribe_timeout_s: Option<f64>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -140,7 +175,7 @@ fn main() -> ExitCode {
 }
 
 fn run_daemon(args: DaemonArgs) -> Result<()> {
-    use handd::daemon::config::{Config, FileConfig, Overrides};
+    use handd::daemon::config::{Config, FileConfig, NetOverrides, Overrides};
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,tower_http=warn"));
     let builder = tracing_subscriber::fmt()
@@ -166,6 +201,16 @@ fn run_daemon(args: DaemonArgs) -> Result<()> {
             model: args.hand_model,
             data_dir: args.data_dir,
             seed: args.seed,
+            net: NetOverrides {
+                max_connections: args.net.max_connections,
+                max_connections_per_address: args.net.max_connections_per_address,
+                max_sessions: args.net.max_sessions,
+                max_sessions_per_address: args.net.max_sessions_per_address,
+                header_timeout_s: args.net.header_timeout_s,
+                idle_timeout_s: args.net.idle_timeout_s,
+                body_timeout_s: args.net.body_timeout_s,
+                subscribe_timeout_s: args.net.subscribe_timeout_s,
+            },
         },
         file,
     )?;

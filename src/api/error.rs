@@ -95,6 +95,23 @@ pub fn parse_value<T: DeserializeOwned>(v: Value) -> Result<T, String> {
     })
 }
 
+/// A request body that paused longer than the connection's body timeout.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("no data of the request body for {} s", .0.as_secs_f64())]
+pub struct BodyTimedOut(pub std::time::Duration);
+
+/// The [`BodyTimedOut`] somewhere in `e`'s chain of sources.
+fn body_timeout(e: &(dyn std::error::Error + 'static)) -> Option<BodyTimedOut> {
+    let mut at = Some(e);
+    while let Some(e) = at {
+        if let Some(t) = e.downcast_ref::<BodyTimedOut>() {
+            return Some(*t);
+        }
+        at = e.source();
+    }
+    None
+}
+
 /// A JSON body: `application/json`, valid JSON, within the route's size
 /// limit; anything else is a 4xx naming the problem.
 #[derive(Debug)]
@@ -128,7 +145,13 @@ impl<S: Send + Sync> FromRequest<S> for JsonBody {
             axum::body::Bytes::from_request(req, state)
                 .await
                 .map_err(|e: BytesRejection| {
-                    if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
+                    if let Some(t) = body_timeout(&e) {
+                        ApiError::new(
+                            StatusCode::REQUEST_TIMEOUT,
+                            "body_timeout",
+                            format!("{t}: send the whole body without pausing"),
+                        )
+                    } else if e.status() == StatusCode::PAYLOAD_TOO_LARGE {
                         ApiError::new(
                             StatusCode::PAYLOAD_TOO_LARGE,
                             "payload_too_large",

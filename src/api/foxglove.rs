@@ -11,7 +11,9 @@
 //! client that falls more than the ring behind loses the oldest messages
 //! and gets a `status` warning with the count. Client messages over 64 KiB
 //! close the connection (1009); pings every 15 s, 45 s of client silence
-//! or a send blocked for 30 s end the session.
+//! or a send blocked for 30 s end the session, and so does staying the
+//! subscribe timeout without a subscription (1008). Each session holds one
+//! of the daemon's session slots ([`super::limits`]); with none free, 503.
 //!
 //! Auth is the HTTP API's (the bearer header, or `?token=` from browsers).
 //! Mount [`routes`] outside the request timeout.
@@ -31,6 +33,8 @@ use tokio::time::Instant;
 
 use super::AppState;
 use super::error::ApiError;
+use super::limits::{MaybePeer, SessionHold};
+use super::metrics::Endpoint;
 use super::ws::{self, IDLE_TIMEOUT, Incoming, PING_PERIOD, upgrade_required};
 use crate::streams::foxglove::{self as fg, Channels, ClientMessage, Feed, Status, Subscriptions};
 use crate::streams::{Batch, Hub, Interest, Topic};
@@ -48,6 +52,7 @@ pub fn routes() -> Router<AppState> {
 
 async fn foxglove(
     State(s): State<AppState>,
+    peer: MaybePeer,
     ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Response {
     let ws = match ws {
@@ -76,7 +81,14 @@ async fn foxglove(
         )
         .into_response();
     }
-    ws::configure(ws, MAX_FLUSH_BYTES).on_upgrade(move |socket| session(socket, s))
+    let hold = match SessionHold::take(&s, peer, Endpoint::Foxglove) {
+        Ok(h) => h,
+        Err(refused) => return refused,
+    };
+    ws::configure(ws, MAX_FLUSH_BYTES).on_upgrade(move |socket| async move {
+        let _hold = hold;
+        session(socket, s).await;
+    })
 }
 
 /// One client's channels, subscriptions and place on the hub's ring.
@@ -272,8 +284,13 @@ async fn session(socket: WebSocket, s: AppState) {
     let mut ping = tokio::time::interval_at(Instant::now() + PING_PERIOD, PING_PERIOD);
     let mut heard = Instant::now();
     let mut out = Outgoing::default();
+    let mut unused = ws::Unused::new(s.limits.net.subscribe_timeout);
     loop {
         tokio::select! {
+            () = unused.expired() => {
+                ws::close_unused(&mut socket, &s.limits).await;
+                return;
+            }
             () = s.shutdown.cancelled() => {
                 ws::close(&mut socket, ws::CLOSE_GOING_AWAY, "the daemon is stopping").await;
                 return;
@@ -291,7 +308,11 @@ async fn session(socket: WebSocket, s: AppState) {
                 };
                 heard = Instant::now();
                 let replies = match m {
-                    Message::Text(t) => session.handle_text(t.as_str()),
+                    Message::Text(t) => {
+                        let replies = session.handle_text(t.as_str());
+                        unused.follow(!session.subs.is_empty(), false);
+                        replies
+                    }
                     Message::Binary(_) => vec![Status::error(fg::ClientError::Binary.to_string())],
                     Message::Close(_) => return,
                     Message::Ping(_) | Message::Pong(_) => Vec::new(),

@@ -14,6 +14,7 @@
 //! | [`records`] | `/v1/calibrations*`, `/v1/jobs*` |
 //! | [`recordings`] | `/v1/recordings*` (candump and MCAP files) |
 //! | [`compute`] | the stateless `/v1/compute/*` |
+//! | [`limits`] | the caps on connections and stream sessions (503 beyond) |
 //! | [`metrics`] | `/metrics` (Prometheus text) |
 //! | [`sim`] | `/v1/sim/faults` (fault injection into the simulated hand) |
 //! | [`stream`] | `/v1/stream` (WebSocket) and `/v1/estimates/stream` (SSE) |
@@ -24,6 +25,7 @@ pub mod compute;
 pub mod error;
 pub mod foxglove;
 pub mod hand;
+pub mod limits;
 pub mod metrics;
 pub mod recordings;
 pub mod records;

@@ -6,8 +6,11 @@
 //! the hub never waits for it. While a send is blocked (the client does not
 //! read) the ring moves on, and the client later gets the newest data and a
 //! `dropped` notice. A send blocked for [`ws::SEND_TIMEOUT`], a client silent
-//! for [`IDLE_TIMEOUT`] (pings go out every [`PING_PERIOD`]), or a client
-//! frame over [`ws::MAX_CLIENT_MESSAGE`] ends the session.
+//! for [`IDLE_TIMEOUT`] (pings go out every [`PING_PERIOD`]), a client
+//! frame over [`ws::MAX_CLIENT_MESSAGE`], or a WebSocket session that stays
+//! the subscribe timeout without a subscription (a successful `publish` or
+//! `command` counts as use) ends the session. Each session holds one of the
+//! daemon's session slots ([`super::limits`]); with none free, 503.
 
 use std::convert::Infallible;
 
@@ -23,6 +26,8 @@ use tokio::time::Instant;
 
 use super::AppState;
 use super::error::{ApiError, JsonBody, Query};
+use super::limits::{MaybePeer, SessionHold};
+use super::metrics::Endpoint;
 pub use super::ws::upgrade_required;
 use super::ws::{self, IDLE_TIMEOUT, Incoming, PING_PERIOD, Sender};
 use crate::streams::Topic;
@@ -34,13 +39,21 @@ const MAX_FRAME_BYTES: usize = 256 * 1024;
 /// `GET /v1/stream`.
 pub async fn stream(
     State(s): State<AppState>,
+    peer: MaybePeer,
     ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,
 ) -> Response {
     let ws = match ws {
         Ok(ws) => ws,
         Err(e) => return upgrade_required(&e.body_text()),
     };
-    ws::configure(ws, MAX_FRAME_BYTES).on_upgrade(move |socket| session(socket, s))
+    let hold = match SessionHold::take(&s, peer, Endpoint::Stream) {
+        Ok(h) => h,
+        Err(refused) => return refused,
+    };
+    ws::configure(ws, MAX_FRAME_BYTES).on_upgrade(move |socket| async move {
+        let _hold = hold;
+        session(socket, s).await;
+    })
 }
 
 async fn session(socket: WebSocket, s: AppState) {
@@ -67,8 +80,13 @@ async fn run_session(
     let mut ping = tokio::time::interval_at(Instant::now() + PING_PERIOD, PING_PERIOD);
     let mut heard = Instant::now();
     let mut frame = Frame::default();
+    let mut unused = ws::Unused::new(s.limits.net.subscribe_timeout);
     loop {
         tokio::select! {
+            () = unused.expired() => {
+                ws::close_unused(socket, &s.limits).await;
+                return;
+            }
             () = s.shutdown.cancelled() => {
                 ws::close(socket, ws::CLOSE_GOING_AWAY, "the daemon is stopping").await;
                 return;
@@ -86,7 +104,13 @@ async fn run_session(
                 };
                 heard = Instant::now();
                 let reply = match m {
-                    Message::Text(t) => handle(s, &mut sub, t.as_str()).await,
+                    Message::Text(t) => {
+                        let reply = handle(s, &mut sub, t.as_str()).await;
+                        // A publish or a command is a use of the session too.
+                        let used = reply.as_ref().is_some_and(|r| r["op"] == "ok");
+                        unused.follow(!sub.is_empty(), used);
+                        reply
+                    }
                     Message::Binary(_) => Some(error_op(None, None, "invalid_request", "send JSON in text frames")),
                     Message::Close(_) => return,
                     Message::Ping(_) | Message::Pong(_) => None,
@@ -309,6 +333,7 @@ pub struct SseQuery {
 /// `GET /v1/estimates/stream`: the same messages as Server-Sent Events.
 pub async fn sse(
     State(s): State<AppState>,
+    peer: MaybePeer,
     Query(q): Query<SseQuery>,
 ) -> Result<Response, ApiError> {
     let topics = match &q.topics {
@@ -333,8 +358,12 @@ pub async fn sse(
     let mut sub = Subscription::new(s.hub.clone());
     sub.subscribe(&topics, fingers.as_deref(), q.rate_hz)
         .map_err(|e| ApiError::invalid(e.to_string()))?;
+    let hold = match SessionHold::take(&s, peer, Endpoint::Sse) {
+        Ok(h) => h,
+        Err(refused) => return Ok(refused),
+    };
     let shutdown = s.shutdown.clone();
-    Ok(Sse::new(events(sub, shutdown))
+    Ok(Sse::new(events(sub, shutdown, hold))
         .keep_alive(KeepAlive::new().interval(PING_PERIOD).text("keepalive"))
         .into_response())
 }
@@ -347,17 +376,19 @@ fn split_list(s: &str) -> Vec<String> {
         .collect()
 }
 
+/// The session's events; `hold` (its slots) goes with the stream.
 fn events(
     sub: Subscription,
     shutdown: tokio_util::sync::CancellationToken,
+    hold: SessionHold,
 ) -> impl Stream<Item = Result<Event, Infallible>> {
     let queue: std::collections::VecDeque<String> = Default::default();
     futures_util::stream::unfold(
-        (sub, queue, shutdown),
-        |(mut sub, mut queue, shutdown)| async move {
+        (sub, queue, shutdown, hold),
+        |(mut sub, mut queue, shutdown, hold)| async move {
             loop {
                 if let Some(m) = queue.pop_front() {
-                    return Some((Ok(sse_event(&m)), (sub, queue, shutdown)));
+                    return Some((Ok(sse_event(&m)), (sub, queue, shutdown, hold)));
                 }
                 let mut batch: Vec<String> = Vec::new();
                 let more = tokio::select! {

@@ -1,6 +1,6 @@
 //! What the two WebSocket endpoints (`/v1/stream` and `/foxglove`) share:
 //! the socket's limits, the reading half in its own task, sending with a
-//! timeout, closing, and the 426 for a plain GET.
+//! timeout, closing, the subscribe timeout, and the 426 for a plain GET.
 //!
 //! The reading half has its own task so that sending a frame never polls
 //! (and re-arms) the receive side: tungstenite prepares its read buffer on
@@ -26,6 +26,7 @@ pub const SEND_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// WebSocket close codes (RFC 6455).
 pub const CLOSE_GOING_AWAY: u16 = 1001;
+pub const CLOSE_POLICY: u16 = 1008;
 pub const CLOSE_TOO_BIG: u16 = 1009;
 
 /// The writing half of a session's socket.
@@ -135,4 +136,83 @@ pub async fn close(socket: &mut Sender, code: u16, reason: &'static str) {
         socket.send(Message::Close(Some(frame))),
     )
     .await;
+}
+
+/// The subscribe timeout of a session: it runs while the session has no
+/// subscription, from the session's start, the end of its last
+/// subscription, or its last other use.
+#[derive(Debug)]
+pub struct Unused {
+    timeout: Duration,
+    since: Option<tokio::time::Instant>,
+}
+
+impl Unused {
+    pub fn new(timeout: Duration) -> Unused {
+        Unused {
+            timeout,
+            since: Some(tokio::time::Instant::now()),
+        }
+    }
+
+    /// After a client message: whether the session now has a subscription,
+    /// and whether the message was another use of it.
+    pub fn follow(&mut self, subscribed: bool, used: bool) {
+        if subscribed {
+            self.since = None;
+        } else if used || self.since.is_none() {
+            self.since = Some(tokio::time::Instant::now());
+        }
+    }
+
+    /// Resolves when the timeout has run out (never while subscribed).
+    pub async fn expired(&self) {
+        match self.since {
+            Some(t) => tokio::time::sleep_until(t + self.timeout).await,
+            None => std::future::pending().await,
+        }
+    }
+}
+
+/// Closes a session that stayed without a subscription (1008), counted.
+pub async fn close_unused(socket: &mut Sender, limits: &super::limits::Limits) {
+    limits.metrics().sessions_unsubscribed.inc();
+    close(
+        socket,
+        CLOSE_POLICY,
+        "no subscription within the subscribe timeout",
+    )
+    .await;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test(start_paused = true)]
+    async fn the_subscribe_timeout_runs_only_without_a_subscription() {
+        let t = Duration::from_secs(30);
+        let mut u = Unused::new(t);
+        let t0 = tokio::time::Instant::now();
+        assert_eq!(u.since, Some(t0));
+        tokio::time::advance(Duration::from_secs(10)).await;
+        // A message that is no use (a bad op) does not restart it.
+        u.follow(false, false);
+        assert_eq!(u.since, Some(t0));
+        // A publish or command does.
+        u.follow(false, true);
+        assert_eq!(u.since, Some(t0 + Duration::from_secs(10)));
+        u.follow(true, false);
+        assert_eq!(u.since, None);
+        tokio::time::advance(Duration::from_secs(100)).await;
+        // The last unsubscribe starts it again.
+        u.follow(false, false);
+        let t1 = tokio::time::Instant::now();
+        assert_eq!(u.since, Some(t1));
+        let expired = tokio::time::timeout(t - Duration::from_millis(1), u.expired()).await;
+        assert!(expired.is_err(), "expired early");
+        tokio::time::timeout(Duration::from_millis(2), u.expired())
+            .await
+            .expect("expired on time");
+    }
 }

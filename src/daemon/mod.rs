@@ -12,10 +12,12 @@
 //! | [`config`] | command line, environment, TOML file |
 //! | [`link`] | the task owning the bus: pipeline, heartbeat, commands, limits |
 //! | [`rig`] | the arm and tracker jobs drive (the simulator's, or the client's) |
+//! | [`server`] | the HTTP server: accept loop, connection timeouts and caps |
 
 pub use crate::config;
 pub mod link;
 pub mod rig;
+pub mod server;
 
 use std::net::SocketAddr;
 use std::sync::{Arc, RwLock};
@@ -55,7 +57,10 @@ pub struct State {
     pub started: Instant,
     pub started_at: f64,
     pub shutdown: CancellationToken,
-    pub http: crate::api::metrics::HttpCounters,
+    /// The `/metrics` registry and the counters the HTTP side increments.
+    pub metrics: Arc<crate::api::metrics::Metrics>,
+    /// The caps on connections and stream sessions.
+    pub limits: Arc<crate::api::limits::Limits>,
     /// The simulated hand's firmware, for the simulator-only test hooks.
     pub sim: Option<SharedFirmware>,
     /// The live streams.
@@ -278,7 +283,17 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         sample_rate_hz,
         shutdown.clone(),
     );
+    let metrics = Arc::new(crate::api::metrics::Metrics::new(
+        link.live.clone(),
+        hub.clone(),
+    ));
+    let limits = Arc::new(crate::api::limits::Limits::new(
+        config.net,
+        metrics.clone(),
+    ));
     let state = Arc::new(State {
+        metrics,
+        limits,
         recordings,
         config,
         store,
@@ -289,7 +304,6 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         started: Instant::now(),
         started_at,
         shutdown,
-        http: Default::default(),
         sim,
         hub,
     });
@@ -369,26 +383,15 @@ pub async fn serve(state: Arc<State>) -> Result<()> {
 }
 
 /// Serves the API of `state` on `listener` until `until` resolves, as the
-/// daemon does (the tests serve in-process daemons through it too).
+/// daemon does (the tests serve in-process daemons through it too), under
+/// the configured connection timeouts and caps ([`server`]).
 pub async fn serve_api(
     listener: tokio::net::TcpListener,
     state: Arc<State>,
     until: impl std::future::Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
-    let app = crate::api::router(state);
-    // TCP_NODELAY: streams write many small frames, and with Nagle's
-    // algorithm each waited for the client's delayed ACK (up to 40 ms).
-    let listener = axum::serve::ListenerExt::tap_io(listener, |tcp| {
-        if let Err(e) = tcp.set_nodelay(true) {
-            tracing::debug!(error = %e, "TCP_NODELAY not set");
-        }
-    });
-    axum::serve(
-        listener,
-        app.into_make_service_with_connect_info::<SocketAddr>(),
-    )
-    .with_graceful_shutdown(until)
-    .await
+    let app = crate::api::router(state.clone());
+    server::run(listener, app, state.limits.clone(), until).await
 }
 
 async fn shutdown_signal() {

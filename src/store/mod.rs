@@ -396,6 +396,23 @@ impl Store {
         collect(&self.conn(), &sql, args, schema::job_row)
     }
 
+    /// How many jobs there are of each status (statuses without a job are
+    /// left out), in one pass over the table.
+    pub fn job_counts(&self) -> Result<Vec<(JobStatus, u64)>, StoreError> {
+        let conn = self.conn();
+        let mut stmt = conn.prepare_cached("SELECT status, COUNT(*) FROM jobs GROUP BY status")?;
+        let rows = stmt.query_map([], |r| Ok((r.get::<_, String>(0)?, r.get::<_, i64>(1)?)))?;
+        let mut out = Vec::new();
+        for row in rows {
+            let (status, n) = row?;
+            // The table's CHECK admits only the five statuses.
+            if let Ok(st) = status.parse::<JobStatus>() {
+                out.push((st, u64::try_from(n).unwrap_or(0)));
+            }
+        }
+        Ok(out)
+    }
+
     /// At start-up: every job still queued or running is marked failed with
     /// error code "interrupted" and finished at `now`. Returns how many.
     pub fn fail_interrupted_jobs(&self, now: f64) -> Result<usize, StoreError> {

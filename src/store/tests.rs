@@ -216,6 +216,35 @@ fn job_round_trip_and_listing() {
 }
 
 #[test]
+fn job_counts_are_exact_past_any_listing_limit() {
+    let s = store();
+    assert_eq!(s.job_counts().unwrap(), vec![]);
+    // More queued jobs than one listing returns, then 3 of them cancelled
+    // and 2 run to success.
+    let n = MAX_JOB_LIMIT + 7;
+    for i in 0..n {
+        s.insert_job("tare", &json!({}), i as f64).unwrap();
+    }
+    for id in 1..=3 {
+        s.update_job(id, &to(JobStatus::Cancelled)).unwrap();
+    }
+    for id in 4..=5 {
+        s.update_job(id, &to(JobStatus::Running)).unwrap();
+        s.update_job(id, &to(JobStatus::Succeeded)).unwrap();
+    }
+    let mut counts = s.job_counts().unwrap();
+    counts.sort_by_key(|(st, _)| st.as_str());
+    assert_eq!(
+        counts,
+        vec![
+            (JobStatus::Cancelled, 3),
+            (JobStatus::Queued, (n - 5) as u64),
+            (JobStatus::Succeeded, 2),
+        ]
+    );
+}
+
+#[test]
 fn job_status_strings() {
     let names = ["queued", "running", "succeeded", "failed", "cancelled"];
     for name in names {
