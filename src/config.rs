@@ -394,4 +394,49 @@ mod tests {
         };
         assert!(Config::settle(short, FileConfig::default()).is_err());
     }
+
+    #[test]
+    fn connection_limits_come_from_the_file_and_the_command_line() {
+        let c = Config::settle(Overrides::default(), FileConfig::default()).unwrap();
+        assert_eq!(c.net, NetLimits::default());
+        let file = FileConfig::parse(
+            "max-connections = 40\nmax-sessions-per-address = 3\nheader-timeout-s = 2.5\n\
+             subscribe-timeout-s = 4",
+            "handd.toml",
+        )
+        .unwrap();
+        let cli = Overrides {
+            net: NetOverrides {
+                max_connections: Some(50),
+                idle_timeout_s: Some(0.5),
+                ..NetOverrides::default()
+            },
+            ..Overrides::default()
+        };
+        let n = Config::settle(cli, file).unwrap().net;
+        assert_eq!(n.max_connections, 50);
+        assert_eq!(n.max_sessions_per_address, 3);
+        assert_eq!(n.header_timeout, Duration::from_millis(2500));
+        assert_eq!(n.idle_timeout, Duration::from_millis(500));
+        assert_eq!(n.subscribe_timeout, Duration::from_secs(4));
+        assert_eq!(n.max_sessions, NetLimits::default().max_sessions);
+        assert_eq!(n.body_timeout, NetLimits::default().body_timeout);
+    }
+
+    #[test]
+    fn connection_limits_must_be_usable() {
+        for (text, key) in [
+            ("max-connections = 0", "max-connections"),
+            ("max-sessions-per-address = 0", "max-sessions-per-address"),
+            ("header-timeout-s = 0", "header-timeout-s"),
+            ("idle-timeout-s = -1", "idle-timeout-s"),
+            ("body-timeout-s = nan", "body-timeout-s"),
+            ("subscribe-timeout-s = 7200", "subscribe-timeout-s"),
+        ] {
+            let file = FileConfig::parse(text, "handd.toml").unwrap();
+            let e = Config::settle(Overrides::default(), file).unwrap_err();
+            assert!(e.to_string().starts_with(key), "{text}: {e}");
+        }
+        assert!(FileConfig::parse("max-connections = -1", "handd.toml").is_err());
+    }
 }

@@ -2387,27 +2387,41 @@ async fn a_token_guards_every_route_but_health() {
             format!("GET {path} with the token: {} {}", a.status, a.body),
         );
     }
-    // The token as a query parameter: every route answers as it does with
-    // the header (GET /v1/jobs, which refuses the unknown query key, is
-    // checked in server_matches_openapi_where_it_did_not).
+    // The token as a query parameter: the browser streams (WebSocket
+    // upgrades and SSE) answer as they do with the header; every other
+    // route refuses it, naming the header, even with the right token.
+    let browser_streams = ["/v1/stream", "/foxglove", "/v1/estimates/stream"];
     for &(method, path) in handd::api::ROUTES {
-        if (method, path) == ("get", "/v1/jobs") {
+        if (method, path) == ("get", "/v1/health") || handd::dashboard::is_public(path) {
             continue;
         }
         let m = method.to_uppercase();
         let (p, body) = route_request(method, path);
         let ct = body.as_ref().map(|_| "application/json");
+        let sep = if p.contains('?') { '&' } else { '?' };
         let with_header = d.request(&m, &p, ct, body.clone(), Some(TOKEN)).await;
         let with_query = d
-            .request(&m, &format!("{p}?token={TOKEN}"), ct, body.clone(), None)
+            .request(&m, &format!("{p}{sep}token={TOKEN}"), ct, body.clone(), None)
             .await;
-        c.that(
-            with_query.status != 401 && with_query.status == with_header.status,
-            format!(
-                "{m} {p}?token=: {} {} (with the header: {})",
-                with_query.status, with_query.body, with_header.status
-            ),
-        );
+        if method == "get" && browser_streams.contains(&path) {
+            c.that(
+                with_query.status != 401 && with_query.status == with_header.status,
+                format!(
+                    "{m} {p}?token=: {} {} (with the header: {})",
+                    with_query.status, with_query.body, with_header.status
+                ),
+            );
+        } else {
+            c.err(&format!("{m} {p}?token="), &with_query, 401, "unauthorized");
+            let message = with_query.json()["error"]["message"]
+                .as_str()
+                .unwrap_or_default()
+                .to_string();
+            c.that(
+                message.contains("Authorization: Bearer"),
+                format!("{m} {p}?token=: the 401 names the header: {message:?}"),
+            );
+        }
     }
     let a = d
         .request(
@@ -2418,7 +2432,12 @@ async fn a_token_guards_every_route_but_health() {
             None,
         )
         .await;
-    c.status("POST /v1/jobs?token=", &a, 202);
+    c.err("POST /v1/jobs?token=", &a, 401, "unauthorized");
+    // The header and a query token together: still refused off the streams.
+    let a = d
+        .request("GET", &format!("/v1/hand?token={TOKEN}"), None, None, Some(TOKEN))
+        .await;
+    c.err("GET /v1/hand?token= with the header", &a, 401, "unauthorized");
     // Health stays open, even with a wrong token.
     let a = d
         .request("GET", "/v1/health", None, None, Some("wrong"))
@@ -2696,12 +2715,13 @@ async fn server_matches_openapi_where_it_did_not() {
     let _ = d.post("/v1/hand/recover").await;
     d.stop().await;
 
-    // The token as a query parameter works where the route takes a query.
+    // A query token is refused where a header can be sent, whatever
+    // else the query holds.
     let t = Daemon::start_with("spec-gaps-token", Some(TOKEN), None).await;
     let a = t.get(&format!("/v1/jobs?token={TOKEN}")).await;
-    c.status("GET /v1/jobs?token=", &a, 200);
+    c.status("GET /v1/jobs?token=", &a, 401);
     let a = t.get(&format!("/v1/jobs?limit=5&token={TOKEN}")).await;
-    c.status("GET /v1/jobs?limit=5&token=", &a, 200);
+    c.status("GET /v1/jobs?limit=5&token=", &a, 401);
     t.stop().await;
 
     // A replayed log (recorded speed) reaches the pipeline whole: the log

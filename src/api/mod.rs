@@ -176,8 +176,25 @@ pub fn router(state: AppState) -> Router {
             metrics::count,
         ))
         .layer(CatchPanicLayer::custom(panic_response))
-        .layer(tower_http::trace::TraceLayer::new_for_http())
+        .layer(tower_http::trace::TraceLayer::new_for_http().on_failure(log_failure))
         .with_state(state)
+}
+
+/// Logs a 5xx, but not a 503 refusal at a cap (a flood of them would flood
+/// the log; `/metrics` counts them).
+fn log_failure(
+    class: tower_http::classify::ServerErrorsFailureClass,
+    latency: Duration,
+    _: &tracing::Span,
+) {
+    use tower_http::classify::ServerErrorsFailureClass as F;
+    match class {
+        F::StatusCode(StatusCode::SERVICE_UNAVAILABLE) => {}
+        F::StatusCode(status) => {
+            tracing::error!(%status, latency_ms = latency.as_millis(), "response failed")
+        }
+        F::Error(e) => tracing::error!(error = %e, latency_ms = latency.as_millis(), "response failed"),
+    }
 }
 
 async fn openapi() -> Response {
