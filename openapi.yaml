@@ -44,8 +44,25 @@ info:
     and every endpoint is open to local clients. When a token is configured,
     every request except `GET /v1/health` needs
     `Authorization: Bearer <token>` (scheme `bearerAuth`); a missing or wrong
-    token is answered 401. Binding to a non-loopback address without a token
-    is refused at start-up.
+    token is answered 401. Only where a browser cannot send that header —
+    the WebSocket upgrades `/v1/stream` and `/foxglove` and the event
+    stream `/v1/estimates/stream` — may the token come as a `token` query
+    parameter instead; on any other route a `token` query parameter is
+    answered 401 (send the header). Binding to a non-loopback address
+    without a token is refused at start-up.
+
+    **Limits.** A connection must send each request's head within the
+    header timeout (10 s by default, from the connection or the request's
+    first byte) and may stay idle between requests for the idle timeout
+    (60 s); a request body that pauses for the body timeout (10 s) is
+    answered 408. Beyond the open-connection caps (512 in all, 256 per
+    client address by default) a connection is answered 503
+    `too_many_connections` with `Retry-After` and closed; beyond the
+    stream-session caps (256 and 128 per address, the three stream
+    endpoints together) a stream request is answered 503
+    `too_many_sessions` with `Retry-After`. A WebSocket session that stays
+    without a subscription for the subscribe timeout (30 s) is closed with
+    1008.
 
     **Errors** are `{"error": {"code", "message"}}`: `code` is stable and
     machine-readable, `message` says what to fix. A 5xx is a bug.
@@ -53,13 +70,15 @@ info:
     | status | code | when |
     |---|---|---|
     | 400 | `invalid_request` | malformed JSON, wrong types, unknown or missing keys, non-finite numbers, bad values (a finger, joint or link that does not exist, …), a bad path or query parameter |
-    | 401 | `unauthorized` | missing or wrong token |
+    | 401 | `unauthorized` | missing or wrong token; a `token` query parameter on a route that takes the header |
+    | 408 | `body_timeout` | the request body paused longer than the body timeout |
     | 404 | `not_found`, `unknown_route` | unknown id; unknown route |
     | 405 | `method_not_allowed` | the route exists, the method does not |
     | 409 | `conflict`, `not_enabled`, `estopped`, `read_only`, `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm`, `too_many_recordings`, `recording_finished`, `recording_active` | the daemon's state forbids the request |
     | 413 | `payload_too_large` | body larger than the limit: 16 MiB for `/v1/compute/*` and `POST /v1/calibrations`, 1 MiB elsewhere |
     | 415 | `unsupported_media_type` | a body that is not `application/json` |
     | 422 | `unsolvable` | a well-formed body whose data admit no answer (a singular least-squares fit, a failed clock sync, no excitation, a singular stiffness, a shape fit that does not converge to a bounded shape) |
+    | 503 | `too_many_connections`, `too_many_sessions` | a cap on open connections or stream sessions is reached (with `Retry-After`, s) |
 
     The command line prints the same `code: message` on standard error and
     exits with status 1.
@@ -617,6 +636,8 @@ paths:
           $ref: '#/components/responses/InvalidRequest'
         '401':
           $ref: '#/components/responses/Unauthorized'
+        '503':
+          $ref: '#/components/responses/TooManySessions'
   /v1/stream:
     get:
       tags: [estimates]
@@ -630,7 +651,7 @@ paths:
         come in one frame as a JSON array), `dropped` notices when the client
         fell behind, and answers to `publish` (the hand pose) and `command`
         (`estop`, `enable`, `disable`, `recover`). A plain HTTP request gets
-        426.
+        426. Browsers pass the token as `?token=`.
       responses:
         '101':
           description: Switching to the WebSocket protocol.
@@ -642,6 +663,8 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
+        '503':
+          $ref: '#/components/responses/TooManySessions'
   /v1/sim/faults:
     post:
       tags: [hand]
@@ -777,6 +800,8 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Error'
+        '503':
+          $ref: '#/components/responses/TooManySessions'
   /v1/recordings:
     post:
       tags: [recordings]
@@ -928,7 +953,12 @@ paths:
       tags: [meta]
       operationId: getMetrics
       summary: Prometheus metrics
-      description: The Prometheus text exposition format (`text/plain; version=0.0.4`).
+      description: |
+        The Prometheus text exposition format (`text/plain; version=0.0.4`):
+        the bus, sensors, pipeline and streams; jobs by status; HTTP
+        responses by status class (1xx–5xx; a WebSocket upgrade is 1xx);
+        open connections and stream sessions, refusals at the caps and
+        timeouts.
       responses:
         '200':
           description: Counters and gauges of the bus, pipeline, jobs and HTTP server.
@@ -1211,7 +1241,10 @@ components:
         The daemon's token (configured at start-up), sent as
         `Authorization: Bearer <token>`. Needed by every request except
         `GET /v1/health` when a token is configured; without one the daemon
-        listens on loopback only and needs none.
+        listens on loopback only and needs none. `/v1/stream`, `/foxglove`
+        and `/v1/estimates/stream` also take it as a `token` query
+        parameter (browsers cannot set headers there); other routes refuse
+        a query token.
   parameters:
     JobId:
       name: id
@@ -1263,6 +1296,24 @@ components:
             error:
               code: unauthorized
               message: 'missing or wrong token: send Authorization: Bearer <token>'
+    TooManySessions:
+      description: |
+        The stream-session cap of the daemon or of the client's address is
+        reached (code `too_many_sessions`); retry after `Retry-After`
+        seconds.
+      headers:
+        Retry-After:
+          description: Seconds to wait before trying again.
+          schema:
+            type: integer
+      content:
+        application/json:
+          schema:
+            $ref: '#/components/schemas/Error'
+          example:
+            error:
+              code: too_many_sessions
+              message: 'the daemon already serves 256 stream sessions, the most it takes; retry later'
     NotFound:
       description: No such id (code `not_found`).
       content:

@@ -37,9 +37,14 @@ info:
       10 Hz and `job` on change whatever the rate.
     - Limits: a client frame over 64 KiB closes the connection with 1009;
       the server pings every 15 s; a client silent for 45 s, or one whose
-      socket does not take a frame for 30 s, is closed. The server never
-      waits for a slow client: its queue is bounded, it gets the newest
-      data and `dropped` notices.
+      socket does not take a frame for 30 s, is closed; so is (with 1008)
+      a session without a subscription for the subscribe timeout (30 s by
+      default; a successful `publish` or `command` counts as use). The
+      server never waits for a slow client: its queue is bounded, it gets
+      the newest data and `dropped` notices. Beyond the daemon's caps on
+      stream sessions (WebSocket and SSE together, in all and per client
+      address) the upgrade is answered 503 `too_many_sessions` with
+      `Retry-After`.
 
     **SSE `/v1/estimates/stream`** — query `fingers=0,1`, `rate_hz=100`,
     `topics=estimate,joints` (defaults: all fingers, full rate,
@@ -50,8 +55,9 @@ info:
     error body.
 
     **Auth** as for the HTTP API: when the daemon has a token, a
-    `Authorization: Bearer <token>` header, or (browsers' WebSockets) a
-    `token` query parameter.
+    `Authorization: Bearer <token>` header, or (for browsers, which cannot
+    set headers on a WebSocket or an EventSource) a `token` query
+    parameter; the HTTP API's other routes refuse a query token.
 defaultContentType: application/json
 servers:
   ws:

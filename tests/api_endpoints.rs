@@ -2401,7 +2401,13 @@ async fn a_token_guards_every_route_but_health() {
         let sep = if p.contains('?') { '&' } else { '?' };
         let with_header = d.request(&m, &p, ct, body.clone(), Some(TOKEN)).await;
         let with_query = d
-            .request(&m, &format!("{p}{sep}token={TOKEN}"), ct, body.clone(), None)
+            .request(
+                &m,
+                &format!("{p}{sep}token={TOKEN}"),
+                ct,
+                body.clone(),
+                None,
+            )
             .await;
         if method == "get" && browser_streams.contains(&path) {
             c.that(
@@ -2435,9 +2441,20 @@ async fn a_token_guards_every_route_but_health() {
     c.err("POST /v1/jobs?token=", &a, 401, "unauthorized");
     // The header and a query token together: still refused off the streams.
     let a = d
-        .request("GET", &format!("/v1/hand?token={TOKEN}"), None, None, Some(TOKEN))
+        .request(
+            "GET",
+            &format!("/v1/hand?token={TOKEN}"),
+            None,
+            None,
+            Some(TOKEN),
+        )
         .await;
-    c.err("GET /v1/hand?token= with the header", &a, 401, "unauthorized");
+    c.err(
+        "GET /v1/hand?token= with the header",
+        &a,
+        401,
+        "unauthorized",
+    );
     // Health stays open, even with a wrong token.
     let a = d
         .request("GET", "/v1/health", None, None, Some("wrong"))

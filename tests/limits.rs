@@ -92,7 +92,10 @@ async fn exchange(s: &mut TcpStream, request: &[u8]) -> Option<Answer> {
     }
     let mut raw = Vec::new();
     let read = tokio::time::timeout(Duration::from_secs(5), s.read_to_end(&mut raw)).await;
-    assert!(read.is_ok(), "the daemon neither answered nor closed in 5 s");
+    assert!(
+        read.is_ok(),
+        "the daemon neither answered nor closed in 5 s"
+    );
     parse_answer(&raw)
 }
 
@@ -259,7 +262,11 @@ async fn half_open_requests_are_closed_by_the_header_timeout() {
                 })
                 .collect();
             c.sort();
-            (c.first().copied(), c.get(c.len() / 2).copied(), c.last().copied())
+            (
+                c.first().copied(),
+                c.get(c.len() / 2).copied(),
+                c.last().copied(),
+            )
         }
     );
     let (worst, probes) = probe.await.expect("the probe");
@@ -279,19 +286,28 @@ async fn half_open_requests_are_closed_by_the_header_timeout() {
         outcomes.iter().filter(|o| **o == Held::Answered).count(),
         outcomes.iter().filter(|o| **o == Held::Open).count(),
     );
-    assert!(early.is_empty(), "closed before the header timeout: {early:?}");
+    assert!(
+        early.is_empty(),
+        "closed before the header timeout: {early:?}"
+    );
     assert!(probes >= 20, "only {probes} health probes ran");
     assert!(
         worst < Duration::from_millis(100),
         "GET /v1/health took {worst:?} at worst"
     );
-    assert!(normal_ok >= 10, "the normal client made {normal_ok} requests");
+    assert!(
+        normal_ok >= 10,
+        "the normal client made {normal_ok} requests"
+    );
     // After: the normal client works, and the descriptors are given back.
     let a = get_from(HOST_A, to, "/v1/hand").await;
     assert_eq!(a.status, 200, "{a:?}");
     let m = metrics(to).await;
     let closed = metric(&m, "handd_http_timeouts_total{phase=\"header\"}");
-    assert!(closed >= in_time as f64, "header timeouts counted: {closed}");
+    assert!(
+        closed >= in_time as f64,
+        "header timeouts counted: {closed}"
+    );
     let deadline = Instant::now() + Duration::from_secs(2);
     while fds(pid) > fds_before + 4 && Instant::now() < deadline {
         tokio::time::sleep(Duration::from_millis(50)).await;
@@ -420,7 +436,10 @@ async fn connections_beyond_the_cap_get_503_and_service_returns() {
     }
     let m = metrics(to).await;
     let counted = metric(&m, "handd_http_connections_refused_total{reason=\"limit\"}")
-        + metric(&m, "handd_http_connections_refused_total{reason=\"overload\"}");
+        + metric(
+            &m,
+            "handd_http_connections_refused_total{reason=\"overload\"}",
+        );
     assert!(
         counted >= (BEYOND + FLOOD) as f64,
         "refusals counted: {counted} (made at least {})",
@@ -567,7 +586,10 @@ async fn stream_sessions_are_capped_per_daemon_and_per_address() {
         );
     }
     assert_eq!(
-        metric(&m, "handd_api_sessions_refused_total{reason=\"address_limit\"}"),
+        metric(
+            &m,
+            "handd_api_sessions_refused_total{reason=\"address_limit\"}"
+        ),
         2.0
     );
     assert_eq!(
@@ -673,7 +695,12 @@ async fn websockets_that_never_subscribe_or_never_finish_their_handshake_are_clo
             "{what}: closed after {after:?}"
         );
     }
-    let h = watch_close(&mut handshake, connected, connected + Duration::from_secs(2)).await;
+    let h = watch_close(
+        &mut handshake,
+        connected,
+        connected + Duration::from_secs(2),
+    )
+    .await;
     assert!(
         matches!(h, Held::Closed(e) if e >= Duration::from_millis(900)),
         "the unfinished handshake: {h:?}"
@@ -779,7 +806,10 @@ async fn kept_alive_connections_close_when_idle_and_later_heads_are_timed_too() 
     );
     let m = metrics(to).await;
     assert_eq!(metric(&m, "handd_http_timeouts_total{phase=\"idle\"}"), 1.0);
-    assert_eq!(metric(&m, "handd_http_timeouts_total{phase=\"header\"}"), 1.0);
+    assert_eq!(
+        metric(&m, "handd_http_timeouts_total{phase=\"header\"}"),
+        1.0
+    );
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -799,7 +829,13 @@ async fn upgrades_and_redirects_are_counted_in_their_status_class() {
     drop(ws);
     let after = metrics(to).await;
     // The first scrape itself is a 2xx the second one counts.
-    let want = [("1xx", 1.0), ("2xx", 1.0), ("3xx", 1.0), ("4xx", 1.0), ("5xx", 0.0)];
+    let want = [
+        ("1xx", 1.0),
+        ("2xx", 1.0),
+        ("3xx", 1.0),
+        ("4xx", 1.0),
+        ("5xx", 0.0),
+    ];
     for (c, n) in want {
         assert_eq!(class(&after, c) - class(&before, c), n, "{c}");
     }

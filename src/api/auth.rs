@@ -87,7 +87,14 @@ mod tests {
             assert!(super::takes_query_token(&Method::GET, p), "{p}");
             assert!(!super::takes_query_token(&Method::POST, p), "POST {p}");
         }
-        for p in ["/v1/jobs", "/v1/hand", "/metrics", "/v1/stream/", "/foxglove/x", "/"] {
+        for p in [
+            "/v1/jobs",
+            "/v1/hand",
+            "/metrics",
+            "/v1/stream/",
+            "/foxglove/x",
+            "/",
+        ] {
             assert!(!super::takes_query_token(&Method::GET, p), "{p}");
         }
     }

@@ -187,8 +187,12 @@ fn session_refusal(why: Refused, net: &NetLimits) -> Response {
             net.max_sessions
         ),
     };
-    let mut r = ApiError::new(StatusCode::SERVICE_UNAVAILABLE, "too_many_sessions", message)
-        .into_response();
+    let mut r = ApiError::new(
+        StatusCode::SERVICE_UNAVAILABLE,
+        "too_many_sessions",
+        message,
+    )
+    .into_response();
     r.headers_mut()
         .insert(header::RETRY_AFTER, HeaderValue::from(RETRY_AFTER_S));
     r
@@ -244,10 +248,7 @@ impl MaybePeer {
 impl FromRequestParts<AppState> for MaybePeer {
     type Rejection = std::convert::Infallible;
 
-    async fn from_request_parts(
-        parts: &mut Parts,
-        _: &AppState,
-    ) -> Result<Self, Self::Rejection> {
+    async fn from_request_parts(parts: &mut Parts, _: &AppState) -> Result<Self, Self::Rejection> {
         Ok(MaybePeer(parts.extensions.get::<Peer>().cloned()))
     }
 }
@@ -262,7 +263,11 @@ pub struct SessionHold {
 
 impl SessionHold {
     /// Takes a session slot for `endpoint` for the client `peer`.
-    pub fn take(s: &AppState, peer: MaybePeer, endpoint: Endpoint) -> Result<SessionHold, Response> {
+    pub fn take(
+        s: &AppState,
+        peer: MaybePeer,
+        endpoint: Endpoint,
+    ) -> Result<SessionHold, Response> {
         let session = s.limits.session(peer.ip(), endpoint)?;
         Ok(SessionHold {
             _session: session,
@@ -286,7 +291,10 @@ mod tests {
         let c: IpAddr = "2001:db8:1:3::1".parse().unwrap();
         assert_eq!(AddressKey::of(a), AddressKey::of(b));
         assert_ne!(AddressKey::of(a), AddressKey::of(c));
-        assert_eq!(AddressKey::of(a), AddressKey::V6Prefix(0x2001_0db8_0001_0002));
+        assert_eq!(
+            AddressKey::of(a),
+            AddressKey::V6Prefix(0x2001_0db8_0001_0002)
+        );
     }
 
     #[test]

@@ -224,7 +224,9 @@ impl Metrics {
     }
 
     pub fn timed_out(&self, what: Timeout) {
-        self.timeouts.get_or_create(&[("phase", what.label())]).inc();
+        self.timeouts
+            .get_or_create(&[("phase", what.label())])
+            .inc();
     }
 
     /// The open-sessions gauge of `endpoint`.
@@ -280,7 +282,9 @@ pub async fn metrics(State(s): State<AppState>) -> Response {
         Ok(Ok(text)) => (
             [(
                 header::CONTENT_TYPE,
-                HeaderValue::from_static(prometheus_client::encoding::prometheus_text::CONTENT_TYPE),
+                HeaderValue::from_static(
+                    prometheus_client::encoding::prometheus_text::CONTENT_TYPE,
+                ),
             )],
             text,
         )
@@ -415,7 +419,10 @@ impl Collector for LiveFigures {
             e,
             "handd_link_health",
             "Fraction of the last second's samples received per finger.",
-            nodes.iter().map(|n| ConstGauge::new(n.link_health)).collect(),
+            nodes
+                .iter()
+                .map(|n| ConstGauge::new(n.link_health))
+                .collect(),
         )?;
         per_finger(
             e,

@@ -193,7 +193,9 @@ fn log_failure(
         F::StatusCode(status) => {
             tracing::error!(%status, latency_ms = latency.as_millis(), "response failed")
         }
-        F::Error(e) => tracing::error!(error = %e, latency_ms = latency.as_millis(), "response failed"),
+        F::Error(e) => {
+            tracing::error!(error = %e, latency_ms = latency.as_millis(), "response failed")
+        }
     }
 }
 

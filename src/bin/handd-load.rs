@@ -1230,7 +1230,10 @@ struct SpawnedDaemon {
 }
 
 impl SpawnedDaemon {
-    fn start(handd: &Path, token: Option<&str>) -> Result<SpawnedDaemon> {
+    /// Starts the daemon with room for `sessions` stream sessions from
+    /// this one address (beyond its default caps, which a load test may
+    /// exceed on purpose).
+    fn start(handd: &Path, token: Option<&str>, sessions: usize) -> Result<SpawnedDaemon> {
         let dir = std::env::temp_dir().join(format!(
             "handd-load-{}-{}",
             std::process::id(),
@@ -1247,6 +1250,17 @@ impl SpawnedDaemon {
             .stderr(log);
         if let Some(t) = token {
             cmd.arg("--token").arg(t);
+        }
+        // The sessions and the HTTP connections around them.
+        let cap = (sessions + 16).max(256);
+        let (sessions, connections) = (cap.to_string(), (cap + 256).to_string());
+        for (flag, n) in [
+            ("--max-sessions", &sessions),
+            ("--max-sessions-per-address", &sessions),
+            ("--max-connections", &connections),
+            ("--max-connections-per-address", &connections),
+        ] {
+            cmd.arg(flag).arg(n);
         }
         let mut child = cmd
             .spawn()
@@ -1520,7 +1534,8 @@ fn run(cli: &Cli) -> Result<Report> {
     let mut daemon = match cli.spawn {
         true => {
             let path = cli.handd.clone().unwrap_or_else(default_handd);
-            Some(SpawnedDaemon::start(&path, cli.token.as_deref())?)
+            let sessions = (cli.clients + cli.stalled) as usize;
+            Some(SpawnedDaemon::start(&path, cli.token.as_deref(), sessions)?)
         }
         false => None,
     };

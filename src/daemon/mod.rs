@@ -287,10 +287,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         link.live.clone(),
         hub.clone(),
     ));
-    let limits = Arc::new(crate::api::limits::Limits::new(
-        config.net,
-        metrics.clone(),
-    ));
+    let limits = Arc::new(crate::api::limits::Limits::new(config.net, metrics.clone()));
     let state = Arc::new(State {
         metrics,
         limits,
