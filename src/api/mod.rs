@@ -14,6 +14,7 @@
 //! | [`records`] | `/v1/calibrations*`, `/v1/jobs*` |
 //! | [`recordings`] | `/v1/recordings*` (candump and MCAP files) |
 //! | [`compute`] | the stateless `/v1/compute/*` |
+//! | [`limits`] | the caps on connections and stream sessions (503 beyond) |
 //! | [`metrics`] | `/metrics` (Prometheus text) |
 //! | [`sim`] | `/v1/sim/faults` (fault injection into the simulated hand) |
 //! | [`stream`] | `/v1/stream` (WebSocket) and `/v1/estimates/stream` (SSE) |
@@ -25,6 +26,7 @@ pub mod compute;
 pub mod error;
 pub mod foxglove;
 pub mod hand;
+pub mod limits;
 pub mod metrics;
 pub mod recordings;
 pub mod records;
@@ -176,8 +178,27 @@ pub fn router(state: AppState) -> Router {
             metrics::count,
         ))
         .layer(CatchPanicLayer::custom(panic_response))
-        .layer(tower_http::trace::TraceLayer::new_for_http())
+        .layer(tower_http::trace::TraceLayer::new_for_http().on_failure(log_failure))
         .with_state(state)
+}
+
+/// Logs a 5xx, but not a 503 refusal at a cap (a flood of them would flood
+/// the log; `/metrics` counts them).
+fn log_failure(
+    class: tower_http::classify::ServerErrorsFailureClass,
+    latency: Duration,
+    _: &tracing::Span,
+) {
+    use tower_http::classify::ServerErrorsFailureClass as F;
+    match class {
+        F::StatusCode(StatusCode::SERVICE_UNAVAILABLE) => {}
+        F::StatusCode(status) => {
+            tracing::error!(%status, latency_ms = latency.as_millis(), "response failed")
+        }
+        F::Error(e) => {
+            tracing::error!(error = %e, latency_ms = latency.as_millis(), "response failed")
+        }
+    }
 }
 
 async fn openapi() -> Response {

@@ -1401,10 +1401,26 @@ fn run(cli: &Cli) -> Result<Report> {
     let mut daemon = match cli.spawn {
         true => {
             let path = cli.handd.clone().unwrap_or_else(default_handd);
-            Some(match cli.token.as_deref() {
-                Some(t) => SpawnedDaemon::start(&path, &["--token", t], DaemonLog::File)?,
-                None => SpawnedDaemon::start(&path, &[], DaemonLog::File)?,
-            })
+            // Room for the run's stream sessions from this one address
+            // (beyond the daemon's default caps, which a load test may
+            // exceed on purpose), and the HTTP connections around them.
+            let cap = (cli.clients + cli.stalled) as usize + 16;
+            let cap = cap.max(256);
+            let (sessions, connections) = (cap.to_string(), (cap + 256).to_string());
+            let mut extra = vec![
+                "--max-sessions",
+                &sessions,
+                "--max-sessions-per-address",
+                &sessions,
+                "--max-connections",
+                &connections,
+                "--max-connections-per-address",
+                &connections,
+            ];
+            if let Some(t) = cli.token.as_deref() {
+                extra.extend(["--token", t]);
+            }
+            Some(SpawnedDaemon::start(&path, &extra, DaemonLog::File)?)
         }
         false => None,
     };
