@@ -134,13 +134,8 @@ impl Metrics {
             hub,
             started: Instant::now(),
         }));
-        let responses_family = Family::<Label, Counter>::default();
-        let responses = CLASSES.map(|c| responses_family.get_or_create_owned(&[("class", c)]));
-        registry.register(
-            "handd_http_responses",
-            "HTTP responses by status class (a WebSocket upgrade is 1xx)",
-            responses_family,
-        );
+        let responses: [Counter; 5] = Default::default();
+        registry.register_collector(Box::new(ByClass(responses.clone())));
         let jobs = Family::<Label, Gauge>::default();
         for st in JOB_STATUSES {
             drop(jobs.get_or_create(&[("status", st.as_str())]));
@@ -307,6 +302,25 @@ pub async fn metrics(State(s): State<AppState>) -> Response {
             )
             .into_response()
         }
+    }
+}
+
+/// The responses by status class, written in class order.
+#[derive(Debug)]
+struct ByClass([Counter; 5]);
+
+impl Collector for ByClass {
+    fn encode(&self, mut enc: DescriptorEncoder) -> Result<(), std::fmt::Error> {
+        let mut e = enc.encode_descriptor(
+            "handd_http_responses",
+            "HTTP responses by status class (a WebSocket upgrade is 1xx).",
+            None,
+            prometheus_client::metrics::MetricType::Counter,
+        )?;
+        for (class, counter) in CLASSES.iter().zip(&self.0) {
+            counter.encode(e.encode_family(&[("class", *class)])?)?;
+        }
+        Ok(())
     }
 }
 
