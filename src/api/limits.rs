@@ -167,11 +167,6 @@ impl Limits {
             }
         }
     }
-
-    /// Open connections and sessions now.
-    pub fn open(&self) -> (usize, usize) {
-        (lock(&self.connections).total, lock(&self.sessions).total)
-    }
 }
 
 /// The 503 of a refused session.
