@@ -1778,6 +1778,27 @@ components:
         sync_correlation:
           type: [number, 'null']
           description: 'Peak normalised cross-correlation of `sync: auto` (dimensionless), else `null`.'
+        fitted_range:
+          description: |
+            The sensor voltages (relative to `rest`) and angles the fit saw.
+            Live readings outside them (with a margin) are flagged
+            `quality.out_of_range`. Absent in reports of an older handd.
+          oneOf:
+            - $ref: '#/components/schemas/FittedRange'
+            - type: 'null'
+        excitation:
+          type: object
+          description: |
+            Calibration jobs only: whether the recording moved the joint over
+            a span wide enough for use on every axis (`per_axis[].wide_enough`).
+          required: [covered, narrow_axes, message]
+          properties:
+            covered: {type: boolean, description: Every axis is wide enough for use.}
+            narrow_axes:
+              type: array
+              items: {type: string, enum: [x, y, z]}
+              description: The axes whose span is too narrow for use.
+            message: {type: string, description: The spans reached and what follows, in words.}
         calibration:
           $ref: '#/components/schemas/Calibration'
     AxisError:
@@ -1794,6 +1815,41 @@ components:
         max_abs_error_deg: {type: number, description: '`max_abs_error` in degrees.'}
         rms_error_deg: {type: number, description: '`rms_error` in degrees.'}
         range_deg: {type: number, description: '`range` in degrees.'}
+        wide_enough:
+          type: boolean
+          description: |
+            The span `range` is wide enough for use: at least 10 × `rms_error`
+            and at least 1° (0.01745 rad). Narrower, the fit's error is a
+            large part of what it tells apart, and any use that deflects the
+            joint further reads out of range. Absent in reports of an older
+            handd.
+    FittedRange:
+      type: object
+      description: |
+        What a calibration was fitted on. A reading is out of range when some
+        sensor's `V − V_rest` lies outside its interval widened on each side
+        by 10 % of the interval's span, and by at least 2 mV.
+      required: [sensor_v, angles]
+      additionalProperties: false
+      properties:
+        sensor_v:
+          type: array
+          description: 'Per sensor, `[min, max]` of the voltage relative to the calibration''s rest voltage (`V − V_rest`), V.'
+          items:
+            type: array
+            items: {type: number}
+            minItems: 2
+            maxItems: 2
+        angles:
+          type: array
+          description: 'Per axis (x twist, y flexion, z abduction), `[min, max]` of the truth θ, rad.'
+          minItems: 3
+          maxItems: 3
+          items:
+            type: array
+            items: {type: number}
+            minItems: 2
+            maxItems: 2
     Calibration:
       type: object
       description: |
@@ -1818,6 +1874,9 @@ components:
           type: array
           items: {type: number}
           description: Rest voltages, V, one per sensor.
+        fitted_range:
+          $ref: '#/components/schemas/FittedRange'
+          description: What it was fitted on; absent when unknown.
 
     # ---- force ----
     ForceRequest:
@@ -2322,7 +2381,8 @@ components:
     CalibrationRecord:
       type: object
       description: A stored calibration of one joint, `θ = A · φ(V − V_rest)`, and the report of its fit.
-      required: [id, finger, joint, created_at, source, job_id, active, features, matrix, rest, report]
+      required: [id, finger, joint, created_at, source, job_id, active, features, matrix, rest, report,
+                 fitted_range, warnings]
       properties:
         id: {type: integer, minimum: 1}
         finger: {type: integer, minimum: 0, description: Index of the finger in the model's `fingers`.}
@@ -2357,6 +2417,19 @@ components:
           description: Rest voltages, V, one per sensor.
         report:
           $ref: '#/components/schemas/CalibrationAnswer'
+        fitted_range:
+          description: |
+            The sensor voltages (relative to `rest`) and angles the fit saw;
+            `null` for a calibration stored by an older handd, whose range is
+            unknown: estimates never flag its joint `out_of_range` (the
+            record's `warnings` say so).
+          oneOf:
+            - $ref: '#/components/schemas/FittedRange'
+            - type: 'null'
+        warnings:
+          type: array
+          items: {type: string}
+          description: What a user should know about this calibration (an unknown fitted range), in words.
     CalibrationUpload:
       type: object
       additionalProperties: false
@@ -3003,8 +3076,17 @@ components:
           description: The point in world, m.
     EstimateQuality:
       type: object
-      required: [calibration_missing, stale, single_contact_assumed]
+      required: [calibration_missing, stale, single_contact_assumed, out_of_range]
       properties:
         calibration_missing: {type: boolean, description: A joint of the finger has no active calibration (its deflection reads zero).}
         stale: {type: boolean, description: The finger's sensor node is stale.}
         single_contact_assumed: {type: boolean, description: 'The estimate assumes a single contact on the finger (always true of this method, paper §5).'}
+        out_of_range:
+          type: array
+          items: {type: boolean}
+          description: |
+            One per joint: the sample's sensor voltages lie outside what the
+            joint's calibration was fitted on (with a margin of 10 % of the
+            fitted span, at least 2 mV). Such a joint is not used for the
+            force: where the force needs it, `force` is `null`. `false` for a
+            joint without a calibration or whose fitted range is unknown.

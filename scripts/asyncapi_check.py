@@ -132,7 +132,7 @@ def estimate(finger=1):
         "force": [0.0, 0.8, -0.1], "force_magnitude": 0.806,
         "unobservable": None,
         "quality": {"calibration_missing": False, "stale": False,
-                    "single_contact_assumed": True},
+                    "single_contact_assumed": True, "out_of_range": [False, False]},
     }
 
 

@@ -37,9 +37,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use handd::estimation::calibration::FittedRange;
 use handd::store::{
     CalibrationRecord, CalibrationSource, JobError, JobRecord, JobStatus, JobUpdate,
-    NewCalibration, NewTare, SCHEMA_VERSION, Store, StoreError, TareRecord,
+    NewCalibration, NewTare, SCHEMA_VERSION, Store, StoreError, TareRecord, UNKNOWN_RANGE_WARNING,
 };
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -229,6 +230,12 @@ impl Writer {
                        "rms_error": self.rng.f64(0.0, 0.02)})
             })
             .collect();
+        // Half with the domain the fit saw, half without (as an older
+        // handd stored them).
+        let fitted_range = (self.rng.below(2) == 0).then(|| FittedRange {
+            sensor_v: vec![[-0.3, 0.2], [-0.1, self.rng.f64(0.0, 0.4)]],
+            angles: [[-0.1, 0.1], [0.0, self.rng.f64(0.0, 0.7)], [-0.05, 0.05]],
+        });
         NewCalibration {
             finger,
             joint,
@@ -244,6 +251,7 @@ impl Writer {
                 "n_samples": n, "rest": rest, "residuals": residuals,
                 "note": "calibration \u{b0} \"quoted\" \n line"
             }),
+            fitted_range,
         }
     }
 
@@ -492,6 +500,12 @@ fn expected_calibration(c: &NewCalibration, active: bool) -> Value {
         matrix: c.matrix.clone(),
         rest: c.rest.clone(),
         report: c.report.clone(),
+        fitted_range: c.fitted_range.clone(),
+        warnings: if c.fitted_range.is_some() {
+            Vec::new()
+        } else {
+            vec![UNKNOWN_RANGE_WARNING.to_string()]
+        },
     })
 }
 

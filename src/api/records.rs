@@ -11,7 +11,7 @@ use super::error::{Id, JsonBody, Query};
 use super::{ApiError, AppState, parse_value};
 use crate::compute;
 use crate::daemon::link::{Command, unix_now};
-use crate::estimation::calibration::{Calibration, FeatureSet, TruthSample};
+use crate::estimation::calibration::{Calibration, TruthSample};
 use crate::jobs::{Refusal, SubmitError};
 use crate::store::{CalibrationRecord, CalibrationSource, JobFilter, JobStatus, NewCalibration};
 
@@ -93,6 +93,7 @@ pub async fn create_calibration(
         matrix: cal.matrix_rows(),
         rest: cal.rest().to_vec(),
         report: serde_json::to_value(&answer).unwrap_or(Value::Null),
+        fitted_range: cal.fitted_range().cloned(),
     })?;
     let location = format!("/v1/calibrations/{}", rec.id);
     let mut r = (StatusCode::CREATED, Json(rec)).into_response();
@@ -103,8 +104,7 @@ pub async fn create_calibration(
 }
 
 fn to_calibration(c: &CalibrationRecord) -> Result<Calibration, String> {
-    let f = FeatureSet::from_names(&c.features).map_err(|e| e.to_string())?;
-    Calibration::new(f, &c.matrix, c.rest.clone()).map_err(|e| e.to_string())
+    c.calibration().map_err(|e| e.to_string())
 }
 
 pub async fn activate_calibration(

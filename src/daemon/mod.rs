@@ -27,7 +27,6 @@ use tokio::sync::{broadcast, watch};
 use tokio_util::sync::CancellationToken;
 
 use crate::bus::{InProcessBus, Replay, ReplaySpeed};
-use crate::estimation::calibration::{Calibration, FeatureSet};
 use crate::estimation::model::HandModel;
 use crate::jobs::{Jobs, Services};
 use crate::pipeline::PipelineConfig;
@@ -227,10 +226,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
     };
     // Restore the active calibrations and the newest tares.
     for c in store.active_calibrations()? {
-        match FeatureSet::from_names(&c.features)
-            .map_err(|e| e.to_string())
-            .and_then(|f| Calibration::new(f, &c.matrix, c.rest.clone()).map_err(|e| e.to_string()))
-        {
+        match c.calibration() {
             Ok(cal) => {
                 link.send(Command::Calibration {
                     finger: c.finger,

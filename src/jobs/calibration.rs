@@ -13,17 +13,23 @@
 //! the clock offset, so when the base joint of the same finger was
 //! calibrated earlier in this run, its offset is reused (same tracker, same
 //! clocks) instead of searched for.
+//!
+//! The report says, in `excitation`, whether the recording moved the joint
+//! over a span wide enough for use on every axis (`per_axis[].wide_enough`),
+//! and which axes fell short. The calibration keeps the voltages it was
+//! fitted on: live readings outside them are flagged `out_of_range`.
 
 use std::time::Duration;
 
 use serde::Deserialize;
-use serde_json::json;
+use serde_json::{Value, json};
 
 use super::{Ctx, Done, Refusal, Stop, check_finger};
 use crate::compute;
 use crate::daemon::link::{Command, unix_now};
 use crate::estimation::calibration::{
-    CalibrationInput, FeatureSpec, SyncMode, TruthSample, VoltageSample,
+    AxisError, CalibrationInput, FeatureSpec, MIN_SPAN_TO_RMS_ERROR, MIN_USABLE_SPAN_RAD, SyncMode,
+    TruthSample, VoltageSample,
 };
 use crate::estimation::model::HandModel;
 use crate::pipeline::sensor_indices;
@@ -144,8 +150,14 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         .map_err(|e| Stop::failed("internal", e.to_string()))?;
     let answer = answer.map_err(|e| Stop::failed(e.code, e.message))?;
     let cal = answer.calibration.clone();
-    let report =
+    let mut report =
         serde_json::to_value(&answer).map_err(|e| Stop::failed("internal", e.to_string()))?;
+    if let Some(obj) = report.as_object_mut() {
+        obj.insert(
+            "excitation".into(),
+            excitation_verdict(&answer.report.per_axis, p.joint, rig.is_some()),
+        );
+    }
     let new = NewCalibration {
         finger: p.finger,
         joint: p.joint,
@@ -156,6 +168,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         matrix: cal.matrix_rows(),
         rest: cal.rest().to_vec(),
         report: report.clone(),
+        fitted_range: cal.fitted_range().cloned(),
     };
     let activate = p.activate;
     // The link gets the calibration first, so that when a client sees the
@@ -195,18 +208,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
                         all.into_iter()
                             .find(|c| c.finger == p.finger && c.joint == p.joint)
                     })
-                    .and_then(|c| {
-                        crate::estimation::calibration::FeatureSet::from_names(&c.features)
-                            .ok()
-                            .and_then(|f| {
-                                crate::estimation::calibration::Calibration::new(
-                                    f,
-                                    &c.matrix,
-                                    c.rest.clone(),
-                                )
-                                .ok()
-                            })
-                    });
+                    .and_then(|c| c.calibration().ok());
                 let _ = link
                     .send(Command::Calibration {
                         finger: p.finger,
@@ -279,6 +281,43 @@ fn fit_after_sync(
     Ok(answer)
 }
 
+/// Whether the recording moved the joint over a span wide enough for use
+/// on every axis (see `estimation::calibration::AxisError::wide_enough`),
+/// and if not, which axes fell short and what follows.
+fn excitation_verdict(per_axis: &[AxisError; 3], joint: usize, simulated: bool) -> Value {
+    let names = ["x", "y", "z"];
+    let short: Vec<&str> = names
+        .iter()
+        .zip(per_axis)
+        .filter(|(_, a)| !a.wide_enough)
+        .map(|(n, _)| *n)
+        .collect();
+    let spans = per_axis
+        .iter()
+        .map(|a| format!("{:.2}°", a.range_deg))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let message = if short.is_empty() {
+        format!(
+            "the recording moved joint {joint} over {spans} (x, y, z): wide enough on every axis"
+        )
+    } else {
+        let how = if simulated {
+            "the simulated string, whose pulls are sized for the base joint, did not deflect it further"
+        } else {
+            "perturb the joint further while recording"
+        };
+        format!(
+            "the recording moved joint {joint} over {spans} (x, y, z); axis {} is narrower than \
+             use needs (at least {:.0}° and {MIN_SPAN_TO_RMS_ERROR} × its RMS error), so \
+             {how}: readings beyond the fitted range are flagged out_of_range and get no force",
+            short.join(", "),
+            MIN_USABLE_SPAN_RAD.to_degrees()
+        )
+    };
+    json!({"covered": short.is_empty(), "narrow_axes": short, "message": message})
+}
+
 async fn next_report(
     feed: &mut Option<crate::daemon::rig::TrackerFeed>,
 ) -> Option<crate::sim::tracker::TrackerReport> {
@@ -302,4 +341,29 @@ fn base_joint_offset(ctx: &Ctx, finger: usize) -> Result<Option<f64>, Stop> {
                 .get("time_offset_s")
                 .and_then(serde_json::Value::as_f64)
         }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_report_names_the_axes_too_narrow_for_use() {
+        let deg = 1f64.to_radians();
+        let axes = [0.65, 1.23, 0.71].map(|d| AxisError::new(0.0, 0.0, 0.0005, d * deg));
+        let v = excitation_verdict(&axes, 1, true);
+        assert_eq!(v["covered"], json!(false));
+        assert_eq!(v["narrow_axes"], json!(["x", "z"]));
+        let m = v["message"].as_str().unwrap();
+        assert!(
+            m.contains("0.65°, 1.23°, 0.71°") && m.contains("axis x, z"),
+            "{m}"
+        );
+        let wide = [20.0, 40.0, 7.0].map(|d| AxisError::new(0.0, 0.0, 0.005, d * deg));
+        let v = excitation_verdict(&wide, 0, false);
+        assert_eq!(
+            (v["covered"].clone(), v["narrow_axes"].clone()),
+            (json!(true), json!([]))
+        );
+    }
 }

@@ -9,6 +9,10 @@
 //! the point a localise job found, held in its link's frame for as long as
 //! the contact persists.
 //!
+//! A joint whose sensor voltages lie outside what its calibration was
+//! fitted on is flagged in `quality.out_of_range`: its deflection is an
+//! extrapolation of the fit, so no force is computed from it.
+//!
 //! Synchronous and allocation-light: the task that owns the bus calls
 //! [`Pipeline::process`] for every sample and publishes the result. Time is
 //! the hand's sample clock — the SYNC counter, unwrapped, anchored to the
@@ -92,7 +96,7 @@ pub enum ContactState {
     Contact,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize)]
 pub struct Quality {
     /// Some joint has no active calibration (its deflection is reported as
     /// zero).
@@ -102,6 +106,12 @@ pub struct Quality {
     /// The estimate assumes a single contact on the finger (always true of
     /// this method, paper §5; reported so clients can say so).
     pub single_contact_assumed: bool,
+    /// Per joint: the sample's sensor voltages lie outside what the joint's
+    /// calibration was fitted on (with a margin, see
+    /// `estimation::calibration::range`). Such a joint's deflection is an
+    /// extrapolation: no force is computed from it. `false` for a joint
+    /// without a calibration or whose fitted range is unknown.
+    pub out_of_range: Vec<bool>,
 }
 
 /// One estimate of one finger, at the sensor rate.
@@ -307,15 +317,19 @@ impl Pipeline {
         let mut quality = Quality {
             stale,
             single_contact_assumed: true,
+            out_of_range: vec![false; finger.links.len()],
             ..Quality::default()
         };
         let mut joints = Vec::with_capacity(finger.links.len());
         for (j, idx) in pipe.sensors.iter().enumerate() {
             let v: Vec<f64> = idx.iter().map(|&k| volts[k]).collect();
-            let theta = pipe.effective[j].as_ref().and_then(|c| c.apply(&v).ok());
+            let cal = pipe.effective[j].as_ref();
+            let theta = cal.and_then(|c| c.apply(&v).ok());
             if theta.is_none() {
                 quality.calibration_missing = true;
             }
+            quality.out_of_range[j] =
+                theta.is_some() && cal.and_then(|c| c.in_range(&v)) == Some(false);
             joints.push(Vector3::from(theta.unwrap_or([0.0; 3])));
         }
         let contact = pipe
@@ -410,15 +424,15 @@ impl FingerPipe {
                 .as_ref()
                 .map(|c| match &self.rest[joint] {
                     Some(rest) if rest.len() == c.rest().len() => {
-                        Calibration::new(c.features().clone(), &c.matrix_rows(), rest.clone())
-                            .unwrap_or_else(|_| c.clone())
+                        c.with_rest(rest.clone()).unwrap_or_else(|_| c.clone())
                     }
                     _ => c.clone(),
                 });
     }
 }
 
-/// The contact point (held, else the tip) and the force at it.
+/// The contact point (held, else the tip) and the force at it, unless a
+/// joint the force needs is out of its calibration's range.
 fn contact_and_force(
     finger: &Finger,
     hand: &Isometry3<f64>,
@@ -454,6 +468,11 @@ fn contact_and_force(
         point_link: to_array(&point_link),
         point_world: to_array(&world),
     });
+    // The force at a point on `link` rests on the deflections of joints
+    // 0..=link; an extrapolated one would give any number.
+    if out.quality.out_of_range.iter().take(link + 1).any(|&o| o) {
+        return;
+    }
     if let Ok(f) = estimate_force(finger, &pose, joints, link, &world) {
         out.force = Some(to_array(&f.force));
         out.force_magnitude = Some(f.force.norm());

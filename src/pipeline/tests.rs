@@ -1,7 +1,7 @@
 use nalgebra::{Isometry3, Vector3};
 
 use super::*;
-use crate::estimation::calibration::FeatureSpec;
+use crate::estimation::calibration::{FeatureSpec, FittedRange};
 use crate::estimation::force::equilibrium_deflections;
 
 const SUPPLY: f64 = ADC_SUPPLY_V;
@@ -236,4 +236,107 @@ fn a_tare_replaces_the_rest_voltages() {
     assert!(e.joints[0][1].abs() < 1e-12);
     assert!(p.set_rest(0, 5, None).is_err());
     assert!(p.set_calibration(9, 0, None).is_err());
+}
+
+/// A fitted range around `at − rest` (V) of ±`half` V on each sensor.
+fn range_around(at: [f64; 2], rest: [f64; 2], half: f64) -> FittedRange {
+    let d = [at[0] - rest[0], at[1] - rest[1]];
+    FittedRange {
+        sensor_v: vec![[d[0] - half, d[0] + half], [d[1] - half, d[1] + half]],
+        angles: [[-0.1, 0.1]; 3],
+    }
+}
+
+#[test]
+fn a_joint_outside_its_fitted_range_is_flagged_and_gives_no_force() {
+    // The tip push of `tip_force_from_counts_matches_the_forward_model`,
+    // with each calibration's fitted range known.
+    let model = HandModel::default_sdm();
+    let finger = model.fingers[0].clone();
+    let hand = Isometry3::translation(0.1, 0.0, 0.2);
+    let tip = Vector3::from(finger.links[1].tip.unwrap());
+    let force = Vector3::new(0.05, 0.1, 0.6);
+    let th = equilibrium_deflections(&finger, &hand, 1, &tip, &force).unwrap();
+    let counts = [40000u16, 30000, 41000, 30500];
+    let rest = [volts(33000), volts(33000)];
+    let at = |j: usize| [volts(counts[2 * j]), volts(counts[2 * j + 1])];
+    let run = |ranges: [Option<FittedRange>; 2]| {
+        let mut p = Pipeline::new(model.clone(), PipelineConfig::default()).unwrap();
+        for (j, range) in ranges.into_iter().enumerate() {
+            let mut c = calibration_hitting(th[j].into(), at(j), rest);
+            if let Some(r) = range {
+                c = c.with_range(r).unwrap();
+            }
+            p.set_calibration(0, j, Some(c)).unwrap();
+        }
+        let mut last = None;
+        for k in 0..12 {
+            last = p.process(&sample(k, k as f64 * 1e-3, counts), &hand, false);
+        }
+        last.unwrap()
+    };
+    // Both readings inside (0.1 V around them): the force as before.
+    let inside = [
+        Some(range_around(at(0), rest, 0.1)),
+        Some(range_around(at(1), rest, 0.1)),
+    ];
+    let e = run(inside.clone());
+    assert_eq!(e.quality.out_of_range, vec![false, false]);
+    assert!((Vector3::from(e.force.unwrap()) - force).norm() < 1e-6 * force.norm());
+    // The distal fit saw only voltages 0.5 V above this reading: its
+    // deflection is an extrapolation, and the tip force needs it.
+    let mut far = range_around(at(1), rest, 0.1);
+    far.sensor_v[0] = [far.sensor_v[0][0] + 0.5, far.sensor_v[0][1] + 0.5];
+    let e = run([inside[0].clone(), Some(far)]);
+    assert_eq!(e.quality.out_of_range, vec![false, true]);
+    assert_eq!(e.contact, ContactState::Contact);
+    assert!(e.contact_point.is_some());
+    assert_eq!(
+        (e.force, e.force_magnitude, e.unobservable),
+        (None, None, None)
+    );
+    // The base joint's reading is 10 % of a 0.2 V span plus 1 mV beyond
+    // its interval: out; the force at the tip needs it too.
+    let mut edge = range_around(at(0), rest, 0.1);
+    let d0 = at(0)[0] - rest[0];
+    edge.sensor_v[0] = [d0 - 0.2 - 0.021, d0 - 0.021];
+    let e = run([Some(edge.clone()), inside[1].clone()]);
+    assert_eq!(e.quality.out_of_range, vec![true, false]);
+    assert!(e.force.is_none());
+    // 1 mV inside the margin: in.
+    edge.sensor_v[0] = [d0 - 0.2 - 0.019, d0 - 0.019];
+    let e = run([Some(edge), inside[1].clone()]);
+    assert_eq!(e.quality.out_of_range, vec![false, false]);
+    assert!(e.force.is_some());
+    // Unknown ranges (an older calibration) are never out of range.
+    let e = run([None, None]);
+    assert_eq!(e.quality.out_of_range, vec![false, false]);
+    assert!(e.force.is_some());
+}
+
+#[test]
+fn the_fitted_range_moves_with_a_tare() {
+    // Fitted on readings 0 … 0.1 V above rest. After a tare that puts rest
+    // 0.2 V higher, the same voltage is 0.2 V lower relative to rest.
+    let mut p = Pipeline::new(HandModel::default_sdm(), PipelineConfig::default()).unwrap();
+    let rest = [volts(33000), volts(33000)];
+    let reading = [volts(34000), volts(33000)];
+    let cal = calibration_hitting([0.0, 0.1, 0.0], reading, rest)
+        .with_range(FittedRange {
+            sensor_v: vec![[0.0, 0.1], [-0.001, 0.001]],
+            angles: [[0.0, 0.1]; 3],
+        })
+        .unwrap();
+    p.set_calibration(0, 0, Some(cal)).unwrap();
+    let counts = [34000, 33000, 33000, 33000];
+    let e = p
+        .process(&sample(0, 0.0, counts), &Isometry3::identity(), false)
+        .unwrap();
+    assert_eq!(e.quality.out_of_range, vec![false, false]);
+    p.set_rest(0, 0, Some(vec![rest[0] + 0.2, rest[1]]))
+        .unwrap();
+    let e = p
+        .process(&sample(1, 0.0, counts), &Isometry3::identity(), false)
+        .unwrap();
+    assert_eq!(e.quality.out_of_range, vec![true, false]);
 }

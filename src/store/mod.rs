@@ -26,11 +26,18 @@ use rusqlite::{Connection, OptionalExtension, params};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use crate::estimation::calibration::{Calibration, CalibrationError, FeatureSet, FittedRange};
+
 pub use recordings::{RecordingEnd, RecordingKind, RecordingRecord, RecordingStatus};
 use schema::{CALIBRATION_COLUMNS, JOB_COLUMNS, TARE_COLUMNS};
 
 /// The schema version this code writes: the number of migrations.
 pub const SCHEMA_VERSION: i64 = schema::MIGRATIONS.len() as i64;
+
+/// The warning of a calibration stored without its fitted range.
+pub const UNKNOWN_RANGE_WARNING: &str = "the range this calibration was fitted on is unknown (it \
+     was stored by an older handd): estimates never flag its joint out_of_range; calibrate again \
+     to get the check";
 
 /// [`JobFilter::limit`] when none is given, and its maximum.
 pub const DEFAULT_JOB_LIMIT: usize = 100;
@@ -87,6 +94,8 @@ pub struct NewCalibration {
     pub matrix: Vec<Vec<f64>>,
     pub rest: Vec<f64>,
     pub report: Value,
+    /// What the fit saw (`None`: unknown).
+    pub fitted_range: Option<FittedRange>,
 }
 
 /// Where a calibration came from.
@@ -111,6 +120,25 @@ pub struct CalibrationRecord {
     pub matrix: Vec<Vec<f64>>,
     pub rest: Vec<f64>,
     pub report: Value,
+    /// The sensor voltages (relative to `rest`) and angles the fit saw;
+    /// `None` for a calibration stored before handd kept them.
+    pub fitted_range: Option<FittedRange>,
+    /// What a user should know about the calibration (an unknown fitted
+    /// range, for one).
+    pub warnings: Vec<String>,
+}
+
+impl CalibrationRecord {
+    /// The calibration the pipeline applies (with its fitted range, when
+    /// known).
+    pub fn calibration(&self) -> Result<Calibration, CalibrationError> {
+        let f = FeatureSet::from_names(&self.features)?;
+        let c = Calibration::new(f, &self.matrix, self.rest.clone())?;
+        match &self.fitted_range {
+            Some(r) => c.with_range(r.clone()),
+            None => Ok(c),
+        }
+    }
 }
 
 /// A job's life: queued → running → one of the final three.
@@ -553,7 +581,12 @@ fn check_calibration(c: &NewCalibration) -> Result<(), StoreError> {
         "calibration matrix (row-major)",
         c.matrix.iter().flatten().copied(),
     )?;
-    finite("calibration rest", c.rest.iter().copied())
+    finite("calibration rest", c.rest.iter().copied())?;
+    if let Some(r) = &c.fitted_range {
+        r.validate(c.rest.len())
+            .map_err(|e| invalid("calibration fitted_range", e.to_string()))?;
+    }
+    Ok(())
 }
 
 fn collect<T>(
@@ -588,8 +621,8 @@ fn insert_calibration(
 ) -> Result<CalibrationRecord, StoreError> {
     check_job_exists(conn, job_id)?;
     conn.execute(
-        "INSERT INTO calibrations (finger, joint, created_at, source, job_id, features, matrix, rest, report) \
-         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)",
+        "INSERT INTO calibrations (finger, joint, created_at, source, job_id, features, matrix, rest, report, \
+         fitted_range) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
         params![
             index("finger", c.finger)?,
             index("joint", c.joint)?,
@@ -600,6 +633,7 @@ fn insert_calibration(
             serde_json::to_string(&c.matrix)?,
             serde_json::to_string(&c.rest)?,
             serde_json::to_string(&c.report)?,
+            c.fitted_range.as_ref().map(serde_json::to_string).transpose()?,
         ],
     )?;
     let id = conn.last_insert_rowid();

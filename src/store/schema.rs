@@ -73,6 +73,10 @@ pub(super) const MIGRATIONS: &[&str] = &[
         CHECK ((status = 'recording') = (stopped_at IS NULL))
     );
     CREATE INDEX recordings_by_status ON recordings (status);",
+    // 3: the domain each calibration was fitted on (JSON, see
+    // `estimation::calibration::FittedRange`); NULL for older rows, whose
+    // domain is unknown.
+    "ALTER TABLE calibrations ADD COLUMN fitted_range TEXT;",
 ];
 
 /// Crash safety and concurrency settings, applied on every open.
@@ -125,10 +129,19 @@ fn json<T: serde::de::DeserializeOwned>(row: &Row<'_>, idx: usize) -> rusqlite::
         .map_err(|e| rusqlite::Error::FromSqlConversionFailure(idx, Type::Text, Box::new(e)))
 }
 
-pub(super) const CALIBRATION_COLUMNS: &str =
-    "id, finger, joint, created_at, source, job_id, active, features, matrix, rest, report";
+pub(super) const CALIBRATION_COLUMNS: &str = "id, finger, joint, created_at, source, job_id, \
+     active, features, matrix, rest, report, fitted_range";
 
 pub(super) fn calibration_row(row: &Row<'_>) -> rusqlite::Result<CalibrationRecord> {
+    let range: Option<String> = row.get(11)?;
+    let fitted_range = match range {
+        Some(_) => Some(json(row, 11)?),
+        None => None,
+    };
+    let warnings = match fitted_range {
+        Some(_) => Vec::new(),
+        None => vec![super::UNKNOWN_RANGE_WARNING.to_string()],
+    };
     Ok(CalibrationRecord {
         id: row.get(0)?,
         finger: index(row, 1)?,
@@ -141,6 +154,8 @@ pub(super) fn calibration_row(row: &Row<'_>) -> rusqlite::Result<CalibrationReco
         matrix: json(row, 8)?,
         rest: json(row, 9)?,
         report: json(row, 10)?,
+        fitted_range,
+        warnings,
     })
 }
 

@@ -2,6 +2,8 @@ use std::path::PathBuf;
 
 use serde_json::json;
 
+use crate::estimation::calibration::FittedRange;
+
 use super::*;
 
 /// A directory under the system temp dir, removed on drop.
@@ -41,6 +43,10 @@ fn new_calibration(finger: usize, joint: usize) -> NewCalibration {
         ],
         rest: vec![1.65, 1.650_000_000_000_000_1],
         report: json!({"rms_deg": [0.5, 0.25, 1.0], "method": "cholesky"}),
+        fitted_range: Some(FittedRange {
+            sensor_v: vec![[-0.1 - 0.2, 0.3], [-1e-300, 0.4]],
+            angles: [[-0.1, 1.0 / 3.0], [0.0, 0.7], [-0.05, 0.05]],
+        }),
     }
 }
 
@@ -91,12 +97,15 @@ fn calibration_round_trip() {
         matrix: c.matrix,
         rest: c.rest,
         report: c.report,
+        fitted_range: c.fitted_range,
+        warnings: Vec::new(),
     };
     assert_eq!(record, expected);
     assert_eq!(s.calibration(1).unwrap(), Some(expected.clone()));
     assert_eq!(s.calibrations().unwrap(), vec![expected.clone()]);
     assert_eq!(s.calibration(2).unwrap(), None);
-    let want = "id,finger,joint,created_at,source,job_id,active,features,matrix,rest,report";
+    let want = "id,finger,joint,created_at,source,job_id,active,features,matrix,rest,report,\
+                fitted_range,warnings";
     assert_eq!(keys(&expected), want);
     assert_eq!(serde_json::to_value(&expected).unwrap()["source"], "upload");
 }
@@ -511,4 +520,61 @@ fn a_file_that_is_not_a_database_is_a_clear_error() {
         );
         assert_eq!(err.to_string(), want);
     }
+}
+
+#[test]
+fn a_calibration_stored_before_fitted_ranges_loads_with_an_unknown_range() {
+    // A database as the previous schema version left it, with one active
+    // calibration row written by that version's INSERT.
+    let dir = TempDir::new("before-ranges");
+    let path = dir.0.join("handd.db");
+    {
+        let mut conn = Connection::open(&path).unwrap();
+        schema::migrate(&mut conn, &schema::MIGRATIONS[..2]).unwrap();
+        conn.execute(
+            "INSERT INTO calibrations (finger, joint, created_at, source, job_id, active, \
+             features, matrix, rest, report) VALUES (0, 1, 1700000000.5, 'upload', NULL, 1, \
+             '[\"V0\",\"V1\"]', '[[0.5,0.0],[0.0,0.25],[0.0,0.0]]', '[2.5,2.4]', '{}')",
+            [],
+        )
+        .unwrap();
+    }
+    let s = Store::open(&path).unwrap();
+    assert_eq!(s.schema_version().unwrap(), SCHEMA_VERSION);
+    let all = s.active_calibrations().unwrap();
+    assert_eq!(all.len(), 1);
+    let rec = &all[0];
+    assert_eq!(rec.fitted_range, None);
+    assert_eq!(rec.warnings, vec![UNKNOWN_RANGE_WARNING.to_string()]);
+    let json = serde_json::to_value(rec).unwrap();
+    assert_eq!(json["fitted_range"], Value::Null);
+    assert!(json["warnings"][0].as_str().unwrap().contains("unknown"));
+    // It still calibrates, and never says a reading is out of its range.
+    let cal = rec.calibration().unwrap();
+    assert_eq!(cal.apply(&[2.75, 2.4]).unwrap(), [0.125, 0.0, 0.0]);
+    assert_eq!(cal.in_range(&[4.9, 0.1]), None);
+}
+
+#[test]
+fn a_stored_fitted_range_comes_back_and_applies() {
+    let s = store();
+    let mut c = new_calibration(0, 0);
+    c.fitted_range = Some(FittedRange {
+        sensor_v: vec![[-0.1, 0.1], [0.0, 0.2]],
+        angles: [[-0.2, 0.2], [0.0, 0.6], [-0.05, 0.05]],
+    });
+    let rec = s.insert_calibration(&c).unwrap();
+    assert_eq!(rec.fitted_range, c.fitted_range);
+    assert!(rec.warnings.is_empty());
+    let cal = rec.calibration().unwrap();
+    // rest = [1.65, 1.65…]: 1.7 is 0.05 V above rest on sensor 0 (inside),
+    // 1.9 is 0.25 V above (beyond 0.1 + 10 % of 0.2).
+    assert_eq!(cal.in_range(&[1.7, 1.75]), Some(true));
+    assert_eq!(cal.in_range(&[1.9, 1.75]), Some(false));
+    // A range that does not fit the rest voltages is refused.
+    c.fitted_range = Some(FittedRange {
+        sensor_v: vec![[-0.1, 0.1]],
+        angles: [[0.0, 0.0]; 3],
+    });
+    assert!(fail(s.insert_calibration(&c)).contains("fitted_range"));
 }

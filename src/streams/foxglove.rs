@@ -498,6 +498,8 @@ pub fn schema(feed: Feed) -> Value {
                         "calibration_missing": {"type": "boolean"},
                         "stale": {"type": "boolean"},
                         "single_contact_assumed": {"type": "boolean"},
+                        "out_of_range": {"type": "array", "items": {"type": "boolean"},
+                                         "description": "per joint: outside the calibration's fitted range"},
                     },
                 },
             },

@@ -4,12 +4,14 @@ use serde::{Deserialize, Serialize};
 
 use super::CalibrationError;
 use super::features::FeatureSet;
+use super::range::FittedRange;
 
 /// A calibration of one joint: `θ = A · φ(V − V_rest)`.
 ///
 /// On the wire: `{"matrix": [[..m], [..m], [..m]], "features": [names],
-/// "rest": [volts]}` (matrix as 3 rows of m, rows = θx, θy, θz). Validated
-/// when deserialised.
+/// "rest": [volts], "fitted_range": {..}}` (matrix as 3 rows of m, rows =
+/// θx, θy, θz; `fitted_range` absent for a calibration whose domain is
+/// unknown, see [`FittedRange`]). Validated when deserialised.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "CalibrationWire", into = "CalibrationWire")]
 pub struct Calibration {
@@ -17,6 +19,8 @@ pub struct Calibration {
     /// Column k of A (the three axis coefficients of feature k).
     columns: Vec<[f64; 3]>,
     rest: Vec<f64>,
+    /// What it was fitted on; `None` when unknown.
+    range: Option<FittedRange>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -24,6 +28,8 @@ struct CalibrationWire {
     matrix: Vec<Vec<f64>>,
     features: Vec<String>,
     rest: Vec<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    fitted_range: Option<FittedRange>,
 }
 
 impl TryFrom<CalibrationWire> for Calibration {
@@ -31,7 +37,11 @@ impl TryFrom<CalibrationWire> for Calibration {
 
     fn try_from(w: CalibrationWire) -> Result<Calibration, CalibrationError> {
         let features = FeatureSet::from_names(&w.features)?;
-        Calibration::new(features, &w.matrix, w.rest)
+        let c = Calibration::new(features, &w.matrix, w.rest)?;
+        match w.fitted_range {
+            Some(r) => c.with_range(r),
+            None => Ok(c),
+        }
     }
 }
 
@@ -41,6 +51,7 @@ impl From<Calibration> for CalibrationWire {
             matrix: c.matrix_rows(),
             features: c.features.names(),
             rest: c.rest,
+            fitted_range: c.range,
         }
     }
 }
@@ -84,7 +95,45 @@ impl Calibration {
             features,
             columns,
             rest,
+            range: None,
         })
+    }
+
+    /// The same calibration, fitted on `range` (one interval per sensor).
+    pub fn with_range(mut self, range: FittedRange) -> Result<Calibration, CalibrationError> {
+        range.validate(self.rest.len())?;
+        self.range = Some(range);
+        Ok(self)
+    }
+
+    /// The same calibration with other rest voltages (a tare), keeping its
+    /// fitted range (which is relative to rest).
+    pub fn with_rest(&self, rest: Vec<f64>) -> Result<Calibration, CalibrationError> {
+        if rest.len() != self.rest.len() {
+            return Err(CalibrationError::LengthMismatch {
+                what: "rest voltages",
+                expected: self.rest.len(),
+                got: rest.len(),
+            });
+        }
+        check_rest(&self.features, &rest)?;
+        Ok(Calibration {
+            rest,
+            ..self.clone()
+        })
+    }
+
+    /// What the calibration was fitted on, when known.
+    pub fn fitted_range(&self) -> Option<&FittedRange> {
+        self.range.as_ref()
+    }
+
+    /// Whether a reading of every sensor (V) lies inside the fitted range
+    /// (with its margin); `None` when the range is unknown. `volts` must
+    /// have `rest().len()` entries.
+    #[inline]
+    pub fn in_range(&self, volts: &[f64]) -> Option<bool> {
+        self.range.as_ref().map(|r| r.contains(volts, &self.rest))
     }
 
     /// A as 3 rows of m.

@@ -6,6 +6,7 @@ use super::CalibrationError;
 use super::apply::Calibration;
 use super::features::FeatureSpec;
 use super::fit::{SolveMethod, fit};
+use super::range::FittedRange;
 use super::stats::{AxisError, evaluate};
 use super::sync::{self, SyncMode, SyncOptions};
 
@@ -159,6 +160,9 @@ pub struct CalibrationReport {
     pub n_dropped: usize,
     /// Peak normalised cross-correlation of `sync: "auto"`, else `null`.
     pub sync_correlation: Option<f64>,
+    /// The sensor voltages (relative to `rest`) and angles the fit saw;
+    /// readings outside them are out of range for this calibration.
+    pub fitted_range: Option<FittedRange>,
 }
 
 /// What [`calibrate`] returns: the report and the calibration to store.
@@ -196,8 +200,13 @@ pub fn calibrate(input: &CalibrationInput) -> Result<CalibrationOutcome, Calibra
     let (volts, truth) = sync::resample_truth(&input.samples, &input.truth, offset);
     let f = fit(&features, &rest, &volts, &truth)?;
     let per_axis = evaluate(&f.calibration, &volts, &truth)?;
+    let fitted_range = FittedRange::of(&volts, &rest, &truth);
+    let calibration = match &fitted_range {
+        Some(r) => f.calibration.with_range(r.clone())?,
+        None => f.calibration,
+    };
     let report = CalibrationReport {
-        matrix: f.calibration.matrix_rows(),
+        matrix: calibration.matrix_rows(),
         features: features.names(),
         time_offset_s: offset,
         condition_number: f.condition_number,
@@ -208,10 +217,11 @@ pub fn calibrate(input: &CalibrationInput) -> Result<CalibrationOutcome, Calibra
         method: f.method,
         n_dropped: input.samples.len() - truth.len(),
         sync_correlation: corr,
+        fitted_range,
     };
     Ok(CalibrationOutcome {
         report,
-        calibration: f.calibration,
+        calibration,
     })
 }
 

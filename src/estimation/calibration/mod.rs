@@ -34,6 +34,7 @@ mod apply;
 mod features;
 mod fit;
 mod input;
+pub mod range;
 mod stats;
 mod svd;
 pub mod sync;
@@ -52,7 +53,10 @@ pub use input::{
     DEFAULT_REST_WINDOW_S, DEFAULT_SYNC_STEP_S, DEFAULT_SYNC_WINDOW_S, TruthSample, VoltageSample,
     calibrate,
 };
-pub use stats::{AxisError, ErrorAccumulator, evaluate};
+pub use range::FittedRange;
+pub use stats::{
+    AxisError, ErrorAccumulator, MIN_SPAN_TO_RMS_ERROR, MIN_USABLE_SPAN_RAD, evaluate,
+};
 pub use sync::SyncMode;
 
 /// Everything that can go wrong while calibrating.

@@ -1,9 +1,23 @@
-//! Per-axis fit errors of a calibration over a data set (a second pass).
+//! Per-axis fit errors of a calibration over a data set (a second pass),
+//! and whether each axis was fitted over a span wide enough for use.
+//!
+//! An axis's span (max − min of the truth on it) is **wide enough for use**
+//! when it is at least [`MIN_SPAN_TO_RMS_ERROR`] times the axis's RMS fit
+//! error and at least [`MIN_USABLE_SPAN_RAD`]. Below the first, the fit's
+//! error is a large part of what it can tell apart; below the second, the
+//! fit mostly saw sensor noise and flexure lag, and any use that deflects
+//! the joint further reads out of range.
 
 use serde::{Deserialize, Serialize};
 
 use super::CalibrationError;
 use super::apply::Calibration;
+
+/// Least ratio of an axis's span to its RMS fit error for the span to be
+/// wide enough for use.
+pub const MIN_SPAN_TO_RMS_ERROR: f64 = 10.0;
+/// Least span of an axis for it to be wide enough for use, rad (1°).
+pub const MIN_USABLE_SPAN_RAD: f64 = 0.017_453_292_519_943_295;
 
 /// Fit errors on one axis of θ, radians, with degree copies beside them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -20,10 +34,14 @@ pub struct AxisError {
     pub max_abs_error_deg: f64,
     pub rms_error_deg: f64,
     pub range_deg: f64,
+    /// `range` is wide enough for use: at least [`MIN_SPAN_TO_RMS_ERROR`]
+    /// × `rms_error` and at least [`MIN_USABLE_SPAN_RAD`].
+    #[serde(default)]
+    pub wide_enough: bool,
 }
 
 impl AxisError {
-    /// From the SI values; fills the degree copies.
+    /// From the SI values; fills the degree copies and `wide_enough`.
     pub fn new(mean_abs_error: f64, max_abs_error: f64, rms_error: f64, range: f64) -> AxisError {
         AxisError {
             mean_abs_error,
@@ -34,6 +52,7 @@ impl AxisError {
             max_abs_error_deg: max_abs_error.to_degrees(),
             rms_error_deg: rms_error.to_degrees(),
             range_deg: range.to_degrees(),
+            wide_enough: range >= MIN_SPAN_TO_RMS_ERROR * rms_error && range >= MIN_USABLE_SPAN_RAD,
         }
     }
 }

@@ -114,3 +114,71 @@ fn calibration_serde_round_trip_and_validation() {
         .to_string();
     assert!(e.contains("sensor 1"), "{e}");
 }
+
+#[test]
+fn calibrate_reports_and_keeps_the_range_it_was_fitted_on() {
+    // Exact data on a known grid: the range is the grid's extent relative
+    // to rest, and the truth's extent per axis.
+    let (mut volts, mut truth) = (Vec::new(), Vec::new());
+    for i in 0..21 {
+        for j in 0..21 {
+            let dv = [-0.25 + 0.025 * i as f64, -0.1 + 0.015 * j as f64];
+            volts.extend_from_slice(&[REST[0] + dv[0], REST[1] + dv[1]]);
+            truth.push(theta_paper(dv));
+        }
+    }
+    let (samples, truth_s) = samples_and_truth(&volts, &truth);
+    let mut input = CalibrationInput::new(samples, truth_s);
+    input.rest = Some(REST.to_vec());
+    let out = calibrate(&input).unwrap();
+    let r = out.report.fitted_range.clone().expect("a fitted range");
+    let near =
+        |a: [f64; 2], b: [f64; 2]| (a[0] - b[0]).abs() < 1e-12 && (a[1] - b[1]).abs() < 1e-12;
+    assert!(near(r.sensor_v[0], [-0.25, 0.25]), "{:?}", r.sensor_v);
+    assert!(near(r.sensor_v[1], [-0.1, 0.2]), "{:?}", r.sensor_v);
+    for a in 0..3 {
+        let lo = truth.iter().map(|t| t[a]).fold(f64::INFINITY, f64::min);
+        let hi = truth.iter().map(|t| t[a]).fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(r.angles[a], [lo, hi]);
+    }
+    assert_eq!(out.calibration.fitted_range(), Some(&r));
+    // 0.25 V + 10 % of 0.5 V = 0.3 V: 0.29 in, 0.31 out.
+    assert_eq!(
+        out.calibration.in_range(&[REST[0] + 0.29, REST[1]]),
+        Some(true)
+    );
+    assert_eq!(
+        out.calibration.in_range(&[REST[0] + 0.31, REST[1]]),
+        Some(false)
+    );
+    // The range is part of the calibration's JSON and survives it.
+    let json = serde_json::to_value(&out.calibration).unwrap();
+    assert_eq!(
+        json["fitted_range"]["sensor_v"][0][1]
+            .as_f64()
+            .map(|x| (x - 0.25).abs() < 1e-12),
+        Some(true)
+    );
+    let back: Calibration = serde_json::from_value(json).unwrap();
+    assert_eq!(back, out.calibration);
+    // Exact data: every axis spans far more than 10 × its (zero) error and
+    // more than 1°.
+    assert!(
+        out.report.per_axis.iter().all(|a| a.wide_enough),
+        "{:?}",
+        out.report.per_axis
+    );
+}
+
+#[test]
+fn an_axis_is_wide_enough_at_ten_times_its_rms_error_and_one_degree() {
+    let deg = 1f64.to_radians();
+    assert!(AxisError::new(0.0, 0.0, 0.001, 1.0 * deg).wide_enough);
+    assert!(!AxisError::new(0.0, 0.0, 0.0, 0.99 * deg).wide_enough);
+    assert!(AxisError::new(0.0, 0.0, 0.01, 0.1).wide_enough);
+    assert!(!AxisError::new(0.0, 0.0, 0.01, 0.099).wide_enough);
+    // The distal fit: 0.65°, 1.23°, 0.71° of span.
+    let spans = [0.65, 1.23, 0.71]
+        .map(|d: f64| AxisError::new(0.0, 0.0, 0.0005, d.to_radians()).wide_enough);
+    assert_eq!(spans, [false, true, false]);
+}
