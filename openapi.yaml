@@ -2150,9 +2150,12 @@ components:
           enum: [sample, window_centre]
           default: sample
           description: |
-            Which hand pose a traced point is paired with: `sample`, each
-            sample's own (the paper's method); `window_centre`, the pose at
-            the centre of the averaging window (removes the averaging lag).
+            What a traced point is computed from: `sample`, the tip of its
+            own sample (its deflections and hand pose; the running average
+            only decides contact), exact for exact input; `window_centre`,
+            the averaged deflections with the hand pose at the centre of the
+            averaging window (less sensor noise, a residual lag where the
+            deflection does not change linearly).
         model:
           description: The hand model to use instead of the daemon's; `null` or absent for the daemon's.
           oneOf:

@@ -67,10 +67,12 @@ pub enum FitKind {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Timing {
-    /// Each point with its own sample's hand pose (the paper's method).
+    /// Each point is the tip of its own sample: its deflections, its hand
+    /// pose. The running average only decides contact.
     #[default]
     Sample,
-    /// With the hand pose at the centre of the averaging window.
+    /// Points from the averaged deflections, with the hand pose at the
+    /// centre of the averaging window.
     WindowCentre,
 }
 

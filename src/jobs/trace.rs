@@ -13,9 +13,9 @@
 //! contact however far off the guessed radius was. Each pass approaches
 //! radially from 50 mm outside, sweeps, and retracts.
 //!
-//! The points are the paper's: the tip, through the chain of calibrated
-//! deflections, for every sample whose 10-sample-averaged base deflection
-//! exceeds the thresholds (`surface::trace`). The circle is fitted about the
+//! The points are the paper's: the tip of each sample, through the chain of
+//! its calibrated deflections, for every sample whose 10-sample-averaged
+//! base deflection exceeds the thresholds (`surface::trace`). The circle is fitted about the
 //! guessed axis, and a free cylinder beside it.
 
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};

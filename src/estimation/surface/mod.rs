@@ -6,7 +6,7 @@
 //! - [`detect`]: the streaming contact detector (running average of the joint
 //!   deflections, per-axis thresholds on one joint; §3.3).
 //! - [`trace`]: the batch entry point, detection + eq. 3 for a recording
-//!   ([`trace_timed`] chooses which hand pose a point is paired with); for
+//!   ([`trace_timed`] chooses what a point is computed from); for
 //!   the live pipeline, [`ContactDetector`] + [`contact_point`] per sample.
 //! - [`shape`]: circle fit about a known axis and free cylinder fit, on
 //!   geometric distance (the paper's target is a 127 mm diameter cylinder).
@@ -104,34 +104,35 @@ pub fn contact_point(
     })
 }
 
-/// Which hand pose a traced point is paired with.
+/// What a traced point is computed from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum HandTiming {
-    /// The sample's own hand pose (the paper's method; [`trace`]).
+    /// The sample's own deflections and its own hand pose: each point is
+    /// the tip at that sample ([`trace`]). Exact input gives points exactly
+    /// on the surface, however fast the deflection changes.
     #[default]
     Sample,
-    /// The hand pose at the centre of the averaging window (the mean of the
-    /// poses of the two middle samples for an even count: translations
-    /// averaged, rotations slerped). The trailing average estimates the
-    /// deflection (n − 1)/2 samples back; pairing it with the hand pose of
-    /// that instant removes the lag for deflections that change linearly.
+    /// The running average of the deflections, paired with the hand pose
+    /// at the centre of the averaging window (the mean of the poses of the
+    /// two middle samples for an even count: translations averaged,
+    /// rotations slerped). The trailing average estimates the deflection
+    /// (n − 1)/2 samples back, so pairing it with the hand pose of that
+    /// instant removes its lag for deflections that change linearly; it
+    /// trades that residual error for less sensor noise on the points.
     WindowCentre,
 }
 
 /// Traces a recording: runs the contact detector over `samples` and, for
 /// every sample in contact, puts the contact at the tip through the chain of
-/// eq. 3 using the *averaged* deflections and the sample's *own* hand pose.
+/// eq. 3 using that sample's *own* deflections and hand pose.
 ///
-/// The hand pose is not averaged: the running average is there to remove
-/// hall-sensor noise from the deflections, while the hand pose is measured by
-/// the arm, whose motion is real. Averaging it would drag every point back
-/// along the hand's path by half a window.
-///
-/// The averaged deflections do lag a changing deflection by (window − 1)/2
-/// samples (4.5 ms at the paper's 1 kHz and 10 samples), which puts points
-/// off the surface by (tip lever) × (deflection rate) × lag while the contact
-/// force rises or falls; [`trace_timed`] with [`HandTiming::WindowCentre`]
-/// removes that lag.
+/// The running average decides contact only (it removes hall-sensor noise
+/// from the test against the thresholds). The point is not computed from
+/// it: the average lags a changing deflection by (window − 1)/2 samples
+/// (4.5 ms at the paper's 1 kHz and 10 samples), which would put points off
+/// the surface by (tip lever) × (deflection rate) × lag while the contact
+/// force rises or falls. [`trace_timed`] with [`HandTiming::WindowCentre`]
+/// computes points from the average instead (less noise, a residual lag).
 ///
 /// An empty recording gives an empty result.
 pub fn trace(
@@ -165,11 +166,13 @@ pub fn trace_timed(
         let out = detector.push(&s.joints)?;
         result.contact.push(out.contact);
         if out.contact {
-            let hand = match timing {
-                HandTiming::Sample => s.hand,
-                HandTiming::WindowCentre => window_centre_pose(&samples[..=i], opts.window),
+            let tip = match timing {
+                HandTiming::Sample => contact_point(finger, &s.hand, &s.joints)?,
+                HandTiming::WindowCentre => {
+                    let hand = window_centre_pose(&samples[..=i], opts.window);
+                    contact_point(finger, &hand, out.averaged)?
+                }
             };
-            let tip = contact_point(finger, &hand, out.averaged)?;
             result.points.push(to_array(&tip));
             result.point_samples.push(i);
         }

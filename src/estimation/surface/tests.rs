@@ -62,11 +62,11 @@ fn flexion_moves_an_on_axis_tip_to_l_cos_minus_l_sin() {
 }
 
 #[test]
-fn trace_uses_averaged_deflections_and_each_samples_own_hand_pose() {
+fn the_average_decides_contact_and_each_point_is_its_own_samples_tip() {
     // Three rest samples, then flexion 0.3 rad. The 10-sample average
     // after m step samples is 0.3·m/(3 + m) while the window fills:
-    // 0.075, 0.12 (below 7.2° = 0.12566), 0.15 (contact at index 5);
-    // from index 12 on, the window holds only step samples: 0.3.
+    // 0.075, 0.12 (below 7.2° = 0.12566), 0.15 (contact at index 5). Each
+    // point is the tip at the sample's own 0.3 rad and hand pose.
     let f = straight_finger();
     let hand = |i: usize| Isometry3::translation(0.01 * i as f64, -0.02, 0.003 * i as f64);
     let samples: Vec<_> = (0..16)
@@ -80,8 +80,8 @@ fn trace_uses_averaged_deflections_and_each_samples_own_hand_pose() {
     assert_eq!(r.contact, want);
     assert_eq!(r.point_samples, (5..16).collect::<Vec<_>>());
     let expect = |i: usize, th: f64| hand(i).translation.vector + tip_in_hand(th, 0.0);
-    assert!((Vector3::from(r.points[0]) - expect(5, 0.15)).norm() < 1e-15);
-    assert!((Vector3::from(r.points[1]) - expect(6, 0.3 * 4.0 / 7.0)).norm() < 1e-15);
+    assert!((Vector3::from(r.points[0]) - expect(5, 0.3)).norm() < 1e-15);
+    assert!((Vector3::from(r.points[1]) - expect(6, 0.3)).norm() < 1e-15);
     assert!((Vector3::from(r.points[10]) - expect(15, 0.3)).norm() < 1e-15);
     let json = serde_json::to_value(&r).unwrap();
     assert_eq!(json["contact"].as_array().unwrap().len(), 16);
@@ -233,6 +233,18 @@ fn noisy_passes(
     noise: f64,
     period: f64,
 ) -> (Vec<TraceSample>, Vec<bool>) {
+    passes(rng, ramp_len, noise, 0.05e-3, period)
+}
+
+/// [`noisy_passes`] with `hand_noise` m of noise on the measured hand
+/// position.
+fn passes(
+    rng: &mut Rng,
+    ramp_len: f64,
+    noise: f64,
+    hand_noise: f64,
+    period: f64,
+) -> (Vec<TraceSample>, Vec<bool>) {
     let (free, touch) = (100, 1000);
     let deg = 1f64.to_radians();
     let (mut samples, mut truth) = (Vec::new(), Vec::new());
@@ -255,7 +267,7 @@ fn noisy_passes(
             let rot = hand_rotation(phi, jitter(rng, 0.01));
             let lift = if in_contact { 0.0 } else { 0.02 };
             let mut hand = hand_touching(surface(phi, y, lift), rot, th1, th2);
-            hand.translation.vector += jitter(rng, 0.05e-3);
+            hand.translation.vector += jitter(rng, hand_noise);
             let mut joints = flex(th1, th2);
             for j in &mut joints {
                 *j += jitter(rng, noise * deg);
@@ -291,7 +303,14 @@ fn noisy_passes_over_the_cylinder_give_127_mm_within_half_a_millimetre() {
         "diameter {} mm",
         fit.diameter_mm
     );
-    assert!(fit.rms_residual < 0.3e-3, "rms {} mm", fit.rms_residual_mm);
+    // Each point carries its own sample's noise: 0.2° on each axis of
+    // both joints, on levers of 0.045–0.115 m, is about 0.4 mm RMS across
+    // the surface, with 0.05 mm of hand noise beside it.
+    assert!(
+        fit.rms_residual > 0.2e-3 && fit.rms_residual < 0.6e-3,
+        "rms {} mm",
+        fit.rms_residual_mm
+    );
     // The free cylinder finds the axis too.
     let cyl = fit_cylinder(&points(&r), None).unwrap();
     assert!(cyl.axis[1].abs() > (1.0 - 1e-4), "{:?}", cyl.axis);
@@ -303,12 +322,32 @@ fn noisy_passes_over_the_cylinder_give_127_mm_within_half_a_millimetre() {
 }
 
 #[test]
+fn noise_free_ramps_in_and_out_of_contact_trace_the_exact_surface() {
+    // Exact deflections and hand poses, the flexion ramping up over 5 % of
+    // each sweep, wavering, and ramping down: the trailing average lags
+    // the flexion there, but it only decides contact; every point is its
+    // own sample's tip, on the surface.
+    let f = straight_finger();
+    let mut rng = Rng::new(3);
+    let (samples, _) = passes(&mut rng, 0.05, 0.0, 0.0, 300.0);
+    let r = trace(&f, &samples, &TraceOptions::default()).unwrap();
+    assert!(r.points.len() > 2000, "{}", r.points.len());
+    for p in points(&r) {
+        let radial = Vector3::new(p.x - CENTER.x, 0.0, p.z - CENTER.z).norm();
+        assert!((radial - RADIUS).abs() < 1e-6, "{} mm off", (radial - RADIUS) * 1e3);
+    }
+    let fit = fit_circle(&points(&r), &Vector3::y()).unwrap();
+    assert!((fit.radius - RADIUS).abs() < 1e-6, "radius {} m", fit.radius);
+}
+
+#[test]
 fn window_centre_timing_removes_the_lag_of_the_trailing_average() {
-    // A contact force wavering with a 400-sample period: the trailing
-    // average lags the flexion by 4.5 samples, which with the sample's own
-    // hand pose puts points up to 0.115 m × 0.085° ≈ 0.17 mm off the
-    // surface, in a pattern that biases the diameter. Pairing each average
-    // with the hand pose at the window's centre removes the linear lag.
+    // A contact force wavering with a 400-sample period. Points from the
+    // trailing average with the sample's own hand pose would lie up to
+    // 0.115 m × 0.085° ≈ 0.17 mm off the surface, in a pattern that biases
+    // the diameter; `window_centre` pairs each average with the hand pose
+    // at the window's centre, which removes the linear lag. The sample's
+    // own deflections have no lag at all.
     let f = straight_finger();
     let mut rng = Rng::new(400);
     let (samples, _) = noisy_passes(&mut rng, 0.15, 0.0, 400.0);
@@ -318,7 +357,9 @@ fn window_centre_timing_removes_the_lag_of_the_trailing_average() {
         fit_circle(&points(&r), &Vector3::y()).unwrap().diameter - 0.127
     };
     let (own, centred) = (bias(HandTiming::Sample), bias(HandTiming::WindowCentre));
-    assert!(own > 0.3e-3, "own-pose bias {own}");
+    // Only the 0.05 mm of hand-position noise is left on the own-sample
+    // points.
+    assert!(own.abs() < 0.05e-3, "own-sample bias {own}");
     assert!(centred.abs() < 0.15e-3, "centred bias {centred}");
 }
 
