@@ -1662,7 +1662,10 @@ components:
           description: |
             `none`: offset 0 s. `auto`: find the clock offset between the two
             streams from the sharp deflection at the start of the recording
-            (the paper's string pull) by cross-correlation.
+            (the paper's string pull) by cross-correlation, polished to the
+            offset of least fit residual; when the correlation is weak (the
+            motion started at once, with no rest before the pull), the offset
+            of least fit residual over ±`max_offset_s` (see `sync_method`).
         rest_window_s:
           type: number
           exclusiveMinimum: 0
@@ -1778,6 +1781,17 @@ components:
         sync_correlation:
           type: [number, 'null']
           description: 'Peak normalised cross-correlation of `sync: auto` (dimensionless), else `null`.'
+        sync_method:
+          type: [string, 'null']
+          enum: [correlation, residual, null]
+          description: |
+            How `sync: auto` found the offset, else `null`. `correlation`: the
+            start-up pull's activity envelopes cross-correlated, refined on the
+            fitted θ̂, then polished to the least fit residual within ±20 ms.
+            `residual`: the envelopes correlated weakly (no rest before the
+            pull), so the offset is the one of least fit residual over all of
+            ±`max_offset_s` (a 10 ms grid refined to 0.1 ms); then
+            `sync_correlation` is the mean correlation of that fit's θ̂ with θ.
         fitted_range:
           description: |
             The sensor voltages (relative to `rest`) and angles the fit saw.
@@ -2472,7 +2486,10 @@ components:
           description: |
             `none`: offset 0 s. `auto`: find the clock offset between the two
             streams from the sharp deflection at the start of the recording
-            (the paper's string pull) by cross-correlation.
+            (the paper's string pull) by cross-correlation, polished to the
+            offset of least fit residual; when the correlation is weak (the
+            motion started at once, with no rest before the pull), the offset
+            of least fit residual over ±`max_offset_s` (see `sync_method`).
         rest_window_s:
           type: number
           exclusiveMinimum: 0

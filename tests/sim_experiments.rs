@@ -40,3 +40,85 @@ fn localize_experiment_finds_the_edge() {
     assert!(r.error_m.unwrap() < 0.003, "{:?}", r.error_m);
     assert_eq!(r.best_faces, vec!["distal:-z"; 3]);
 }
+
+/// An 8 s recording of finger 0's base joint in the simulator whose motion
+/// starts at once (no rest before the pull): the random perturbation from
+/// t = 0, the sharp pull at 0.3 s, the tracker 0.137 s late.
+fn recording_without_rest(
+    seed: u64,
+) -> (
+    Vec<handd::estimation::calibration::VoltageSample>,
+    Vec<handd::estimation::calibration::TruthSample>,
+    f64,
+) {
+    use handd::estimation::calibration::{TruthSample, VoltageSample};
+    use handd::estimation::model::HandModel;
+    use handd::sim::excitation::Excitation;
+    use handd::sim::hand::SimHand;
+    use handd::sim::scene::Scene;
+    use nalgebra::Vector3;
+
+    let config = SimConfig {
+        seed,
+        ..SimConfig::default()
+    };
+    let scene = Scene {
+        objects: Vec::new(),
+        ..Scene::default_scene()
+    };
+    let mut sim = SimHand::new(HandModel::default_sdm(), scene, config.clone());
+    // Random pulls of 0.08/0.15/0.08 N RMS about a 0.1 N bias toward the
+    // pad, in full from the first sample (their 0.5 s fade-in is over by
+    // then), and a 0.3 N pull at 0.3 s.
+    let mut e =
+        Excitation::calibration(seed, Vector3::new(0.0, 0.0, -0.3), [0.08, 0.15, 0.08], 8.5)
+            .with_bias(Vector3::new(0.0, 0.0, -0.1));
+    e.pulse_at = 0.3;
+    e.random_from = -0.5;
+    sim.set_excitation(0, Some(e));
+    let (mut samples, mut truth) = (Vec::new(), Vec::new());
+    for _ in 0..8000 {
+        let s = sim.step().unwrap();
+        if let Some(counts) = &s.counts[0] {
+            let v = counts[..2]
+                .iter()
+                .map(|&c| config.hall.to_volts(c))
+                .collect();
+            samples.push(VoltageSample { t: s.t, v });
+        }
+        if let Some(r) = s.tracker {
+            truth.push(TruthSample {
+                t: r.t,
+                angles: r.angles,
+            });
+        }
+    }
+    (samples, truth, config.tracker.clock_offset)
+}
+
+/// Without a rest period the envelopes of the other motion swamp the
+/// pull's: for seed 1 their best alignment correlates 0.69 (a 422 before),
+/// for seed 2 it is 3.8 ms off. The fit residual finds the offset in both.
+#[test]
+fn auto_sync_without_a_rest_period_finds_the_offset_within_2_ms() {
+    use handd::estimation::calibration::{CalibrationInput, SyncMode, calibrate};
+    for seed in [1, 2, 3] {
+        let (samples, truth, true_offset) = recording_without_rest(seed);
+        assert!((true_offset - 0.137).abs() < 1e-12);
+        let input = CalibrationInput {
+            sync: SyncMode::Auto,
+            ..CalibrationInput::new(samples, truth)
+        };
+        let out = calibrate(&input).expect("the offset is found");
+        let r = &out.report;
+        eprintln!(
+            "seed {seed}: offset {:.5} s (true {true_offset}), correlation {:?}, method {:?}",
+            r.time_offset_s, r.sync_correlation, r.sync_method
+        );
+        assert!(
+            (r.time_offset_s - true_offset).abs() <= 0.002,
+            "seed {seed}: found {} s, true {true_offset} s",
+            r.time_offset_s
+        );
+    }
+}

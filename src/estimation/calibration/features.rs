@@ -125,6 +125,16 @@ impl FeatureSet {
         }
     }
 
+    /// These features and a constant one (an intercept) after them: a fit
+    /// with it does not depend on how well the rest voltages are known.
+    pub(super) fn with_intercept(&self) -> FeatureSet {
+        let mut monomials = self.monomials.clone();
+        monomials.push(Monomial {
+            factors: Vec::new(),
+        });
+        FeatureSet::new(monomials)
+    }
+
     /// Parses canonical or custom names (see [`parse_monomial`]).
     pub fn from_names<S: AsRef<str>>(names: &[S]) -> Result<FeatureSet, FeatureError> {
         if names.is_empty() {

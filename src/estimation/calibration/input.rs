@@ -8,7 +8,7 @@ use super::features::FeatureSpec;
 use super::fit::{SolveMethod, fit};
 use super::range::FittedRange;
 use super::stats::{AxisError, evaluate};
-use super::sync::{self, SyncMode, SyncOptions};
+use super::sync::{self, SyncMethod, SyncMode, SyncOptions};
 
 /// Default length of the rest window at the start of the samples (s).
 pub const DEFAULT_REST_WINDOW_S: f64 = 0.2;
@@ -160,6 +160,8 @@ pub struct CalibrationReport {
     pub n_dropped: usize,
     /// Peak normalised cross-correlation of `sync: "auto"`, else `null`.
     pub sync_correlation: Option<f64>,
+    /// How `sync: "auto"` found the offset, else `null`.
+    pub sync_method: Option<SyncMethod>,
     /// The sensor voltages (relative to `rest`) and angles the fit saw;
     /// readings outside them are out of range for this calibration.
     pub fitted_range: Option<FittedRange>,
@@ -190,11 +192,11 @@ pub fn calibrate(input: &CalibrationInput) -> Result<CalibrationOutcome, Calibra
         None => rest_from_window(&input.samples, opts.rest_window_s),
     };
     super::apply::check_rest(&features, &rest)?;
-    let (offset, corr) = match input.sync {
-        SyncMode::None => (0.0, None),
+    let (offset, corr, method) = match input.sync {
+        SyncMode::None => (0.0, None, None),
         SyncMode::Auto => {
             let e = sync::auto_offset(&input.samples, &rest, &input.truth, &features, &opts)?;
-            (e.offset_s, Some(e.correlation))
+            (e.offset_s, Some(e.correlation), Some(e.method))
         }
     };
     let (volts, truth) = sync::resample_truth(&input.samples, &input.truth, offset);
@@ -217,6 +219,7 @@ pub fn calibrate(input: &CalibrationInput) -> Result<CalibrationOutcome, Calibra
         method: f.method,
         n_dropped: input.samples.len() - truth.len(),
         sync_correlation: corr,
+        sync_method: method,
         fitted_range,
     };
     Ok(CalibrationOutcome {

@@ -57,7 +57,7 @@ pub use range::FittedRange;
 pub use stats::{
     AxisError, ErrorAccumulator, MIN_SPAN_TO_RMS_ERROR, MIN_USABLE_SPAN_RAD, evaluate,
 };
-pub use sync::SyncMode;
+pub use sync::{SyncMethod, SyncMode};
 
 /// Everything that can go wrong while calibrating.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -24,6 +24,16 @@
 //! at the current offset predicts θ̂ from the voltages, and θ̂ is
 //! cross-correlated axis by axis with truth over a narrow lag range. θ̂ and θ
 //! are the same signal, so this peak has no shape bias.
+//!
+//! The envelope needs a rest period before the pull: when the motion starts
+//! at once, the envelopes of other motion swamp the pull's: their best
+//! alignment correlates weakly, or is off by milliseconds. So
+//! [`auto_offset`] ends with the offset that minimises the residual of the
+//! calibration fit itself: searched within a few pulse widths of the
+//! correlated offset, or, when the correlation is weak, over all of
+//! ±`max_offset_s` ([`residual_offset`]) on a coarse grid refined on finer
+//! ones. A wrong offset pairs voltages with the angles of another instant,
+//! which no calibration fits; the right one is the least-squares minimum.
 
 use serde::{Deserialize, Serialize};
 
@@ -53,13 +63,27 @@ pub struct SyncOptions {
     pub rest_window_s: f64,
 }
 
+/// How `sync: "auto"` found the offset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SyncMethod {
+    /// Cross-correlation of the activity envelopes, refined on θ̂.
+    #[default]
+    Correlation,
+    /// The offset that minimises the calibration fit's residual.
+    Residual,
+}
+
 /// Result of the cross-correlation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SyncEstimate {
     /// Added to truth timestamps to put them on the sensor clock (s).
     pub offset_s: f64,
-    /// Peak of the normalised cross-correlation (≈ Pearson r, ≤ 1).
+    /// Peak of the normalised cross-correlation (≈ Pearson r, ≤ 1); for
+    /// [`SyncMethod::Residual`], the mean Pearson r of θ̂ and θ over the
+    /// axes at the offset found.
     pub correlation: f64,
+    pub method: SyncMethod,
 }
 
 /// Finds the clock offset between `samples` (with rest voltages `rest`) and
@@ -110,6 +134,7 @@ pub fn estimate_offset(
     Ok(SyncEstimate {
         offset_s: lag * h,
         correlation,
+        method: SyncMethod::Correlation,
     })
 }
 
@@ -187,11 +212,65 @@ pub const REFINE_PASSES: usize = 2;
 
 /// The whole `sync: "auto"` estimate: envelope cross-correlation
 /// ([`estimate_offset`]), then [`REFINE_PASSES`] passes of
-/// [`refine_offset`], each with a calibration fitted at the current offset.
-/// A refinement that cannot be made (fit fails, flat prediction, peak at the
-/// edge) keeps the estimate so far. Fails when the final correlation is
-/// below [`MIN_SYNC_CORRELATION`].
+/// [`refine_offset`], each with a calibration fitted at the current offset
+/// (a refinement that cannot be made keeps the estimate so far), then the
+/// offset of least fit residual within ±[`POLISH_HALF_RANGE_S`] of it. When
+/// the envelopes give nothing or their final correlation is below
+/// [`MIN_SYNC_CORRELATION`] (a recording without rest before the pull),
+/// the offset of least fit residual over all of ±`max_offset_s`
+/// ([`residual_offset`]) is taken instead, if its calibration predicts θ
+/// with at least that correlation; else the sync fails.
 pub fn auto_offset(
+    samples: &[VoltageSample],
+    rest: &[f64],
+    truth: &[TruthSample],
+    features: &FeatureSet,
+    o: &SyncOptions,
+) -> Result<SyncEstimate, CalibrationError> {
+    let correlated = correlated_offset(samples, rest, truth, features, o);
+    if let Ok(est) = &correlated
+        && est.correlation >= MIN_SYNC_CORRELATION
+    {
+        let near = SyncOptions {
+            max_offset_s: est.offset_s.abs() + POLISH_HALF_RANGE_S,
+            ..*o
+        };
+        let polished = ResidualSearch::new(samples, truth, features, &near)
+            .ok()
+            .and_then(|search| {
+                search.minimum(rest, est.offset_s, POLISH_HALF_RANGE_S, POLISH_STEP_S)
+            })
+            .filter(|&x| (x - est.offset_s).abs() < POLISH_HALF_RANGE_S - POLISH_STEP_S)
+            .unwrap_or(est.offset_s);
+        return Ok(SyncEstimate {
+            offset_s: polished,
+            ..*est
+        });
+    }
+    let why = match &correlated {
+        Ok(est) => format!(
+            "the envelopes' best alignment correlates only {:.3} (< {MIN_SYNC_CORRELATION})",
+            est.correlation
+        ),
+        Err(e) => e.to_string(),
+    };
+    match residual_offset(samples, rest, truth, features, o) {
+        Ok(est) if est.correlation >= MIN_SYNC_CORRELATION => Ok(est),
+        Ok(est) => Err(CalibrationError::SyncFailed {
+            reason: format!(
+                "{why}, and the calibration fitted at the offset of least residual ({:.4} s) \
+                 correlates only {:.3}; is the true offset within ±{} s (max_offset_s)?",
+                est.offset_s, est.correlation, o.max_offset_s
+            ),
+        }),
+        Err(e) => Err(CalibrationError::SyncFailed {
+            reason: format!("{why}; {e}"),
+        }),
+    }
+}
+
+/// [`estimate_offset`] refined by [`refine_offset`].
+fn correlated_offset(
     samples: &[VoltageSample],
     rest: &[f64],
     truth: &[TruthSample],
@@ -209,16 +288,198 @@ pub fn auto_offset(
             None => break,
         }
     }
-    if est.correlation.is_nan() || est.correlation < MIN_SYNC_CORRELATION {
-        return Err(CalibrationError::SyncFailed {
-            reason: format!(
-                "best alignment correlates only {:.3} (< {MIN_SYNC_CORRELATION}); is the true \
-                 offset within ±{} s (max_offset_s)?",
-                est.correlation, o.max_offset_s
-            ),
-        });
+    if est.correlation.is_nan() {
+        est.correlation = f64::NEG_INFINITY;
     }
     Ok(est)
+}
+
+/// Half-width of the residual search that polishes a correlated offset, s.
+pub const POLISH_HALF_RANGE_S: f64 = 0.02;
+/// Coarsest step of that search, s.
+pub const POLISH_STEP_S: f64 = 0.002;
+/// Coarsest grid step of [`residual_offset`], s.
+pub const RESIDUAL_COARSE_STEP_S: f64 = 0.01;
+/// Most offsets on the coarse grid of [`residual_offset`] (the step grows
+/// beyond [`RESIDUAL_COARSE_STEP_S`] for a wide `max_offset_s`).
+pub const RESIDUAL_COARSE_OFFSETS: f64 = 400.0;
+/// Finest grid step of the residual searches before their final parabola,
+/// s.
+pub const RESIDUAL_FINE_STEP_S: f64 = 1e-4;
+/// Most samples each trial fit of the residual searches uses (evenly
+/// strided).
+pub const RESIDUAL_SEARCH_SAMPLES: usize = 20_000;
+
+/// The offset within ±`max_offset_s` that minimises the residual of the
+/// calibration fit, and the mean Pearson r of that calibration's θ̂ with θ.
+///
+/// The trial fits use the features with an intercept (so that rest
+/// voltages taken while the joint already moved do not bias them) and the
+/// same samples at every offset: those whose time lies inside the truth
+/// span at every offset searched, at most [`RESIDUAL_SEARCH_SAMPLES`] of
+/// them. The grid has a step of `max(RESIDUAL_COARSE_STEP_S, 2·max_offset_s
+/// / RESIDUAL_COARSE_OFFSETS)` (at most `max_offset_s / 2`); see
+/// [`ResidualSearch::minimum`] for the refinement. Fails when too few
+/// samples overlap truth at every offset, when no trial fits, or when the
+/// least residual is at the edge of the range (the true offset is likely
+/// beyond it).
+pub fn residual_offset(
+    samples: &[VoltageSample],
+    rest: &[f64],
+    truth: &[TruthSample],
+    features: &FeatureSet,
+    o: &SyncOptions,
+) -> Result<SyncEstimate, CalibrationError> {
+    let failed = |reason: String| CalibrationError::SyncFailed { reason };
+    let m = o.max_offset_s;
+    let step = RESIDUAL_COARSE_STEP_S
+        .max(2.0 * m / RESIDUAL_COARSE_OFFSETS)
+        .min(m / 2.0);
+    let search = ResidualSearch::new(samples, truth, features, o)?;
+    let best = search
+        .minimum(rest, 0.0, m, step)
+        .ok_or_else(|| failed("no trial offset could be fitted".into()))?;
+    if best.abs() >= m - step {
+        return Err(failed(format!(
+            "the least fit residual lies at the edge of ±{m} s; widen max_offset_s"
+        )));
+    }
+    let correlation = fit_correlation(samples, rest, truth, &search.features, best)
+        .ok_or_else(|| failed("the calibration at the best offset predicts a flat θ".into()))?;
+    Ok(SyncEstimate {
+        offset_s: best,
+        correlation,
+        method: SyncMethod::Residual,
+    })
+}
+
+/// The trial fits of a residual search: the samples they use and the
+/// features (with an intercept).
+struct ResidualSearch<'a> {
+    trial: Vec<VoltageSample>,
+    truth: &'a [TruthSample],
+    features: FeatureSet,
+}
+
+impl<'a> ResidualSearch<'a> {
+    /// The samples inside the truth span at every offset within
+    /// ±`max_offset_s`, strided down to [`RESIDUAL_SEARCH_SAMPLES`].
+    fn new(
+        samples: &[VoltageSample],
+        truth: &'a [TruthSample],
+        features: &FeatureSet,
+        o: &SyncOptions,
+    ) -> Result<ResidualSearch<'a>, CalibrationError> {
+        let (Some(first), Some(last)) = (truth.first(), truth.last()) else {
+            return Err(CalibrationError::InsufficientSamples { needed: 2, got: 0 });
+        };
+        let m = o.max_offset_s;
+        let (lo, hi) = (first.t + m, last.t - m);
+        let inside: Vec<&VoltageSample> =
+            samples.iter().filter(|s| s.t >= lo && s.t <= hi).collect();
+        let features = features.with_intercept();
+        let needed = 10 * features.len();
+        if inside.len() < needed {
+            return Err(CalibrationError::SyncFailed {
+                reason: format!(
+                    "only {} samples overlap the truth at every offset within ±{m} s (need \
+                     {needed}); record longer or narrow max_offset_s",
+                    inside.len()
+                ),
+            });
+        }
+        let stride = inside.len().div_ceil(RESIDUAL_SEARCH_SAMPLES);
+        Ok(ResidualSearch {
+            trial: inside.into_iter().step_by(stride).cloned().collect(),
+            truth,
+            features,
+        })
+    }
+
+    /// The offset of least residual within `centre ± half`: the best of a
+    /// grid of step `step`, then of grids ten times finer within one step of
+    /// the best, down to [`RESIDUAL_FINE_STEP_S`], and a parabola through
+    /// the best and its neighbours. `None` if no trial fits.
+    fn minimum(&self, rest: &[f64], centre: f64, half: f64, step: f64) -> Option<f64> {
+        let cost = |x: f64| self.residual(rest, x);
+        let mut step = step;
+        let n = (half / step).floor() as i64;
+        let (mut best, mut best_cost) = grid_minimum(-n..=n, |k| centre + k as f64 * step, &cost)?;
+        while step > RESIDUAL_FINE_STEP_S * 1.5 {
+            let c = best;
+            step /= 10.0;
+            if let Some(b) = grid_minimum(-10..=10, |k| c + k as f64 * step, &cost) {
+                (best, best_cost) = b;
+            }
+        }
+        if let (Some(cm), Some(cp)) = (cost(best - step), cost(best + step)) {
+            let denom = cm - 2.0 * best_cost + cp;
+            if denom > 0.0 {
+                best += (0.5 * (cm - cp) / denom).clamp(-1.0, 1.0) * step;
+            }
+        }
+        Some(best)
+    }
+
+    /// The fit residual at `offset`: the sum over axes of the mean squared
+    /// θ̂ − θ of a calibration fitted with truth shifted by `offset`. `None`
+    /// if nothing overlaps or the fit fails.
+    fn residual(&self, rest: &[f64], offset: f64) -> Option<f64> {
+        let (volts, angles) = resample_truth(&self.trial, self.truth, offset);
+        if angles.is_empty() {
+            return None;
+        }
+        let f = fit(&self.features, rest, &volts, &angles).ok()?;
+        let s = rest.len().max(1);
+        let mut sum = 0.0;
+        for (row, t) in volts.chunks_exact(s).zip(&angles) {
+            let p = f.calibration.apply(row).ok()?;
+            sum += (0..3).map(|a| (p[a] - t[a]).powi(2)).sum::<f64>();
+        }
+        let r = sum / angles.len() as f64;
+        r.is_finite().then_some(r)
+    }
+}
+
+/// The argument of least cost over `ks` mapped to offsets by `at`, and its
+/// cost; `None` when no trial could be fitted.
+fn grid_minimum(
+    ks: std::ops::RangeInclusive<i64>,
+    at: impl Fn(i64) -> f64,
+    cost: &impl Fn(f64) -> Option<f64>,
+) -> Option<(f64, f64)> {
+    ks.filter_map(|k| {
+        let x = at(k);
+        cost(x).map(|c| (x, c))
+    })
+    .min_by(|a, b| a.1.total_cmp(&b.1))
+}
+
+/// The mean over axes (those that move) of the Pearson correlation of θ̂
+/// and θ, for a calibration with `features` fitted on all `samples` at
+/// `offset`.
+fn fit_correlation(
+    samples: &[VoltageSample],
+    rest: &[f64],
+    truth: &[TruthSample],
+    features: &FeatureSet,
+    offset: f64,
+) -> Option<f64> {
+    let (volts, angles) = resample_truth(samples, truth, offset);
+    let f = fit(features, rest, &volts, &angles).ok()?;
+    let s = rest.len().max(1);
+    let pred: Vec<[f64; 3]> = volts
+        .chunks_exact(s)
+        .map(|row| f.calibration.apply(row).unwrap_or([f64::NAN; 3]))
+        .collect();
+    let rs: Vec<f64> = (0..3)
+        .filter_map(|a| {
+            let p: Vec<f64> = pred.iter().map(|x| x[a]).collect();
+            let q: Vec<f64> = angles.iter().map(|x| x[a]).collect();
+            pearson(&p, &q)
+        })
+        .collect();
+    (!rs.is_empty()).then(|| rs.iter().sum::<f64>() / rs.len() as f64)
 }
 
 /// Half-width of the lag search when refining with a preliminary
@@ -268,6 +529,7 @@ pub fn refine_offset(
     Some(SyncEstimate {
         offset_s: coarse + lag * h,
         correlation,
+        method: SyncMethod::Correlation,
     })
 }
 
