@@ -2704,7 +2704,10 @@ components:
         by ±`tilt`, ±2·`tilt`, … about its y axis, one reading (hand pose
         and mean joint deflections) per hold, and runs algorithm 4.1.1 on
         the readings. Afterwards the live estimate uses the found point
-        while the contact lasts. A motion job; it needs the simulated arm
+        while the contact lasts. When no candidate is consistent the job
+        fails with `no_consistent_contact`: the error message lists the
+        candidates' reasons (and the joints that read outside their
+        calibration's range), and `result` keeps them all. A motion job; it needs the simulated arm
         (409 `needs_arm` with real hardware: record the readings and use
         `POST /v1/compute/localize`). Result: `LocalizeJobResult`.
       required: [kind, finger, approach]
@@ -2887,7 +2890,10 @@ components:
           description: |
             When `succeeded`, the result of its kind (`CalibrationJobResult`,
             `TareJobResult`, `TraceJobResult`, `LocalizeJobResult`,
-            `GraspJobResult`), else `null`.
+            `GraspJobResult`); when `failed`, what the job found before it
+            failed, where that helps (a localize job failed with
+            `no_consistent_contact` keeps its `LocalizeJobResult`, every
+            candidate with its `rejected_because`); else `null`.
         error:
           description: When `failed`, the error, else `null`.
           oneOf:
@@ -2987,8 +2993,21 @@ components:
           properties:
             readings:
               type: array
-              description: The readings taken (hand pose, mean joint deflections).
-              items: {$ref: '#/components/schemas/Reading'}
+              description: |
+                The readings taken (hand pose, mean joint deflections) and, per
+                joint, whether it read outside its calibration's fitted range
+                during the reading (its deflection is then an extrapolation).
+              items:
+                type: object
+                required: [hand_pose, joints, out_of_range]
+                properties:
+                  hand_pose: {$ref: '#/components/schemas/Pose'}
+                  joints:
+                    type: array
+                    items: {$ref: '#/components/schemas/RotationVector'}
+                  out_of_range:
+                    type: array
+                    items: {type: boolean}
             held:
               description: The best point, now held for the live estimate, in its link's frame (m), or `null`.
               oneOf:

@@ -223,13 +223,17 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         ));
     }
     let mut readings = Vec::with_capacity(holds.len());
+    // Per reading, the joints that read outside their calibration's range.
+    let mut out_of_range: Vec<Vec<bool>> = Vec::with_capacity(holds.len());
     for (k, target) in holds.iter().enumerate() {
         ctx.progress(
             0.3 + 0.6 * k as f64 / holds.len() as f64,
             &format!("reading {} of {}", k + 1, holds.len()),
         );
         rig.move_to(*target, 0.005, &cancel).await?;
-        readings.push(hold_and_read(ctx, &mut rx, p.finger, n).await?);
+        let (reading, outside) = hold_and_read(ctx, &mut rx, p.finger, n).await?;
+        readings.push(reading);
+        out_of_range.push(outside);
     }
     ctx.progress(0.95, "localising");
     let face_refs = faces(&finger, &p);
@@ -240,6 +244,14 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         &LocalizeOptions::default(),
     )
     .map_err(|e| Stop::failed("unsolvable", e.to_string()))?;
+    if loc.best.is_none() {
+        let result = result_json(&loc, &readings, &out_of_range, None)?;
+        return Err(Stop::failed_with(
+            "no_consistent_contact",
+            no_consistent_contact(&loc, &out_of_range),
+            result,
+        ));
+    }
     // Hold the best point for the live force estimate.
     let mut held = None;
     if let Some(best) = loc.best.and_then(|i| loc.candidates.get(i)) {
@@ -270,33 +282,98 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
                 .await;
         }
     }
+    Ok(Done::Result(result_json(
+        &loc,
+        &readings,
+        &out_of_range,
+        held,
+    )?))
+}
+
+/// Most candidates whose reasons the error message of a failed job lists;
+/// the job's `result` has them all.
+const REASONS_LISTED: usize = 6;
+
+/// Why no candidate was consistent, in words: each (listed) candidate's
+/// faces and the reasons it was rejected, and the joints that read outside
+/// their calibration's range (their deflections are extrapolations).
+fn no_consistent_contact(loc: &localize::Localization, out_of_range: &[Vec<bool>]) -> String {
+    let listed: Vec<String> = loc
+        .candidates
+        .iter()
+        .take(REASONS_LISTED)
+        .map(|c| format!("{}: {}", c.faces.join(" / "), c.rejected_because.join("; ")))
+        .collect();
+    let more = loc.candidates.len().saturating_sub(REASONS_LISTED) + loc.omitted;
+    let mut m = format!(
+        "no candidate contact is consistent with the readings ({} tested)",
+        loc.candidates.len() + loc.omitted
+    );
+    if !listed.is_empty() {
+        m.push_str(": ");
+        m.push_str(&listed.join(" | "));
+    }
+    if more > 0 {
+        m.push_str(&format!(" | and {more} more (see result.candidates)"));
+    }
+    let joints = out_of_range.first().map_or(0, Vec::len);
+    let outside: Vec<String> = (0..joints)
+        .filter_map(|j| {
+            let at: Vec<String> = (0..out_of_range.len())
+                .filter(|&r| out_of_range[r].get(j).copied().unwrap_or(false))
+                .map(|r| r.to_string())
+                .collect();
+            (!at.is_empty()).then(|| format!("joint {j} in readings {}", at.join(", ")))
+        })
+        .collect();
+    if !outside.is_empty() {
+        m.push_str(&format!(
+            ". Outside the range its calibration was fitted on (the deflections are \
+             extrapolated): {}",
+            outside.join("; ")
+        ));
+    }
+    m
+}
+
+/// The job's result: the localisation, the readings it rests on, and the
+/// point held for the live estimate.
+fn result_json(
+    loc: &localize::Localization,
+    readings: &[Reading],
+    out_of_range: &[Vec<bool>],
+    held: Option<serde_json::Value>,
+) -> Result<serde_json::Value, Stop> {
     let mut result =
-        serde_json::to_value(&loc).map_err(|e| Stop::failed("internal", e.to_string()))?;
+        serde_json::to_value(loc).map_err(|e| Stop::failed("internal", e.to_string()))?;
     if let Some(obj) = result.as_object_mut() {
         obj.insert(
             "readings".into(),
             json!(
                 readings
                     .iter()
-                    .map(|r| json!({
+                    .zip(out_of_range)
+                    .map(|(r, o)| json!({
                         "hand_pose": crate::estimation::geometry::Pose::from_isometry(&r.hand),
                         "joints": r.joints.iter().map(to_array).collect::<Vec<_>>(),
+                        "out_of_range": o,
                     }))
                     .collect::<Vec<_>>()
             ),
         );
         obj.insert("held".into(), held.unwrap_or(serde_json::Value::Null));
     }
-    Ok(Done::Result(result))
+    Ok(result)
 }
 
-/// Holds for HOLD_S and averages the last READ_S of deflections.
+/// Holds for HOLD_S and averages the last READ_S of deflections; also
+/// says which joints read outside their calibration's range meanwhile.
 async fn hold_and_read(
     ctx: &Ctx,
     rx: &mut tokio::sync::broadcast::Receiver<std::sync::Arc<crate::pipeline::Estimate>>,
     finger: usize,
     n: usize,
-) -> Result<Reading, Stop> {
+) -> Result<(Reading, Vec<bool>), Stop> {
     ctx.sleep(Duration::from_secs_f64(HOLD_S - READ_S)).await?;
     // Drop what queued during the hold.
     *rx = rx.resubscribe();
@@ -304,18 +381,25 @@ async fn hold_and_read(
     let mut sum = vec![Vector3::zeros(); n];
     let mut count = 0usize;
     let mut hand = None;
+    let mut outside = vec![false; n];
     while tokio::time::Instant::now() < end {
         let e = ctx.next_estimate(rx, finger).await?;
         for (j, th) in e.joints.iter().enumerate().take(n) {
             sum[j] += Vector3::from(*th);
+        }
+        for (o, &e) in outside.iter_mut().zip(&e.quality.out_of_range) {
+            *o |= e;
         }
         hand = Some(e.hand_pose);
         count += 1;
     }
     let hand = hand.ok_or_else(|| Stop::failed("hand_silent", "no samples while holding"))?;
     let c = count.max(1) as f64;
-    Ok(Reading {
-        hand,
-        joints: sum.iter().map(|v| v / c).collect(),
-    })
+    Ok((
+        Reading {
+            hand,
+            joints: sum.iter().map(|v| v / c).collect(),
+        },
+        outside,
+    ))
 }

@@ -128,7 +128,12 @@ impl Refusal {
 #[derive(Debug, Clone, PartialEq)]
 pub enum Stop {
     Cancelled,
-    Failed { code: String, message: String },
+    Failed {
+        code: String,
+        message: String,
+        /// What the job found before it failed, kept as its `result`.
+        result: Option<Value>,
+    },
 }
 
 impl Stop {
@@ -136,6 +141,16 @@ impl Stop {
         Stop::Failed {
             code: code.to_string(),
             message: message.into(),
+            result: None,
+        }
+    }
+
+    /// A failure that keeps what the job found as its `result`.
+    pub fn failed_with(code: &str, message: impl Into<String>, result: Value) -> Stop {
+        Stop::Failed {
+            code: code.to_string(),
+            message: message.into(),
+            result: Some(result),
         }
     }
 }
@@ -476,9 +491,14 @@ impl Jobs {
                 finished_at: Some(now),
                 ..JobUpdate::default()
             },
-            Err(Stop::Failed { code, message }) => JobUpdate {
+            Err(Stop::Failed {
+                code,
+                message,
+                result,
+            }) => JobUpdate {
                 status: Some(JobStatus::Failed),
                 error: Some(JobError { code, message }),
+                result,
                 finished_at: Some(now),
                 ..JobUpdate::default()
             },

@@ -334,10 +334,18 @@ fn noise_free_ramps_in_and_out_of_contact_trace_the_exact_surface() {
     assert!(r.points.len() > 2000, "{}", r.points.len());
     for p in points(&r) {
         let radial = Vector3::new(p.x - CENTER.x, 0.0, p.z - CENTER.z).norm();
-        assert!((radial - RADIUS).abs() < 1e-6, "{} mm off", (radial - RADIUS) * 1e3);
+        assert!(
+            (radial - RADIUS).abs() < 1e-6,
+            "{} mm off",
+            (radial - RADIUS) * 1e3
+        );
     }
     let fit = fit_circle(&points(&r), &Vector3::y()).unwrap();
-    assert!((fit.radius - RADIUS).abs() < 1e-6, "radius {} m", fit.radius);
+    assert!(
+        (fit.radius - RADIUS).abs() < 1e-6,
+        "radius {} m",
+        fit.radius
+    );
 }
 
 #[test]

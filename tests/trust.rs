@@ -1,0 +1,121 @@
+//! Estimates and job results that say when they cannot be trusted, on the
+//! whole daemon with its simulated hand:
+//!
+//! - [`a_localize_job_without_a_consistent_contact_fails`]: a tip-first
+//!   contact with a thin pin, localised on the pads, fails with
+//!   `no_consistent_contact` and every candidate's reasons.
+
+mod common;
+
+use std::path::Path;
+
+use handd::estimation::kinematics::forward;
+use handd::estimation::model::HandModel;
+use handd::sim::experiments::calibration::run_with_offset;
+use handd::sim::hand::SimConfig;
+use handd::store::{CalibrationSource, NewCalibration, Store};
+use nalgebra::{Isometry3, Vector3};
+use serde_json::{Value, json};
+
+use common::{Daemon, TempDir, post, run_job};
+
+/// Stores and activates calibrations of both joints of finger 0, fitted in
+/// the simulator (the daemon's simulated hand has the same sensors), so
+/// that a test does not spend 20 s calibrating in real time.
+fn calibrate_finger_0(data_dir: &Path) {
+    let store = Store::open(&data_dir.join(handd::daemon::DATABASE_FILE)).expect("the store opens");
+    let offset = SimConfig::default().tracker.clock_offset;
+    for joint in 0..2 {
+        let r = run_with_offset(&SimConfig::default(), joint, 8.0, Some(offset))
+            .expect("a simulated calibration");
+        let c = &r.calibration;
+        let rec = store
+            .insert_calibration(&NewCalibration {
+                finger: 0,
+                joint,
+                created_at: 1_767_225_600.0,
+                source: CalibrationSource::Upload,
+                job_id: None,
+                features: c.features().names(),
+                matrix: c.matrix_rows(),
+                rest: c.rest().to_vec(),
+                report: json!({}),
+                fitted_range: c.fitted_range().cloned(),
+            })
+            .expect("stored");
+        store.activate_calibration(rec.id).expect("activated");
+    }
+}
+
+/// A scene with a pin (radius 2 mm, 10 mm long, axis along world y) 25 mm
+/// in front of finger 0's distal end face, on the line of the distal link,
+/// and the `approach` that pushes the end face straight into it.
+fn tip_first_pin(dir: &Path) -> (std::path::PathBuf, Value) {
+    let model = HandModel::default_sdm();
+    let finger = &model.fingers[0];
+    let mount = Isometry3::translation(0.10, 0.0, 0.10);
+    let rest = forward(finger, &mount, &[Vector3::zeros(); 2]).expect("kinematics");
+    let along = rest.to_world(1, &Vector3::x()) - rest.to_world(1, &Vector3::zeros());
+    let end_face = rest.to_world(1, &Vector3::new(0.045, 0.0, 0.0));
+    let pad_centre = rest.to_world(1, &Vector3::new(0.0225, 0.0, -0.007));
+    let radius = 0.002;
+    let pin = end_face + along * (radius + 0.025);
+    // The job starts the pad centre 20 mm before the point: there already.
+    let point = pad_centre + along * 0.020;
+    let scene = format!(
+        "seed = 1\nfriction = 0.8\n\n[mount]\nposition = [0.10, 0.0, 0.10]\n\
+         orientation = {{x = 0, y = 0, z = 0, w = 1}}\n\n[[objects]]\nkind = \"cylinder\"\n\
+         name = \"pin\"\ncenter = [{}, {}, {}]\naxis = [0.0, 1.0, 0.0]\nradius = {radius}\n\
+         length = 0.01\n",
+        pin.x, pin.y, pin.z
+    );
+    let path = dir.join("tip-first-pin.toml");
+    std::fs::write(&path, scene).expect("scene written");
+    let approach = json!({"point": [point.x, point.y, point.z],
+                          "direction": [along.x, along.y, along.z]});
+    (path, approach)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_localize_job_without_a_consistent_contact_fails() {
+    let dir = TempDir::new("no-consistent");
+    calibrate_finger_0(&dir.0);
+    let (scene, approach) = tip_first_pin(&dir.0);
+    let d = Daemon::start(&dir.0, &["--scene", scene.to_str().expect("a UTF-8 path")]);
+    let c = reqwest::Client::new();
+    let (s, hand) = post(&c, &d.url("/v1/hand/enable"), None).await;
+    assert_eq!(s, 200, "{hand}");
+    let job = run_job(
+        &c,
+        &d,
+        json!({"kind": "localize", "finger": 0, "approach": approach}),
+        90,
+    )
+    .await;
+    assert_eq!(job["status"], "failed", "{job}");
+    assert_eq!(job["error"]["code"], "no_consistent_contact", "{job}");
+    let message = job["error"]["message"].as_str().expect("a message");
+    // What was found is kept: every candidate, none of them consistent.
+    let r = &job["result"];
+    assert_eq!(r["best"], Value::Null, "{r}");
+    let candidates = r["candidates"].as_array().expect("candidates");
+    assert!(!candidates.is_empty(), "{r}");
+    for cand in candidates.iter().take(6) {
+        assert_eq!(cand["consistent"], false, "{cand}");
+        let reasons = cand["rejected_because"].as_array().expect("reasons");
+        assert!(!reasons.is_empty(), "{cand}");
+        for reason in reasons {
+            let reason = reason.as_str().expect("a reason");
+            assert!(message.contains(reason), "{message:?} lacks {reason:?}");
+        }
+    }
+    // The pin pushed the distal joint far beyond what its calibration saw.
+    let outside = r["readings"]
+        .as_array()
+        .expect("readings")
+        .iter()
+        .any(|x| x["out_of_range"][1] == true);
+    assert!(outside, "{r}");
+    assert!(message.contains("joint 1 in readings"), "{message}");
+    eprintln!("no_consistent_contact: {message}");
+}
