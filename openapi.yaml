@@ -3055,7 +3055,7 @@ components:
       type: object
       description: One estimate of one finger, as the live pipeline streams it.
       required: [t, seq, finger, sync, joints, volts, contact, contact_point, force,
-                 force_magnitude, unobservable, quality]
+                 force_magnitude, unobservable, quality, age_s]
       properties:
         t: {type: number, description: 'Sample time on the hand''s clock, anchored to the host clock, s.'}
         seq: {type: integer, minimum: 0, description: Estimates of this finger since start; consecutive unless a sample was lost on the bus.}
@@ -3095,6 +3095,16 @@ components:
           maxItems: 3
         quality:
           $ref: '#/components/schemas/EstimateQuality'
+        age_s:
+          type: number
+          minimum: 0
+          description: |
+            How old the estimate's data are, s: from the sample's time to its
+            arrival on the host. While the finger's node is silent
+            (`quality.stale`) its estimates go on at the sensor rate, each
+            with the last sample's values and `t` and the next `seq`, and
+            `age_s` from that `t` to when it was made; `/v1/estimates/latest`
+            gives the newest aged to the request.
     ContactPoint:
       type: object
       required: [link, face, source, point_link, point_world]
@@ -3118,7 +3128,7 @@ components:
       required: [calibration_missing, stale, single_contact_assumed, out_of_range]
       properties:
         calibration_missing: {type: boolean, description: A joint of the finger has no active calibration (its deflection reads zero).}
-        stale: {type: boolean, description: The finger's sensor node is stale.}
+        stale: {type: boolean, description: 'The finger''s sensor node has gone silent (no frame for 20 ms): the estimate repeats the last sample''s values, `age_s` says how old they are.'}
         single_contact_assumed: {type: boolean, description: 'The estimate assumes a single contact on the finger (always true of this method, paper §5).'}
         out_of_range:
           type: array

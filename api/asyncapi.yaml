@@ -31,6 +31,10 @@ info:
       client fell behind on are skipped and announced by a `dropped`
       notice (with their count) before the next message of that topic and
       finger.
+    - While a finger's sensor node is silent its estimates go on at the
+      sensor rate (decimated like the others), each with the last sample's
+      values and `t`, `quality.stale: true`, the age of those values in
+      `age_s`, and the next `seq`.
     - `rate_hz` decimates sample topics by k = round(1000 / rate_hz): a
       message is sent when the sample's seq is a multiple of k and carries
       seq / k, so it stays consecutive at any rate. `status` comes at

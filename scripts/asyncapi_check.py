@@ -130,7 +130,7 @@ def estimate(finger=1):
                           "point_link": [0.045, 0.0, -0.007],
                           "point_world": [0.31, 0.02, 0.09]},
         "force": [0.0, 0.8, -0.1], "force_magnitude": 0.806,
-        "unobservable": None,
+        "unobservable": None, "age_s": 0.0004,
         "quality": {"calibration_missing": False, "stale": False,
                     "single_contact_assumed": True, "out_of_range": [False, False]},
     }

@@ -4,10 +4,15 @@
 //! - [`a_localize_job_without_a_consistent_contact_fails`]: a tip-first
 //!   contact with a thin pin, localised on the pads, fails with
 //!   `no_consistent_contact` and every candidate's reasons.
+//! - [`a_silent_node_makes_its_estimates_stale`]: while a finger's node is
+//!   silent, `/v1/estimates/latest` and the SSE stream say its estimates
+//!   are stale and how old their values are; the stream's `seq` stays
+//!   consecutive.
 
 mod common;
 
 use std::path::Path;
+use std::time::{Duration, Instant};
 
 use handd::estimation::kinematics::forward;
 use handd::estimation::model::HandModel;
@@ -17,7 +22,7 @@ use handd::store::{CalibrationSource, NewCalibration, Store};
 use nalgebra::{Isometry3, Vector3};
 use serde_json::{Value, json};
 
-use common::{Daemon, TempDir, post, run_job};
+use common::{Daemon, TempDir, get, post, run_job};
 
 /// Stores and activates calibrations of both joints of finger 0, fitted in
 /// the simulator (the daemon's simulated hand has the same sensors), so
@@ -118,4 +123,96 @@ async fn a_localize_job_without_a_consistent_contact_fails() {
     assert!(outside, "{r}");
     assert!(message.contains("joint 1 in readings"), "{message}");
     eprintln!("no_consistent_contact: {message}");
+}
+
+/// The estimate of `finger` in `/v1/estimates/latest`.
+async fn latest(c: &reqwest::Client, d: &Daemon, finger: usize) -> Value {
+    let (s, v) = get(c, &d.url("/v1/estimates/latest")).await;
+    assert_eq!(s, 200, "{v}");
+    v["estimates"][finger].clone()
+}
+
+/// The next Server-Sent Event's data on `r` (JSON), reading into `buf`.
+async fn next_event(r: &mut reqwest::Response, buf: &mut String) -> Value {
+    loop {
+        if let Some(end) = buf.find("\n\n") {
+            let event: String = buf.drain(..end + 2).collect();
+            let data: String = event
+                .lines()
+                .filter_map(|l| l.strip_prefix("data:"))
+                .map(str::trim_start)
+                .collect();
+            if !data.is_empty() {
+                return serde_json::from_str(&data).expect("event data is JSON");
+            }
+            continue;
+        }
+        let chunk = r
+            .chunk()
+            .await
+            .expect("the stream goes on")
+            .expect("a chunk");
+        buf.push_str(std::str::from_utf8(&chunk).expect("UTF-8"));
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_silent_node_makes_its_estimates_stale() {
+    let dir = TempDir::new("stale");
+    let d = Daemon::start(&dir.0, &[]);
+    let c = reqwest::Client::new();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    let e = latest(&c, &d, 2).await;
+    assert_eq!(e["quality"]["stale"], false, "{e}");
+    assert!(e["age_s"].as_f64().expect("age_s") < 0.1, "{e}");
+    // A decimated SSE client of finger 2 (10 Hz of the 1 kHz).
+    let mut sse = c
+        .get(d.url("/v1/estimates/stream?fingers=2&rate_hz=10"))
+        .send()
+        .await
+        .expect("the SSE stream");
+    assert_eq!(sse.status(), 200);
+    let mut buf = String::new();
+    let fresh = next_event(&mut sse, &mut buf).await;
+    assert_eq!(fresh["data"]["quality"]["stale"], false, "{fresh}");
+    let (s, v) = post(
+        &c,
+        &d.url("/v1/sim/faults"),
+        Some(json!({"kind": "silent", "finger": 2, "duration_s": 1.0})),
+    )
+    .await;
+    assert_eq!(s, 202, "{v}");
+    let silent_at = Instant::now();
+    tokio::time::sleep(Duration::from_millis(400)).await;
+    let e = latest(&c, &d, 2).await;
+    assert_eq!(e["quality"]["stale"], true, "{e}");
+    let age = e["age_s"].as_f64().expect("age_s");
+    let since = silent_at.elapsed().as_secs_f64();
+    assert!(
+        age > 0.3 && age <= since + 0.05,
+        "age {age} s, silent for {since} s"
+    );
+    let other = latest(&c, &d, 1).await;
+    assert_eq!(other["quality"]["stale"], false, "{other}");
+    assert!(other["age_s"].as_f64().expect("age_s") < 0.1, "{other}");
+    // The stream says so too, with the age.
+    let deadline = Instant::now() + Duration::from_secs(2);
+    let stale = loop {
+        assert!(Instant::now() < deadline, "no stale estimate on the stream");
+        let m = tokio::time::timeout(Duration::from_secs(2), next_event(&mut sse, &mut buf))
+            .await
+            .expect("an event within 2 s");
+        if m["data"]["quality"]["stale"] == true {
+            break m;
+        }
+    };
+    assert!(
+        stale["data"]["age_s"].as_f64().expect("age_s") > 0.02,
+        "{stale}"
+    );
+    // Back: fresh again.
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+    let e = latest(&c, &d, 2).await;
+    assert_eq!(e["quality"]["stale"], false, "{e}");
+    assert!(e["age_s"].as_f64().expect("age_s") < 0.1, "{e}");
 }

@@ -253,12 +253,26 @@ pub async fn put_model(
     Ok(Json(value))
 }
 
+/// `GET /v1/estimates/latest`: the newest estimate of every finger, aged
+/// to now and marked stale while its finger's node is silent.
 pub async fn latest_estimates(State(s): State<AppState>) -> Json<Value> {
     let latest = s.link.latest();
-    Json(json!({
-        "estimates": latest
-            .iter()
-            .map(|e| e.as_ref().map_or(Value::Null, |e| serde_json::to_value(&**e).unwrap_or(Value::Null)))
-            .collect::<Vec<_>>()
-    }))
+    let snap = s.link.snapshot();
+    let now = s.link.live.now();
+    let estimates: Vec<Value> = latest
+        .iter()
+        .enumerate()
+        .map(|(i, e)| {
+            let Some(e) = e else { return Value::Null };
+            let silent = snap.device.nodes.get(i).is_some_and(|n| n.stale);
+            let mut e = if silent {
+                e.gone_stale(now)
+            } else {
+                (**e).clone()
+            };
+            e.age_s = (now - e.t).max(0.0);
+            serde_json::to_value(&e).unwrap_or(Value::Null)
+        })
+        .collect();
+    Json(json!({ "estimates": estimates }))
 }

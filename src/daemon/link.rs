@@ -32,6 +32,9 @@ pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(20);
 const COMMAND_REPEAT: Duration = Duration::from_millis(100);
 /// Stale-sensor and silent-bus checks.
 const POLL_PERIOD: Duration = Duration::from_millis(5);
+/// Most stale estimates of one finger made at one poll (after a stall of
+/// the link itself, the rest are skipped).
+const MAX_STALE_PER_POLL: usize = 50;
 /// Estimates buffered for slow subscribers before they lag.
 pub const ESTIMATE_QUEUE: usize = 16384;
 /// Frames buffered for slow frame taps before they lag (≈ 3 s of the bus).
@@ -128,6 +131,17 @@ pub struct Live {
     /// The hand pose, with the time it was set (s, monotonic since start).
     pub pose: watch::Sender<(f64, Isometry3<f64>)>,
     running: AtomicBool,
+    /// The task's clock: Unix time at `epoch`, then monotonic.
+    epoch: tokio::time::Instant,
+    unix0: f64,
+}
+
+impl Live {
+    /// Unix time now, s, on the link's clock (the one estimates' times and
+    /// ages are on).
+    pub fn now(&self) -> f64 {
+        self.unix0 + self.epoch.elapsed().as_secs_f64()
+    }
 }
 
 /// A handle on the link.
@@ -192,6 +206,7 @@ pub fn spawn<B: Bus + 'static>(
     let (tx, rx) = mpsc::channel(1024);
     let (estimates, _) = broadcast::channel(ESTIMATE_QUEUE);
     let (frames, _) = broadcast::channel(FRAME_QUEUE);
+    let (epoch, unix0) = (tokio::time::Instant::now(), unix_now());
     let live = Arc::new(Live {
         snapshot: RwLock::new(Snapshot {
             device: DeviceState::new(n),
@@ -210,6 +225,8 @@ pub fn spawn<B: Bus + 'static>(
         read_only,
         pose,
         running: AtomicBool::new(true),
+        epoch,
+        unix0,
     });
     let handle = LinkHandle {
         tx,
@@ -236,8 +253,9 @@ pub fn spawn<B: Bus + 'static>(
         bus_error: None,
         bus_off_events: 0,
         ended: false,
-        epoch: tokio::time::Instant::now(),
-        unix0: unix_now(),
+        epoch,
+        unix0,
+        stale_due: vec![None; n],
     };
     let join = spawn_dedicated("handd-bus", task.run(shutdown));
     Ok((handle, join))
@@ -290,6 +308,9 @@ struct Task<B> {
     epoch: tokio::time::Instant,
     /// Unix time at `epoch`.
     unix0: f64,
+    /// While a finger's node is silent: when its next stale estimate is
+    /// due, s.
+    stale_due: Vec<Option<f64>>,
 }
 
 impl<B: Bus> Task<B> {
@@ -348,7 +369,9 @@ impl<B: Bus> Task<B> {
                 }
                 _ = poll.tick() => {
                     if !self.ended {
-                        self.device.poll(self.now(unix0));
+                        let now = self.now(unix0);
+                        self.device.poll(now);
+                        self.resend_stale(now);
                     }
                     self.publish_snapshot();
                 }
@@ -369,6 +392,48 @@ impl<B: Bus> Task<B> {
     /// Unix time now, s, on a monotonic clock anchored at start.
     fn now(&self, unix0: f64) -> f64 {
         unix0 + self.epoch.elapsed().as_secs_f64()
+    }
+
+    /// While a finger's node is silent, its estimates go on at the sensor
+    /// rate from the poll: each the last sample's values again, marked
+    /// stale, with its age and the next `seq`, so that the latest estimate
+    /// and every stream say so at any decimation.
+    fn resend_stale(&mut self, now: f64) {
+        let period = 1.0 / self.pipeline.config().rate_hz;
+        for fi in 0..self.device.nodes.len() {
+            if !self.device.nodes[fi].stale {
+                self.stale_due[fi] = None;
+                continue;
+            }
+            let due = self.stale_due[fi].get_or_insert(now);
+            if *due < now - period * MAX_STALE_PER_POLL as f64 {
+                *due = now;
+            }
+            let mut due_at = *due;
+            let mut made = Vec::new();
+            {
+                let mut latest = self
+                    .live
+                    .latest
+                    .write()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner);
+                let Some(slot) = latest.get_mut(fi) else {
+                    continue;
+                };
+                while due_at <= now {
+                    let Some(last) = slot.as_ref() else { break };
+                    let e = Arc::new(self.pipeline.stale(last, now));
+                    *slot = Some(e.clone());
+                    made.push(e);
+                    due_at += period;
+                }
+            }
+            self.stale_due[fi] = Some(due_at);
+            for e in made {
+                self.live.counters.estimates.fetch_add(1, Ordering::Relaxed);
+                let _ = self.estimates.send(e);
+            }
+        }
     }
 
     fn frame(&mut self, frame: &CanFrame, t: f64) {

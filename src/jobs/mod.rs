@@ -636,7 +636,8 @@ impl Ctx {
         loop {
             tokio::select! {
                 r = rx.recv() => match r {
-                    Ok(e) if e.finger == finger => return Ok(e),
+                    // A re-sent stale estimate is not a new sample.
+                    Ok(e) if e.finger == finger && !e.repeat => return Ok(e),
                     Ok(_) => {}
                     Err(broadcast::error::RecvError::Lagged(n)) => {
                         tracing::warn!(job = self.id, missed = n, "job fell behind the estimates");

@@ -137,12 +137,34 @@ pub struct Estimate {
     /// Unit direction (world) along which the force is not observable.
     pub unobservable: Option<[f64; 3]>,
     pub quality: Quality,
+    /// How old the estimate's data are, s: from the sample's time to its
+    /// arrival on the host; for a stale estimate (its finger's node is
+    /// silent, `repeat`), or one served by `/v1/estimates/latest`, from
+    /// the sample's time to then.
+    pub age_s: f64,
     /// The hand pose used, for clients drawing the hand.
     #[serde(skip)]
     pub hand_pose: Isometry3<f64>,
     /// Raw ADC counts.
     #[serde(skip)]
     pub counts: [u16; 4],
+    /// The last sample's values again (its `t`), marked stale because the
+    /// finger's node has gone silent; not a new sample.
+    #[serde(skip)]
+    pub repeat: bool,
+}
+
+impl Estimate {
+    /// This estimate as of host time `now` (s) with its finger's node
+    /// silent: stale, aged, a repeat (same `seq`; see
+    /// [`Pipeline::stale`] for the next estimate of a silent finger).
+    pub fn gone_stale(&self, now: f64) -> Estimate {
+        let mut e = self.clone();
+        e.quality.stale = true;
+        e.age_s = (now - e.t).max(0.0);
+        e.repeat = true;
+        e
+    }
 }
 
 #[derive(Debug, Clone, thiserror::Error, PartialEq)]
@@ -282,6 +304,19 @@ impl Pipeline {
         }
     }
 
+    /// The next estimate of a finger whose node is silent, at host time
+    /// `now` (s): the values of `last` (its newest estimate) again, stale,
+    /// aged, with the next `seq`, so that the finger's estimates go on at
+    /// the sensor rate and say they are stale.
+    pub fn stale(&mut self, last: &Estimate, now: f64) -> Estimate {
+        let mut e = last.gone_stale(now);
+        if let Some(pipe) = self.fingers.get_mut(last.finger) {
+            pipe.seq += 1;
+            e.seq = pipe.seq;
+        }
+        e
+    }
+
     /// Whether a joint has a calibration.
     pub fn is_calibrated(&self, finger: usize, joint: usize) -> bool {
         self.fingers
@@ -358,8 +393,13 @@ impl Pipeline {
             force_magnitude: None,
             unobservable: None,
             quality,
+            // The sample's time is the hand's clock anchored to the host's
+            // at the first sample; a sample that arrives early of that
+            // anchor is not younger than new.
+            age_s: (sample.t - t).max(0.0),
             hand_pose: *hand_pose,
             counts: sample.counts,
+            repeat: false,
         };
         if contact {
             contact_and_force(

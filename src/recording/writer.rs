@@ -332,8 +332,10 @@ mod tests {
             force_magnitude: None,
             unobservable: None,
             quality: Quality::default(),
+            age_s: 0.0,
             hand_pose: nalgebra::Isometry3::identity(),
             counts: [0; 4],
+            repeat: false,
         }
     }
 

@@ -478,7 +478,7 @@ pub fn schema(feed: Feed) -> Value {
             "description": "One estimate of one finger at the sensor rate (SI units, world frame)",
             "type": "object",
             "required": ["t", "seq", "finger", "sync", "joints", "volts", "contact",
-                         "contact_point", "force", "force_magnitude", "quality"],
+                         "contact_point", "force", "force_magnitude", "quality", "age_s"],
             "properties": {
                 "t": {"type": "number", "description": "sample time, Unix s"},
                 "seq": {"type": "integer", "minimum": 0},
@@ -492,6 +492,8 @@ pub fn schema(feed: Feed) -> Value {
                 "force": nullable(vec3()),
                 "force_magnitude": {"type": ["number", "null"], "minimum": 0},
                 "unobservable": nullable(vec3()),
+                "age_s": {"type": "number", "minimum": 0,
+                          "description": "age of the estimate's data, s (grows while its node is silent, quality.stale)"},
                 "quality": {
                     "type": "object",
                     "properties": {

@@ -24,8 +24,10 @@ fn estimate(finger: usize, seq: u64) -> Arc<Estimate> {
         force_magnitude: None,
         unobservable: None,
         quality: Quality::default(),
+        age_s: 0.0,
         hand_pose: Isometry3::identity(),
         counts: [1, 2, 3, u16::MAX],
+        repeat: false,
     })
 }
 
