@@ -608,11 +608,14 @@ paths:
             pattern: '^(estimate|joints|raw|status|job)(,(estimate|joints|raw|status|job))*$'
       responses:
         '200':
-          description: The event stream.
+          description: |
+            The event stream. `schema` describes one event as a Server-Sent
+            Events parser reads it (the OpenAPI 3.1 reading of an event
+            stream's schema, which OpenAPI 3.2 names `itemSchema`).
           content:
             text/event-stream:
               schema:
-                type: string
+                $ref: '#/components/schemas/StreamEvent'
         '400':
           $ref: '#/components/responses/InvalidRequest'
         '401':
@@ -3040,6 +3043,91 @@ components:
             temperature: {type: number}
 
     # ---- estimates ----
+    StreamEvent:
+      type: object
+      description: |
+        One Server-Sent Event of `/v1/estimates/stream`, as an SSE parser
+        reads it: `event` names the message's topic (or `dropped`), `id` is
+        its `seq`, and `data` is the message itself as JSON text.
+      required: [event, data]
+      properties:
+        event:
+          type: string
+          enum: [estimate, joints, raw, status, job, dropped]
+        id:
+          type: string
+          pattern: '^[0-9]+$'
+          description: The message's `seq` (absent on `dropped`, which keeps the previous id).
+        retry: {type: integer}
+        data:
+          type: string
+          contentMediaType: application/json
+          contentSchema: {$ref: '#/components/schemas/StreamMessage'}
+    StreamMessage:
+      description: |
+        A message of the streams (`api/asyncapi.yaml` describes them in
+        full): a data message of a topic, or a `dropped` notice.
+      oneOf:
+        - $ref: '#/components/schemas/StreamDataMessage'
+        - $ref: '#/components/schemas/DroppedNotice'
+    StreamDataMessage:
+      type: object
+      description: |
+        `{"topic","finger","seq","t","data"}`: `finger` for the per-sample
+        topics, `seq` counting per topic and finger, `t` the sample's time
+        (Unix s), `data` the topic's payload.
+      required: [topic, seq, t, data]
+      properties:
+        topic:
+          type: string
+          enum: [estimate, joints, raw, status, job]
+        finger: {type: integer, minimum: 0}
+        seq: {type: integer, minimum: 0}
+        t: {type: number}
+        data: {type: object}
+      allOf:
+        - if: {properties: {topic: {const: estimate}}}
+          then: {properties: {data: {$ref: '#/components/schemas/Estimate'}}}
+        - if: {properties: {topic: {const: status}}}
+          then: {properties: {data: {$ref: '#/components/schemas/Hand'}}}
+        - if: {properties: {topic: {const: job}}}
+          then: {properties: {data: {$ref: '#/components/schemas/Job'}}}
+        - if: {properties: {topic: {const: joints}}}
+          then:
+            properties:
+              data:
+                type: object
+                required: [finger, sync, joints]
+                properties:
+                  finger: {type: integer, minimum: 0}
+                  sync: {type: integer, minimum: 0}
+                  joints:
+                    type: array
+                    items: {$ref: '#/components/schemas/RotationVector'}
+        - if: {properties: {topic: {const: raw}}}
+          then:
+            properties:
+              data:
+                type: object
+                required: [finger, sync, counts, volts]
+                properties:
+                  finger: {type: integer, minimum: 0}
+                  sync: {type: integer, minimum: 0}
+                  counts:
+                    type: array
+                    items: {type: integer, minimum: 0, maximum: 65535}
+                  volts:
+                    type: array
+                    items: {type: number}
+    DroppedNotice:
+      type: object
+      description: Messages of a topic (and finger) this client fell behind on and did not get.
+      required: [op, topic, count]
+      properties:
+        op: {type: string, const: dropped}
+        topic: {type: string}
+        finger: {type: integer, minimum: 0}
+        count: {type: integer, minimum: 1}
     LatestEstimates:
       type: object
       required: [estimates]

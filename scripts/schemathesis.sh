@@ -31,9 +31,10 @@ done
 [ -n "$url" ] || { echo "schemathesis.sh: handd did not start"; cat "$data/stderr"; exit 1; }
 echo "schemathesis against $url (handd pid $pid), $examples examples per operation"
 status=0
-# The streams never end (the stream tests cover them): not for schemathesis.
-"$st" run openapi.yaml --url "$url" --checks all --exclude-checks positive_data_acceptance \
-    --exclude-operation-id streamEstimates --exclude-operation-id stream \
+# The WebSocket stream is not for schemathesis (tests/stream.rs covers it);
+# the SSE stream is, a few events per request (scripts/schemathesis.toml).
+"$st" --config-file scripts/schemathesis.toml run openapi.yaml --url "$url" --checks all \
+    --exclude-checks positive_data_acceptance --exclude-operation-id stream \
     -H "Authorization: Bearer $token" \
     --max-examples "$examples" --request-timeout 30 --max-time "${HANDD_ST_MAX_TIME:-240}" \
     --generation-deterministic || status=$?

@@ -380,6 +380,9 @@ async fn server_sent_events() {
     for bad in [
         "/v1/estimates/stream?fingers=x",
         "/v1/estimates/stream?fingers=9",
+        "/v1/estimates/stream?fingers=",
+        "/v1/estimates/stream?fingers=0,,2",
+        "/v1/estimates/stream?topics=",
         "/v1/estimates/stream?rate_hz=-3",
         "/v1/estimates/stream?topics=forces",
         "/v1/estimates/stream?colour=blue",

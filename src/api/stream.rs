@@ -313,12 +313,12 @@ pub async fn sse(
 ) -> Result<Response, ApiError> {
     let topics = match &q.topics {
         None => vec![Topic::Estimate],
-        Some(t) => streamed_topics(&split_list(t)).map_err(ApiError::invalid)?,
+        Some(t) => streamed_topics(&split_list("topics", t)?).map_err(ApiError::invalid)?,
     };
     let fingers = match &q.fingers {
         None => None,
         Some(f) => Some(
-            split_list(f)
+            split_list("fingers", f)?
                 .iter()
                 .map(|x| {
                     x.parse::<usize>().map_err(|_| {
@@ -339,12 +339,18 @@ pub async fn sse(
         .into_response())
 }
 
-fn split_list(s: &str) -> Vec<String> {
-    s.split(',')
-        .map(str::trim)
-        .filter(|x| !x.is_empty())
-        .map(str::to_string)
-        .collect()
+/// The entries of a comma-separated query list; an empty list or entry
+/// (`fingers=`, `fingers=0,,2`) is refused: leave the parameter out for
+/// its default.
+fn split_list(name: &str, s: &str) -> Result<Vec<String>, ApiError> {
+    let items: Vec<String> = s.split(',').map(str::to_string).collect();
+    if items.iter().any(String::is_empty) {
+        return Err(ApiError::invalid(format!(
+            "{name}: an empty entry in {s:?}; list them as e.g. {name}=0,2, or leave {name} out \
+             for the default"
+        )));
+    }
+    Ok(items)
 }
 
 fn events(
