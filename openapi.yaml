@@ -56,7 +56,7 @@ info:
     | 401 | `unauthorized` | missing or wrong token |
     | 404 | `not_found`, `unknown_route` | unknown id; unknown route |
     | 405 | `method_not_allowed` | the route exists, the method does not |
-    | 409 | `conflict`, `not_enabled`, `estopped`, `read_only`, `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm`, `too_many_recordings`, `recording_finished`, `recording_active` | the daemon's state forbids the request |
+    | 409 | `conflict`, `not_enabled`, `estopped`, `actuator_fault`, `read_only`, `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm`, `too_many_recordings`, `recording_finished`, `recording_active` | the daemon's state forbids the request |
     | 413 | `payload_too_large` | body larger than the limit: 16 MiB for `/v1/compute/*` and `POST /v1/calibrations`, 1 MiB elsewhere |
     | 415 | `unsupported_media_type` | a body that is not `application/json` |
     | 422 | `unsolvable` | a well-formed body whose data admit no answer (a singular least-squares fit, a failed clock sync, no excitation, a singular stiffness, a shape fit that does not converge to a bounded shape) |
@@ -141,7 +141,10 @@ paths:
           $ref: '#/components/responses/Unauthorized'
         '409':
           $ref: '#/components/responses/Conflict'
-          description: The hand is emergency-stopped (`estopped`) or the source is read-only (`read_only`).
+          description: |
+            The hand is emergency-stopped (`estopped`), its actuator stopped on
+            a fault (`actuator_fault`: recover first), or the source is
+            read-only (`read_only`).
   /v1/hand/disable:
     post:
       tags: [hand]
@@ -355,7 +358,9 @@ paths:
         Queues a job and answers at once with its id; follow it with
         `GET /v1/jobs/{id}` (which also renews a motion job's lease). Motion
         jobs (calibration in simulation, trace, localize, grasp) need the
-        hand enabled (409 `not_enabled`). Unknown keys are refused.
+        hand enabled (409 `not_enabled`) and its actuator not faulted (409
+        `actuator_fault`); one whose hand's actuator stops on a fault while
+        it runs fails with `actuator_fault`. Unknown keys are refused.
       requestBody:
         required: true
         content:
@@ -398,8 +403,9 @@ paths:
           $ref: '#/components/responses/Conflict'
           description: |
             The daemon's state forbids the job: a motion job while the hand
-            is not enabled (`not_enabled`) or emergency-stopped
-            (`estopped`); a trace or localize job without the simulated arm
+            is not enabled (`not_enabled`), emergency-stopped
+            (`estopped`) or its actuator stopped on a fault
+            (`actuator_fault`: recover, then enable); a trace or localize job without the simulated arm
             (`needs_arm`); the job runner is not accepting jobs (`busy`).
         '413':
           $ref: '#/components/responses/PayloadTooLarge'
@@ -653,7 +659,8 @@ paths:
       description: |
         Starts a fault at once, for `duration_s` (at most 10 s): `silent`
         (one finger's sensor node sends nothing; reported stale within
-        50 ms), `bus_off` (the hand sends nothing), `corrupt` (each step's
+        50 ms), `bus_off` (the hand sends and hears nothing: an enabled
+        actuator stops on the lapsed host heartbeat), `corrupt` (each step's
         frames corrupted with `probability`), `drop` (each sample lost with
         `probability`). The answer gives the window in Unix time (the
         estimates' clock). 409 `sim_only` on a real or replayed bus.
@@ -1279,8 +1286,8 @@ components:
     Conflict:
       description: |
         The daemon's state forbids the request. The code says why:
-        `conflict`, `not_enabled`, `estopped`, `read_only`, `job_finished`,
-        `busy`, `not_calibrated`, `sim_only`, `needs_arm`,
+        `conflict`, `not_enabled`, `estopped`, `actuator_fault`, `read_only`,
+        `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm`,
         `too_many_recordings`, `recording_finished` or `recording_active`.
       content:
         application/json:
@@ -1455,8 +1462,8 @@ components:
                 Stable, machine-readable: `invalid_request`, `unauthorized`,
                 `not_found`, `unknown_route`, `method_not_allowed`, `payload_too_large`,
                 `unsupported_media_type`, `unsolvable`, or for 409 `conflict`,
-                `not_enabled`, `estopped`, `read_only`, `job_finished`,
-                `busy`, `not_calibrated`, `sim_only`, `needs_arm`.
+                `not_enabled`, `estopped`, `actuator_fault`, `read_only`,
+                `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm`.
             message:
               type: string
               description: What is wrong and what to fix, for people.
@@ -2283,13 +2290,18 @@ components:
         state:
           type: string
           enum: [disabled, enabled, estopped, fault, unknown]
-          description: The hand's actuator state as it reports it (`unknown` before its first status frame).
+          description: |
+            The hand's actuator state as it reports it (`unknown` before its
+            first status frame); `fault` at once when the hand reports that
+            its actuator stopped on a fault (the FAULT frame), until `recover`.
         fault:
           type: [string, 'null']
           description: The hand's fault, or `null`.
         enabled:
           type: boolean
-          description: Whether the host requests the motor enabled.
+          description: |
+            Whether the host requests the motor enabled; `false` as soon as
+            the actuator stops on a fault (then recover, and enable again).
         source:
           $ref: '#/components/schemas/Source'
         bus:

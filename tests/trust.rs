@@ -8,6 +8,10 @@
 //!   silent, `/v1/estimates/latest` and the SSE stream say its estimates
 //!   are stale and how old their values are; the stream's `seq` stays
 //!   consecutive.
+//! - [`an_actuator_fault_is_the_hands_state_and_stops_motion_jobs`]: the
+//!   hand's actuator stops on a lost host heartbeat; `/v1/hand` says so at
+//!   once, the running grasp fails, motion jobs and enabling are refused
+//!   until `recover`.
 
 mod common;
 
@@ -215,4 +219,86 @@ async fn a_silent_node_makes_its_estimates_stale() {
     let e = latest(&c, &d, 2).await;
     assert_eq!(e["quality"]["stale"], false, "{e}");
     assert!(e["age_s"].as_f64().expect("age_s") < 0.1, "{e}");
+}
+
+/// Polls `/v1/hand` until `pred` holds (at most `limit`).
+async fn hand_until(
+    c: &reqwest::Client,
+    d: &Daemon,
+    limit: Duration,
+    pred: impl Fn(&Value) -> bool,
+) -> Value {
+    let start = Instant::now();
+    loop {
+        let (s, h) = get(c, &d.url("/v1/hand")).await;
+        assert_eq!(s, 200, "{h}");
+        if pred(&h) {
+            return h;
+        }
+        assert!(start.elapsed() < limit, "not within {limit:?}: {h}");
+        tokio::time::sleep(Duration::from_millis(5)).await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_actuator_fault_is_the_hands_state_and_stops_motion_jobs() {
+    let dir = TempDir::new("actuator-fault");
+    let d = Daemon::start(&dir.0, &[]);
+    let c = reqwest::Client::new();
+    let (s, h) = post(&c, &d.url("/v1/hand/enable"), None).await;
+    assert_eq!(s, 200, "{h}");
+    hand_until(&c, &d, Duration::from_secs(2), |h| h["state"] == "enabled").await;
+    // A slow grasp: it would close for minutes in free air.
+    let (s, job) = post(
+        &c,
+        &d.url("/v1/jobs"),
+        Some(json!({"kind": "grasp", "speed": 0.0001})),
+    )
+    .await;
+    assert_eq!(s, 202, "{job}");
+    let id = job["id"].as_i64().expect("an id");
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    // Off the bus for 0.3 s: the hand hears no host heartbeat and stops
+    // its motor after 60 ms.
+    let (s, v) = post(
+        &c,
+        &d.url("/v1/sim/faults"),
+        Some(json!({"kind": "bus_off", "duration_s": 0.3})),
+    )
+    .await;
+    assert_eq!(s, 202, "{v}");
+    let h = hand_until(&c, &d, Duration::from_secs(2), |h| h["state"] == "fault").await;
+    assert_eq!(h["enabled"], false, "{h}");
+    assert_eq!(
+        h["actuator"]["faults"],
+        json!(["host_heartbeat_lost"]),
+        "{h}"
+    );
+    let job = common::wait_job(&c, &d, id, 5).await;
+    assert_eq!(job["status"], "failed", "{job}");
+    assert_eq!(job["error"]["code"], "actuator_fault", "{job}");
+    // Motion jobs and enabling are refused while it is faulted.
+    let (s, v) = post(&c, &d.url("/v1/jobs"), Some(json!({"kind": "grasp"}))).await;
+    assert_eq!(s, 409, "{v}");
+    assert_eq!(v["error"]["code"], "actuator_fault", "{v}");
+    let (s, v) = post(&c, &d.url("/v1/hand/enable"), None).await;
+    assert_eq!(s, 409, "{v}");
+    assert_eq!(v["error"]["code"], "actuator_fault", "{v}");
+    // Recover clears it; the hand can be enabled and moved again.
+    let (s, v) = post(&c, &d.url("/v1/hand/recover"), None).await;
+    assert_eq!(s, 200, "{v}");
+    hand_until(&c, &d, Duration::from_secs(2), |h| h["state"] == "disabled").await;
+    let (s, v) = post(&c, &d.url("/v1/hand/enable"), None).await;
+    assert_eq!(s, 200, "{v}");
+    hand_until(&c, &d, Duration::from_secs(2), |h| h["state"] == "enabled").await;
+    let (s, v) = post(
+        &c,
+        &d.url("/v1/jobs"),
+        Some(json!({"kind": "grasp", "speed": 0.0001})),
+    )
+    .await;
+    assert_eq!(s, 202, "{v}");
+    let id = v["id"].as_i64().expect("an id");
+    let (s, v) = post(&c, &d.url(&format!("/v1/jobs/{id}/cancel")), None).await;
+    assert_eq!(s, 200, "{v}");
 }

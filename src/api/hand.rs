@@ -12,7 +12,8 @@ use crate::daemon::link::{Command, LinkError};
 use crate::daemon::rig::Rig;
 use crate::estimation::geometry::Pose;
 use crate::estimation::model::HandModel;
-use crate::hand::protocol::{ActuatorFaults, EstopSource};
+use crate::hand::device::fault_names;
+use crate::hand::protocol::EstopSource;
 
 pub async fn health(State(s): State<AppState>) -> Json<Value> {
     Json(json!({
@@ -21,20 +22,6 @@ pub async fn health(State(s): State<AppState>) -> Json<Value> {
         "uptime_s": s.started.elapsed().as_secs_f64(),
         "source": s.config.source.name(),
     }))
-}
-
-fn fault_names(f: ActuatorFaults) -> Vec<&'static str> {
-    [
-        (ActuatorFaults::OVERCURRENT, "overcurrent"),
-        (ActuatorFaults::OVERTEMPERATURE, "overtemperature"),
-        (ActuatorFaults::POSITION_LIMIT, "position_limit"),
-        (ActuatorFaults::HOST_HEARTBEAT_LOST, "host_heartbeat_lost"),
-        (ActuatorFaults::ESTOP, "estop"),
-    ]
-    .into_iter()
-    .filter(|(b, _)| f.contains(*b))
-    .map(|(_, n)| n)
-    .collect()
 }
 
 /// The body of `GET /v1/hand`.
@@ -77,6 +64,8 @@ pub fn hand_json(s: &AppState) -> Result<Value, ApiError> {
         .collect();
     let state = if snap.host.estopped {
         "estopped".to_string()
+    } else if snap.device.actuator_fault.is_some() {
+        "fault".to_string()
     } else {
         snap.device
             .hand_state
@@ -132,6 +121,7 @@ fn link_error(e: LinkError) -> ApiError {
         LinkError::ReadOnly => ApiError::conflict("read_only", e.to_string()),
         LinkError::Estopped => ApiError::conflict("estopped", e.to_string()),
         LinkError::NotEnabled => ApiError::conflict("not_enabled", e.to_string()),
+        LinkError::ActuatorFault(_) => ApiError::conflict("actuator_fault", e.to_string()),
         LinkError::Gone => ApiError::new(
             StatusCode::SERVICE_UNAVAILABLE,
             "unavailable",

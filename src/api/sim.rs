@@ -6,7 +6,9 @@
 //! own clock:
 //! - `silent`: one finger's sensor node sends nothing (the daemon reports
 //!   it stale within 50 ms, and recovered when it returns);
-//! - `bus_off`: the hand sends nothing at all (the bus goes silent);
+//! - `bus_off`: the hand is off the bus: it sends nothing at all (the bus
+//!   goes silent) and hears nothing (an enabled actuator stops when the
+//!   host heartbeat lapses, after 60 ms);
 //! - `corrupt`: each step's frames are corrupted with `probability` (one
 //!   byte flipped: counted as undecodable, or read as a wrong value where
 //!   no check can tell — the simulator's wire has no CRC);

@@ -84,6 +84,8 @@ pub enum LinkError {
     Estopped,
     #[error("the hand is not enabled")]
     NotEnabled,
+    #[error("the hand's actuator stopped on a fault ({0}): POST /v1/hand/recover, then enable")]
+    ActuatorFault(String),
     #[error("the link task has stopped")]
     Gone,
 }
@@ -394,6 +396,21 @@ impl<B: Bus> Task<B> {
         unix0 + self.epoch.elapsed().as_secs_f64()
     }
 
+    /// The hand's state follows its actuator at once: when the actuator
+    /// stops on a fault of its own, the host no longer counts the hand as
+    /// enabled (and stops repeating setpoints). Nothing is sent: the
+    /// disabling command that clears the fault is the user's `recover`.
+    fn follow_actuator_fault(&mut self) {
+        if let Some(f) = &self.device.actuator_fault
+            && self.host.enabled
+        {
+            tracing::warn!(fault = %f, "the hand's actuator stopped on a fault");
+            self.host.enabled = false;
+            self.host.setpoint = Setpoint::Disabled;
+            self.publish_snapshot();
+        }
+    }
+
     /// While a finger's node is silent, its estimates go on at the sensor
     /// rate from the poll: each the last sample's values again, marked
     /// stale, with its age and the next `seq`, so that the latest estimate
@@ -442,7 +459,9 @@ impl<B: Bus> Task<B> {
         if self.bus_error.take().is_some() {
             tracing::info!("bus recovered");
         }
-        let Some(sample) = self.device.on_frame(frame, t) else {
+        let sample = self.device.on_frame(frame, t);
+        self.follow_actuator_fault();
+        let Some(sample) = sample else {
             return;
         };
         let fi = usize::from(sample.finger);
@@ -475,6 +494,8 @@ impl<B: Bus> Task<B> {
                     Err(LinkError::ReadOnly)
                 } else if self.host.estopped {
                     Err(LinkError::Estopped)
+                } else if let Some(f) = &self.device.actuator_fault {
+                    Err(LinkError::ActuatorFault(f.clone()))
                 } else {
                     self.host.enabled = true;
                     // Hold the tendon where it is.
@@ -498,6 +519,9 @@ impl<B: Bus> Task<B> {
                 self.host.estopped = false;
                 self.host.setpoint = Setpoint::Disabled;
                 self.send_disabled().await;
+                // The disabling command clears the hand's fault; its next
+                // status says so, or says that the fault persists.
+                self.device.actuator_fault = None;
             }
             Command::Estop(source) => {
                 self.host.enabled = false;
@@ -516,6 +540,8 @@ impl<B: Bus> Task<B> {
                     Err(LinkError::ReadOnly)
                 } else if self.host.estopped {
                     Err(LinkError::Estopped)
+                } else if let Some(f) = &self.device.actuator_fault {
+                    Err(LinkError::ActuatorFault(f.clone()))
                 } else if !self.host.enabled {
                     Err(LinkError::NotEnabled)
                 } else {

@@ -23,7 +23,10 @@ use std::collections::VecDeque;
 
 use serde::Serialize;
 
-use super::protocol::{ActuatorStatus, DecodeError, FaultCode, Message, decode};
+use super::protocol::{
+    ActuatorFaults, ActuatorStatus, DecodeError, DeviceState as HandState, FaultCode, Message,
+    decode,
+};
 use crate::bus::CanFrame;
 
 /// A finger with no sensor frame for this long is stale, s.
@@ -95,6 +98,11 @@ pub struct DeviceState {
     /// heartbeat frames.
     pub hand_state: Option<String>,
     pub hand_fault: Option<String>,
+    /// Why the hand's actuator has stopped on a fault of its own (a lost
+    /// host heartbeat, overcurrent, …), from the FAULT frame at once or
+    /// the state its status and heartbeat frames report; `None` while it
+    /// is not faulted.
+    pub actuator_fault: Option<String>,
     #[serde(skip)]
     pub actuator: Option<ActuatorStatus>,
     #[serde(skip)]
@@ -112,6 +120,7 @@ impl DeviceState {
             bus: BusHealth::default(),
             hand_state: None,
             hand_fault: None,
+            actuator_fault: None,
             actuator: None,
             last_sync: None,
             last_sync_t: None,
@@ -135,6 +144,10 @@ impl DeviceState {
             Ok(Message::Sensors { finger, counts }) => self.on_sensors(finger, counts, t),
             Ok(Message::ActuatorStatus(s)) => {
                 self.hand_state = Some(format!("{:?}", s.state).to_lowercase());
+                self.follow_actuator(
+                    s.state,
+                    fault_names(s.faults).first().map(|n| n.to_string()),
+                );
                 self.actuator = Some(s);
                 None
             }
@@ -143,10 +156,15 @@ impl DeviceState {
             }) => {
                 self.hand_state = Some(format!("{state:?}").to_lowercase());
                 self.hand_fault = fault_name(fault_code);
+                self.follow_actuator(state, fault_name(fault_code));
                 None
             }
             Ok(Message::Fault { code, .. }) => {
                 self.hand_fault = fault_name(code);
+                if stops_the_actuator(code) {
+                    self.hand_state = Some("fault".into());
+                    self.actuator_fault = fault_name(code);
+                }
                 None
             }
             Ok(_) => None,
@@ -244,6 +262,47 @@ impl DeviceState {
     /// Total sample gaps over all fingers.
     pub fn gaps(&self) -> u64 {
         self.nodes.iter().map(|n| n.gaps).sum()
+    }
+}
+
+/// The names of the fault bits of an actuator status.
+pub fn fault_names(f: ActuatorFaults) -> Vec<&'static str> {
+    [
+        (ActuatorFaults::OVERCURRENT, "overcurrent"),
+        (ActuatorFaults::OVERTEMPERATURE, "overtemperature"),
+        (ActuatorFaults::POSITION_LIMIT, "position_limit"),
+        (ActuatorFaults::HOST_HEARTBEAT_LOST, "host_heartbeat_lost"),
+        (ActuatorFaults::ESTOP, "estop"),
+    ]
+    .into_iter()
+    .filter(|(b, _)| f.contains(*b))
+    .map(|(_, n)| n)
+    .collect()
+}
+
+/// The fault codes on which the hand's firmware stops the motor.
+fn stops_the_actuator(code: FaultCode) -> bool {
+    matches!(
+        code,
+        FaultCode::HostHeartbeatLost
+            | FaultCode::Overcurrent
+            | FaultCode::Overtemperature
+            | FaultCode::PositionLimit
+    )
+}
+
+impl DeviceState {
+    /// Follows the actuator state a status or heartbeat frame reports:
+    /// faulted (keeping the known reason, else `why`, else `"fault"`) or
+    /// not.
+    fn follow_actuator(&mut self, state: HandState, why: Option<String>) {
+        if state == HandState::Fault {
+            if self.actuator_fault.is_none() {
+                self.actuator_fault = Some(why.unwrap_or_else(|| "fault".into()));
+            }
+        } else {
+            self.actuator_fault = None;
+        }
     }
 }
 

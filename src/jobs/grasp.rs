@@ -16,6 +16,7 @@ use serde::Deserialize;
 use serde_json::json;
 
 use super::{Ctx, Done, Refusal, Stop};
+use crate::daemon::link::LinkError;
 use crate::daemon::rig::Rig;
 use crate::estimation::model::HandModel;
 use crate::hand::protocol::Setpoint;
@@ -91,7 +92,10 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         position = (position + p.speed * step.as_secs_f64()).min(position_max);
         link.setpoint(Setpoint::PositionUm((position * 1e6).round() as i32))
             .await
-            .map_err(|e| Stop::failed("actuator", e.to_string()))?;
+            .map_err(|e| match e {
+                LinkError::ActuatorFault(_) => Stop::failed("actuator_fault", e.to_string()),
+                _ => Stop::failed("actuator", e.to_string()),
+            })?;
         ctx.sleep(step).await?;
         while let Ok(e) = rx.try_recv() {
             if let Some(c) = in_contact.get_mut(e.finger) {

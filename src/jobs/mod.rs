@@ -180,6 +180,9 @@ struct Running {
     moves: bool,
     /// Why it was cancelled, for the record.
     reason: Mutex<Option<String>>,
+    /// When set, the cancellation is a failure with this code and message
+    /// (the hand's actuator faulted under a motion job).
+    failure: Mutex<Option<(String, String)>>,
     lease: Option<Duration>,
     lease_deadline: Mutex<Instant>,
     /// Tracker data posted to a hardware calibration job.
@@ -267,6 +270,15 @@ impl Jobs {
                 return Err(SubmitError::Refused(Refusal::conflict(
                     "estopped",
                     "the hand is emergency-stopped: POST /v1/hand/recover, then enable",
+                )));
+            }
+            if let Some(f) = &s.device.actuator_fault {
+                return Err(SubmitError::Refused(Refusal::conflict(
+                    "actuator_fault",
+                    format!(
+                        "the hand's actuator stopped on a fault ({f}): POST /v1/hand/recover, \
+                         then enable"
+                    ),
                 )));
             }
             if !s.host.enabled {
@@ -407,6 +419,7 @@ impl Jobs {
             cancel: shutdown.child_token(),
             moves,
             reason: Mutex::new(None),
+            failure: Mutex::new(None),
             lease,
             lease_deadline: Mutex::new(Instant::now() + lease.unwrap_or(Duration::ZERO)),
             truth: truth_tx,
@@ -425,6 +438,12 @@ impl Jobs {
         )?;
         let _ = self.events.send(JobEvent { job: rec });
         let watchdog = lease.map(|_| tokio::spawn(lease_watchdog(running.clone())));
+        let actuator_watch = moves.then(|| {
+            tokio::spawn(actuator_watchdog(
+                running.clone(),
+                self.services.link.clone(),
+            ))
+        });
         let model = self
             .services
             .model
@@ -448,7 +467,7 @@ impl Jobs {
             JobRequest::Grasp(p) => grasp::run(&mut ctx, p).await,
         };
         ctx.make_safe(moves).await;
-        if let Some(w) = watchdog {
+        for w in [watchdog, actuator_watch].into_iter().flatten() {
             w.abort();
         }
         let reason = running
@@ -456,6 +475,15 @@ impl Jobs {
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner)
             .clone();
+        let failure = running
+            .failure
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .take();
+        let outcome = match (outcome, failure) {
+            (Err(Stop::Cancelled), Some((code, message))) => Err(Stop::failed(&code, message)),
+            (outcome, _) => outcome,
+        };
         // A calibration job stores its calibration and result together.
         let r = match outcome {
             Ok(Done::Stored) => Ok(()),
@@ -507,6 +535,34 @@ impl Jobs {
         tracing::info!(job = id, kind = %rec.kind, status = rec.status.as_str(), "job finished");
         let _ = self.events.send(JobEvent { job: rec });
         Ok(())
+    }
+}
+
+/// How often a motion job's watchdog looks at the hand's actuator.
+const ACTUATOR_WATCH_PERIOD: Duration = Duration::from_millis(10);
+
+/// Fails a motion job (`actuator_fault`) as soon as the hand's actuator
+/// stops on a fault of its own.
+async fn actuator_watchdog(r: Arc<Running>, link: crate::daemon::link::LinkHandle) {
+    let mut tick = tokio::time::interval(ACTUATOR_WATCH_PERIOD);
+    loop {
+        tokio::select! {
+            _ = tick.tick() => {}
+            () = r.cancel.cancelled() => return,
+        }
+        if let Some(f) = link.snapshot().device.actuator_fault {
+            *r.failure
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner) = Some((
+                "actuator_fault".to_string(),
+                format!(
+                    "the hand's actuator stopped on a fault ({f}) while this job moved the hand: \
+                     POST /v1/hand/recover, then enable"
+                ),
+            ));
+            r.cancel.cancel();
+            return;
+        }
     }
 }
 

@@ -21,7 +21,8 @@
 //! code 1). A disabling command clears estop and fault.
 //!
 //! Injected bus faults of the simulator apply here: while the bus is off the
-//! hand sends nothing; a corrupted step flips one byte of one frame.
+//! hand sends nothing and hears nothing (so an enabled motor stops when the
+//! host heartbeat lapses); a corrupted step flips one byte of one frame.
 
 use super::finger::SimError;
 use super::hand::SimHand;
@@ -68,6 +69,8 @@ pub struct Firmware {
     /// Frames received that did not decode, or decoded to a hand→host
     /// message (the hand ignores them).
     pub ignored_frames: u64,
+    /// Host frames lost while the hand was off the bus.
+    pub lost_frames: u64,
 }
 
 impl Firmware {
@@ -89,6 +92,7 @@ impl Firmware {
             corrupt_rng: SimRng::fork(seed, "corrupt"),
             last_tracker: None,
             ignored_frames: 0,
+            lost_frames: 0,
         }
     }
 
@@ -120,9 +124,13 @@ impl Firmware {
         self.last_tracker.take()
     }
 
-    /// A frame from the host.
+    /// A frame from the host; lost while the hand is off the bus.
     pub fn receive(&mut self, frame: &CanFrame) {
         let now = self.hand.time();
+        if self.hand.bus_off_at(now) {
+            self.lost_frames += 1;
+            return;
+        }
         match decode(frame) {
             Ok(Message::HostHeartbeat { .. }) => self.last_host_heartbeat = Some(now),
             Ok(Message::Estop { .. }) => self.stop(DeviceState::Estopped, FaultCode::Estop),

@@ -267,6 +267,11 @@ impl SimHand {
         &mut self.config.faults
     }
 
+    /// Whether the hand is off the bus at time `t` (an injected bus-off).
+    pub fn bus_off_at(&self, t: f64) -> bool {
+        self.config.faults.bus_off.iter().any(|w| w.contains(t))
+    }
+
     /// The true state of a finger (for tests).
     pub fn finger_state(&self, finger: usize) -> Option<&FingerState> {
         self.fingers.get(finger)
