@@ -74,7 +74,7 @@ info:
     | 408 | `body_timeout` | the request body paused longer than the body timeout |
     | 404 | `not_found`, `unknown_route` | unknown id; unknown route |
     | 405 | `method_not_allowed` | the route exists, the method does not |
-    | 409 | `conflict`, `not_enabled`, `estopped`, `read_only`, `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm`, `too_many_recordings`, `recording_finished`, `recording_active` | the daemon's state forbids the request |
+    | 409 | `conflict`, `not_enabled`, `estopped`, `actuator_fault`, `read_only`, `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm`, `too_many_recordings`, `recording_finished`, `recording_active` | the daemon's state forbids the request |
     | 413 | `payload_too_large` | body larger than the limit: 16 MiB for `/v1/compute/*` and `POST /v1/calibrations`, 1 MiB elsewhere |
     | 415 | `unsupported_media_type` | a body that is not `application/json` |
     | 422 | `unsolvable` | a well-formed body whose data admit no answer (a singular least-squares fit, a failed clock sync, no excitation, a singular stiffness, a shape fit that does not converge to a bounded shape) |
@@ -160,7 +160,10 @@ paths:
           $ref: '#/components/responses/Unauthorized'
         '409':
           $ref: '#/components/responses/Conflict'
-          description: The hand is emergency-stopped (`estopped`) or the source is read-only (`read_only`).
+          description: |
+            The hand is emergency-stopped (`estopped`), its actuator stopped on
+            a fault (`actuator_fault`: recover first), or the source is
+            read-only (`read_only`).
   /v1/hand/disable:
     post:
       tags: [hand]
@@ -374,7 +377,9 @@ paths:
         Queues a job and answers at once with its id; follow it with
         `GET /v1/jobs/{id}` (which also renews a motion job's lease). Motion
         jobs (calibration in simulation, trace, localize, grasp) need the
-        hand enabled (409 `not_enabled`). Unknown keys are refused.
+        hand enabled (409 `not_enabled`) and its actuator not faulted (409
+        `actuator_fault`); one whose hand's actuator stops on a fault while
+        it runs fails with `actuator_fault`. Unknown keys are refused.
       requestBody:
         required: true
         content:
@@ -417,8 +422,9 @@ paths:
           $ref: '#/components/responses/Conflict'
           description: |
             The daemon's state forbids the job: a motion job while the hand
-            is not enabled (`not_enabled`) or emergency-stopped
-            (`estopped`); a trace or localize job without the simulated arm
+            is not enabled (`not_enabled`), emergency-stopped
+            (`estopped`) or its actuator stopped on a fault
+            (`actuator_fault`: recover, then enable); a trace or localize job without the simulated arm
             (`needs_arm`); the job runner is not accepting jobs (`busy`).
         '413':
           $ref: '#/components/responses/PayloadTooLarge'
@@ -627,11 +633,14 @@ paths:
             pattern: '^(estimate|joints|raw|status|job|sim_truth)(,(estimate|joints|raw|status|job|sim_truth))*$'
       responses:
         '200':
-          description: The event stream.
+          description: |
+            The event stream. `schema` describes one event as a Server-Sent
+            Events parser reads it (the OpenAPI 3.1 reading of an event
+            stream's schema, which OpenAPI 3.2 names `itemSchema`).
           content:
             text/event-stream:
               schema:
-                type: string
+                $ref: '#/components/schemas/StreamEvent'
         '400':
           $ref: '#/components/responses/InvalidRequest'
         '401':
@@ -673,7 +682,8 @@ paths:
       description: |
         Starts a fault at once, for `duration_s` (at most 10 s): `silent`
         (one finger's sensor node sends nothing; reported stale within
-        50 ms), `bus_off` (the hand sends nothing), `corrupt` (each step's
+        50 ms), `bus_off` (the hand sends and hears nothing: an enabled
+        actuator stops on the lapsed host heartbeat), `corrupt` (each step's
         frames corrupted with `probability`), `drop` (each sample lost with
         `probability`). The answer gives the window in Unix time (the
         estimates' clock). 409 `sim_only` on a real or replayed bus.
@@ -1410,8 +1420,8 @@ components:
     Conflict:
       description: |
         The daemon's state forbids the request. The code says why:
-        `conflict`, `not_enabled`, `estopped`, `read_only`, `job_finished`,
-        `busy`, `not_calibrated`, `sim_only`, `needs_arm`,
+        `conflict`, `not_enabled`, `estopped`, `actuator_fault`, `read_only`,
+        `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm`,
         `too_many_recordings`, `recording_finished` or `recording_active`.
       content:
         application/json:
@@ -1595,8 +1605,8 @@ components:
                 Stable, machine-readable: `invalid_request`, `unauthorized`,
                 `not_found`, `unknown_route`, `method_not_allowed`, `payload_too_large`,
                 `unsupported_media_type`, `unsolvable`, or for 409 `conflict`,
-                `not_enabled`, `estopped`, `read_only`, `job_finished`,
-                `busy`, `not_calibrated`, `sim_only`, `needs_arm`.
+                `not_enabled`, `estopped`, `actuator_fault`, `read_only`,
+                `job_finished`, `busy`, `not_calibrated`, `sim_only`, `needs_arm`.
             message:
               type: string
               description: What is wrong and what to fix, for people.
@@ -1805,7 +1815,10 @@ components:
           description: |
             `none`: offset 0 s. `auto`: find the clock offset between the two
             streams from the sharp deflection at the start of the recording
-            (the paper's string pull) by cross-correlation.
+            (the paper's string pull) by cross-correlation, polished to the
+            offset of least fit residual; when the correlation is weak (the
+            motion started at once, with no rest before the pull), the offset
+            of least fit residual over ±`max_offset_s` (see `sync_method`).
         rest_window_s:
           type: number
           exclusiveMinimum: 0
@@ -1921,6 +1934,38 @@ components:
         sync_correlation:
           type: [number, 'null']
           description: 'Peak normalised cross-correlation of `sync: auto` (dimensionless), else `null`.'
+        sync_method:
+          type: [string, 'null']
+          enum: [correlation, residual, null]
+          description: |
+            How `sync: auto` found the offset, else `null`. `correlation`: the
+            start-up pull's activity envelopes cross-correlated, refined on the
+            fitted θ̂, then polished to the least fit residual within ±20 ms.
+            `residual`: the envelopes correlated weakly (no rest before the
+            pull), so the offset is the one of least fit residual over all of
+            ±`max_offset_s` (a 10 ms grid refined to 0.1 ms); then
+            `sync_correlation` is the mean correlation of that fit's θ̂ with θ.
+        fitted_range:
+          description: |
+            The sensor voltages (relative to `rest`) and angles the fit saw.
+            Live readings outside them (with a margin) are flagged
+            `quality.out_of_range`. Absent in reports of an older handd.
+          oneOf:
+            - $ref: '#/components/schemas/FittedRange'
+            - type: 'null'
+        excitation:
+          type: object
+          description: |
+            Calibration jobs only: whether the recording moved the joint over
+            a span wide enough for use on every axis (`per_axis[].wide_enough`).
+          required: [covered, narrow_axes, message]
+          properties:
+            covered: {type: boolean, description: Every axis is wide enough for use.}
+            narrow_axes:
+              type: array
+              items: {type: string, enum: [x, y, z]}
+              description: The axes whose span is too narrow for use.
+            message: {type: string, description: The spans reached and what follows, in words.}
         calibration:
           $ref: '#/components/schemas/Calibration'
     AxisError:
@@ -1937,6 +1982,41 @@ components:
         max_abs_error_deg: {type: number, description: '`max_abs_error` in degrees.'}
         rms_error_deg: {type: number, description: '`rms_error` in degrees.'}
         range_deg: {type: number, description: '`range` in degrees.'}
+        wide_enough:
+          type: boolean
+          description: |
+            The span `range` is wide enough for use: at least 10 × `rms_error`
+            and at least 1° (0.01745 rad). Narrower, the fit's error is a
+            large part of what it tells apart, and any use that deflects the
+            joint further reads out of range. Absent in reports of an older
+            handd.
+    FittedRange:
+      type: object
+      description: |
+        What a calibration was fitted on. A reading is out of range when some
+        sensor's `V − V_rest` lies outside its interval widened on each side
+        by 10 % of the interval's span, and by at least 2 mV.
+      required: [sensor_v, angles]
+      additionalProperties: false
+      properties:
+        sensor_v:
+          type: array
+          description: 'Per sensor, `[min, max]` of the voltage relative to the calibration''s rest voltage (`V − V_rest`), V.'
+          items:
+            type: array
+            items: {type: number}
+            minItems: 2
+            maxItems: 2
+        angles:
+          type: array
+          description: 'Per axis (x twist, y flexion, z abduction), `[min, max]` of the truth θ, rad.'
+          minItems: 3
+          maxItems: 3
+          items:
+            type: array
+            items: {type: number}
+            minItems: 2
+            maxItems: 2
     Calibration:
       type: object
       description: |
@@ -1961,6 +2041,9 @@ components:
           type: array
           items: {type: number}
           description: Rest voltages, V, one per sensor.
+        fitted_range:
+          $ref: '#/components/schemas/FittedRange'
+          description: What it was fitted on; absent when unknown.
 
     # ---- force ----
     ForceRequest:
@@ -2234,9 +2317,12 @@ components:
           enum: [sample, window_centre]
           default: sample
           description: |
-            Which hand pose a traced point is paired with: `sample`, each
-            sample's own (the paper's method); `window_centre`, the pose at
-            the centre of the averaging window (removes the averaging lag).
+            What a traced point is computed from: `sample`, the tip of its
+            own sample (its deflections and hand pose; the running average
+            only decides contact), exact for exact input; `window_centre`,
+            the averaged deflections with the hand pose at the centre of the
+            averaging window (less sensor noise, a residual lag where the
+            deflection does not change linearly).
         model:
           description: The hand model to use instead of the daemon's; `null` or absent for the daemon's.
           oneOf:
@@ -2347,13 +2433,18 @@ components:
         state:
           type: string
           enum: [disabled, enabled, estopped, fault, unknown]
-          description: The hand's actuator state as it reports it (`unknown` before its first status frame).
+          description: |
+            The hand's actuator state as it reports it (`unknown` before its
+            first status frame); `fault` at once when the hand reports that
+            its actuator stopped on a fault (the FAULT frame), until `recover`.
         fault:
           type: [string, 'null']
           description: The hand's fault, or `null`.
         enabled:
           type: boolean
-          description: Whether the host requests the motor enabled.
+          description: |
+            Whether the host requests the motor enabled; `false` as soon as
+            the actuator stops on a fault (then recover, and enable again).
         source:
           $ref: '#/components/schemas/Source'
         bus:
@@ -2465,7 +2556,8 @@ components:
     CalibrationRecord:
       type: object
       description: A stored calibration of one joint, `θ = A · φ(V − V_rest)`, and the report of its fit.
-      required: [id, finger, joint, created_at, source, job_id, active, features, matrix, rest, report]
+      required: [id, finger, joint, created_at, source, job_id, active, features, matrix, rest, report,
+                 fitted_range, warnings]
       properties:
         id: {type: integer, minimum: 1}
         finger: {type: integer, minimum: 0, description: Index of the finger in the model's `fingers`.}
@@ -2500,6 +2592,19 @@ components:
           description: Rest voltages, V, one per sensor.
         report:
           $ref: '#/components/schemas/CalibrationAnswer'
+        fitted_range:
+          description: |
+            The sensor voltages (relative to `rest`) and angles the fit saw;
+            `null` for a calibration stored by an older handd, whose range is
+            unknown: estimates never flag its joint `out_of_range` (the
+            record's `warnings` say so).
+          oneOf:
+            - $ref: '#/components/schemas/FittedRange'
+            - type: 'null'
+        warnings:
+          type: array
+          items: {type: string}
+          description: What a user should know about this calibration (an unknown fitted range), in words.
     CalibrationUpload:
       type: object
       additionalProperties: false
@@ -2539,7 +2644,10 @@ components:
           description: |
             `none`: offset 0 s. `auto`: find the clock offset between the two
             streams from the sharp deflection at the start of the recording
-            (the paper's string pull) by cross-correlation.
+            (the paper's string pull) by cross-correlation, polished to the
+            offset of least fit residual; when the correlation is weak (the
+            motion started at once, with no rest before the pull), the offset
+            of least fit residual over ±`max_offset_s` (see `sync_method`).
         rest_window_s:
           type: number
           exclusiveMinimum: 0
@@ -2754,7 +2862,10 @@ components:
         by ±`tilt`, ±2·`tilt`, … about its y axis, one reading (hand pose
         and mean joint deflections) per hold, and runs algorithm 4.1.1 on
         the readings. Afterwards the live estimate uses the found point
-        while the contact lasts. A motion job; it needs the simulated arm
+        while the contact lasts. When no candidate is consistent the job
+        fails with `no_consistent_contact`: the error message lists the
+        candidates' reasons (and the joints that read outside their
+        calibration's range), and `result` keeps them all. A motion job; it needs the simulated arm
         (409 `needs_arm` with real hardware: record the readings and use
         `POST /v1/compute/localize`). Result: `LocalizeJobResult`.
       required: [kind, finger, approach]
@@ -2937,7 +3048,10 @@ components:
           description: |
             When `succeeded`, the result of its kind (`CalibrationJobResult`,
             `TareJobResult`, `TraceJobResult`, `LocalizeJobResult`,
-            `GraspJobResult`), else `null`.
+            `GraspJobResult`); when `failed`, what the job found before it
+            failed, where that helps (a localize job failed with
+            `no_consistent_contact` keeps its `LocalizeJobResult`, every
+            candidate with its `rejected_because`); else `null`.
         error:
           description: When `failed`, the error, else `null`.
           oneOf:
@@ -3037,8 +3151,21 @@ components:
           properties:
             readings:
               type: array
-              description: The readings taken (hand pose, mean joint deflections).
-              items: {$ref: '#/components/schemas/Reading'}
+              description: |
+                The readings taken (hand pose, mean joint deflections) and, per
+                joint, whether it read outside its calibration's fitted range
+                during the reading (its deflection is then an extrapolation).
+              items:
+                type: object
+                required: [hand_pose, joints, out_of_range]
+                properties:
+                  hand_pose: {$ref: '#/components/schemas/Pose'}
+                  joints:
+                    type: array
+                    items: {$ref: '#/components/schemas/RotationVector'}
+                  out_of_range:
+                    type: array
+                    items: {type: boolean}
             held:
               description: The best point, now held for the live estimate, in its link's frame (m), or `null`.
               oneOf:
@@ -3071,6 +3198,91 @@ components:
             temperature: {type: number}
 
     # ---- estimates ----
+    StreamEvent:
+      type: object
+      description: |
+        One Server-Sent Event of `/v1/estimates/stream`, as an SSE parser
+        reads it: `event` names the message's topic (or `dropped`), `id` is
+        its `seq`, and `data` is the message itself as JSON text.
+      required: [event, data]
+      properties:
+        event:
+          type: string
+          enum: [estimate, joints, raw, status, job, dropped]
+        id:
+          type: string
+          pattern: '^[0-9]+$'
+          description: The message's `seq` (absent on `dropped`, which keeps the previous id).
+        retry: {type: integer}
+        data:
+          type: string
+          contentMediaType: application/json
+          contentSchema: {$ref: '#/components/schemas/StreamMessage'}
+    StreamMessage:
+      description: |
+        A message of the streams (`api/asyncapi.yaml` describes them in
+        full): a data message of a topic, or a `dropped` notice.
+      oneOf:
+        - $ref: '#/components/schemas/StreamDataMessage'
+        - $ref: '#/components/schemas/DroppedNotice'
+    StreamDataMessage:
+      type: object
+      description: |
+        `{"topic","finger","seq","t","data"}`: `finger` for the per-sample
+        topics, `seq` counting per topic and finger, `t` the sample's time
+        (Unix s), `data` the topic's payload.
+      required: [topic, seq, t, data]
+      properties:
+        topic:
+          type: string
+          enum: [estimate, joints, raw, status, job]
+        finger: {type: integer, minimum: 0}
+        seq: {type: integer, minimum: 0}
+        t: {type: number}
+        data: {type: object}
+      allOf:
+        - if: {properties: {topic: {const: estimate}}}
+          then: {properties: {data: {$ref: '#/components/schemas/Estimate'}}}
+        - if: {properties: {topic: {const: status}}}
+          then: {properties: {data: {$ref: '#/components/schemas/Hand'}}}
+        - if: {properties: {topic: {const: job}}}
+          then: {properties: {data: {$ref: '#/components/schemas/Job'}}}
+        - if: {properties: {topic: {const: joints}}}
+          then:
+            properties:
+              data:
+                type: object
+                required: [finger, sync, joints]
+                properties:
+                  finger: {type: integer, minimum: 0}
+                  sync: {type: integer, minimum: 0}
+                  joints:
+                    type: array
+                    items: {$ref: '#/components/schemas/RotationVector'}
+        - if: {properties: {topic: {const: raw}}}
+          then:
+            properties:
+              data:
+                type: object
+                required: [finger, sync, counts, volts]
+                properties:
+                  finger: {type: integer, minimum: 0}
+                  sync: {type: integer, minimum: 0}
+                  counts:
+                    type: array
+                    items: {type: integer, minimum: 0, maximum: 65535}
+                  volts:
+                    type: array
+                    items: {type: number}
+    DroppedNotice:
+      type: object
+      description: Messages of a topic (and finger) this client fell behind on and did not get.
+      required: [op, topic, count]
+      properties:
+        op: {type: string, const: dropped}
+        topic: {type: string}
+        finger: {type: integer, minimum: 0}
+        count: {type: integer, minimum: 1}
     LatestEstimates:
       type: object
       required: [estimates]
@@ -3086,7 +3298,7 @@ components:
       type: object
       description: One estimate of one finger, as the live pipeline streams it.
       required: [t, seq, finger, sync, joints, volts, contact, contact_point, force,
-                 force_magnitude, unobservable, quality]
+                 force_magnitude, unobservable, quality, age_s]
       properties:
         t: {type: number, description: 'Sample time on the hand''s clock, anchored to the host clock, s.'}
         seq: {type: integer, minimum: 0, description: Estimates of this finger since start; consecutive unless a sample was lost on the bus.}
@@ -3126,6 +3338,16 @@ components:
           maxItems: 3
         quality:
           $ref: '#/components/schemas/EstimateQuality'
+        age_s:
+          type: number
+          minimum: 0
+          description: |
+            How old the estimate's data are, s: from the sample's time to its
+            arrival on the host. While the finger's node is silent
+            (`quality.stale`) its estimates go on at the sensor rate, each
+            with the last sample's values and `t` and the next `seq`, and
+            `age_s` from that `t` to when it was made; `/v1/estimates/latest`
+            gives the newest aged to the request.
     ContactPoint:
       type: object
       required: [link, face, source, point_link, point_world]
@@ -3146,8 +3368,17 @@ components:
           description: The point in world, m.
     EstimateQuality:
       type: object
-      required: [calibration_missing, stale, single_contact_assumed]
+      required: [calibration_missing, stale, single_contact_assumed, out_of_range]
       properties:
         calibration_missing: {type: boolean, description: A joint of the finger has no active calibration (its deflection reads zero).}
-        stale: {type: boolean, description: The finger's sensor node is stale.}
+        stale: {type: boolean, description: 'The finger''s sensor node has gone silent (no frame for 20 ms): the estimate repeats the last sample''s values, `age_s` says how old they are.'}
         single_contact_assumed: {type: boolean, description: 'The estimate assumes a single contact on the finger (always true of this method, paper §5).'}
+        out_of_range:
+          type: array
+          items: {type: boolean}
+          description: |
+            One per joint: the sample's sensor voltages lie outside what the
+            joint's calibration was fitted on (with a margin of 10 % of the
+            fitted span, at least 2 mV). Such a joint is not used for the
+            force: where the force needs it, `force` is `null`. `false` for a
+            joint without a calibration or whose fitted range is unknown.
