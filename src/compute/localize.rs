@@ -1,12 +1,20 @@
 //! `POST /v1/compute/localize`: contact localisation from two or more
 //! readings (paper §4, algorithm 4.1.1; see
 //! [`crate::estimation::localize`]).
+//!
+//! Up to 16 readings are searched exhaustively (every tuple of faces, one
+//! per reading: the paper's method for a handful of perturbations); 17 to
+//! 5000 readings are taken as a continuous recording of one held contact
+//! and go through the recursive localiser, in time order, with cost linear
+//! in their number. `"method"` forces either.
 
 use serde::{Deserialize, Serialize};
 
 use super::{ComputeError, hand_isometry, joint_vectors, pick_finger, pick_model};
 use crate::estimation::geometry::{Pose, Vec3};
-use crate::estimation::localize::{self, Localization, LocalizeError, LocalizeOptions, Reading};
+use crate::estimation::localize::{
+    self, Localization, LocalizeError, LocalizeOptions, Method, Reading,
+};
 use crate::estimation::model::HandModel;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,6 +37,13 @@ pub struct LocalizeRequest {
     /// How many candidates to list (the rest are counted).
     #[serde(default)]
     pub max_candidates: Option<usize>,
+    /// `"exhaustive"` or `"recursive"`; by default exhaustive up to 16
+    /// readings, recursive beyond.
+    #[serde(default)]
+    pub method: Option<Method>,
+    /// White noise of every deflection component, rad (default 0.3°).
+    #[serde(default)]
+    pub angle_noise: Option<f64>,
     #[serde(default)]
     pub model: Option<HandModel>,
 }
@@ -79,6 +94,8 @@ pub fn localize(
         extent_tolerance: req.extent_tolerance.unwrap_or(d.extent_tolerance),
         angle_tolerance: req.angle_tolerance.unwrap_or(d.angle_tolerance),
         max_candidates_reported: req.max_candidates.unwrap_or(d.max_candidates_reported),
+        angle_noise: req.angle_noise.unwrap_or(d.angle_noise),
+        method: req.method,
     };
     localize::localize(finger, &readings, faces.as_deref(), &opts).map_err(|e| match e {
         LocalizeError::SingularStiffness { .. } => ComputeError::unsolvable(e.to_string()),

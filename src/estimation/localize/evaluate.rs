@@ -12,10 +12,11 @@ use super::intersect::{
     Intersection, face_interval, intersect_many, intersect_two, point_violation,
 };
 use super::prepared::{FaceGeom, PrepareError, Prepared};
+use super::live::{DEFAULT_SURFACE_NOISE, JointNoise, point_uncertainty};
 use super::report::{Context, Reason, describe};
 use super::{
-    Candidate, CandidateKind, Localization, LocalizeError, LocalizeOptions, MAX_TUPLES, Reading,
-    Stage,
+    Candidate, CandidateKind, Localization, LocalizeError, LocalizeOptions, MAX_TUPLES, Method,
+    Reading, Stage,
 };
 use crate::estimation::geometry::to_array;
 use crate::estimation::model::{FaceRef, Finger};
@@ -47,6 +48,7 @@ impl Work {
 
 struct Run<'a> {
     finger: &'a Finger,
+    readings: &'a [Reading],
     prepared: Vec<Prepared>,
     geoms: Vec<FaceGeom>,
     origin: Vector3<f64>,
@@ -92,6 +94,7 @@ pub(super) fn run(
         .collect::<Result<Vec<_>, _>>()?;
     let mut run = Run {
         finger,
+        readings,
         prepared,
         geoms,
         origin,
@@ -470,6 +473,7 @@ impl Run<'_> {
             best,
             omitted: order.len() - keep,
             pruned: self.pruned,
+            method: Method::Exhaustive,
         }
     }
 
@@ -486,6 +490,20 @@ impl Run<'_> {
             tuple,
             line: work.line,
             opts: self.opts,
+        };
+        let face_refs: Vec<FaceRef> = tuple.iter().map(|&f| self.geoms[f].face).collect();
+        let uncertainty_m = if work.consistent() {
+            let noise = vec![JointNoise::white(self.opts.angle_noise); self.finger.links.len()];
+            point_uncertainty(
+                self.finger,
+                self.readings,
+                &face_refs,
+                &(work.point + self.origin),
+                &noise,
+                DEFAULT_SURFACE_NOISE,
+            )
+        } else {
+            None
         };
         Candidate {
             faces: tuple.iter().map(|&f| names[f].clone()).collect(),
@@ -516,7 +534,8 @@ impl Run<'_> {
                 .map(|(i, &f)| to_array(&self.frame(i, f).link_point(&work.point)))
                 .collect(),
             score: work.score,
-            face_refs: tuple.iter().map(|&f| self.geoms[f].face).collect(),
+            uncertainty_m,
+            face_refs,
         }
     }
 }

@@ -43,14 +43,23 @@
 //!
 //! Units: m, rad, N. Positions are world. Pure: no I/O, no clock, no logging.
 
+mod constraints;
 mod energy;
 mod evaluate;
+mod information;
 mod intersect;
+pub mod live;
+#[cfg(test)]
+mod live_tests;
 mod prepared;
+mod recording;
 mod report;
 mod sym;
+pub mod synth;
 #[cfg(test)]
 mod tests;
+
+pub use recording::MAX_RECORDING_READINGS;
 
 use std::f64::consts::PI;
 
@@ -106,6 +115,22 @@ pub struct LocalizeOptions {
     pub angle_tolerance: f64,
     /// At most this many candidates are listed.
     pub max_candidates_reported: usize,
+    /// White noise of every deflection component, rad: the weights of the
+    /// recursive method and the candidates' uncertainty.
+    pub angle_noise: f64,
+    /// `None`: exhaustive up to [`MAX_READINGS`] readings, recursive beyond.
+    pub method: Option<Method>,
+}
+
+/// How a localisation was computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Algorithm 4.1.1 over every tuple of faces, one face per reading.
+    Exhaustive,
+    /// The recursive localiser over the readings in order, one face for
+    /// all of them ([`live`]).
+    Recursive,
 }
 
 impl Default for LocalizeOptions {
@@ -115,6 +140,8 @@ impl Default for LocalizeOptions {
             extent_tolerance: DEFAULT_EXTENT_TOLERANCE,
             angle_tolerance: DEFAULT_ANGLE_TOLERANCE,
             max_candidates_reported: DEFAULT_MAX_CANDIDATES_REPORTED,
+            angle_noise: ANGLE_NOISE,
+            method: None,
         }
     }
 }
@@ -132,6 +159,7 @@ pub struct Localization {
     pub omitted: usize,
     /// Face tuples discarded by the pairwise pre-test (≥ 3 readings).
     pub pruned: u64,
+    pub method: Method,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -185,7 +213,11 @@ pub struct Candidate {
     pub point_link: Vec<[f64; 3]>,
     /// `(geometric_residual / extent_tolerance)² + (force_residual /
     /// angle_tolerance)²`; ranks the consistent candidates (lower is better).
+    /// For the recursive method, the squared normalised residual.
     pub score: f64,
+    /// 1-σ radius of `point`'s uncertainty from the readings' information
+    /// and `angle_noise`, m; `null` when not consistent or not determined.
+    pub uncertainty_m: Option<f64>,
     #[serde(skip)]
     pub face_refs: Vec<FaceRef>,
 }
@@ -216,6 +248,8 @@ pub enum LocalizeError {
     },
     #[error("at most {max} readings are localised at once, got {got}")]
     TooManyReadings { got: usize, max: usize },
+    #[error("the recursive localiser takes fingers of at most {max} links, this one has {links}")]
+    TooManyLinks { links: usize, max: usize },
     #[error(
         "more than {max} face tuples would have to be evaluated (their number grows as \
          faces^readings); name fewer faces or give fewer, more different readings"
@@ -223,7 +257,7 @@ pub enum LocalizeError {
     TooManyTuples { max: u64 },
 }
 
-/// The most readings one localisation takes (the localize job makes at
+/// The most readings the exhaustive search takes (the localize job makes at
 /// most 9). Bounds the pairwise pre-test's table, readings² · faces².
 pub const MAX_READINGS: usize = 16;
 
@@ -234,7 +268,9 @@ pub const MAX_TUPLES: u64 = 200_000;
 
 /// Localises a single contact from two or more readings; `faces` restricts
 /// the faces considered (default: every face of every link). See the module
-/// documentation for the tests applied.
+/// documentation for the tests applied. Up to [`MAX_READINGS`] readings
+/// the exhaustive search runs (unless `opts.method` says otherwise), beyond
+/// them the recursive one, up to [`MAX_RECORDING_READINGS`].
 pub fn localize(
     finger: &Finger,
     readings: &[Reading],
@@ -242,9 +278,21 @@ pub fn localize(
     opts: &LocalizeOptions,
 ) -> Result<Localization, LocalizeError> {
     validate_options(opts)?;
-    validate_readings(finger, readings)?;
+    let method = opts.method.unwrap_or(if readings.len() <= MAX_READINGS {
+        Method::Exhaustive
+    } else {
+        Method::Recursive
+    });
+    let max = match method {
+        Method::Exhaustive => MAX_READINGS,
+        Method::Recursive => MAX_RECORDING_READINGS,
+    };
+    validate_readings(finger, readings, max)?;
     let faces = resolve_faces(finger, faces)?;
-    evaluate::run(finger, readings, &faces, opts, true)
+    match method {
+        Method::Exhaustive => evaluate::run(finger, readings, &faces, opts, true),
+        Method::Recursive => recording::run(finger, readings, &faces, opts),
+    }
 }
 
 fn validate_options(o: &LocalizeOptions) -> Result<(), LocalizeError> {
@@ -258,6 +306,9 @@ fn validate_options(o: &LocalizeOptions) -> Result<(), LocalizeError> {
     if !(o.min_angle > 0.0 && o.min_angle < PI / 2.0) {
         return bad("min_angle", o.min_angle, "in (0, π/2) rad");
     }
+    if !(o.angle_noise.is_finite() && o.angle_noise > 0.0) {
+        return bad("angle_noise", o.angle_noise, "finite and > 0 rad");
+    }
     for (name, v) in [
         ("extent_tolerance", o.extent_tolerance),
         ("angle_tolerance", o.angle_tolerance),
@@ -269,16 +320,20 @@ fn validate_options(o: &LocalizeOptions) -> Result<(), LocalizeError> {
     Ok(())
 }
 
-fn validate_readings(finger: &Finger, readings: &[Reading]) -> Result<(), LocalizeError> {
+fn validate_readings(
+    finger: &Finger,
+    readings: &[Reading],
+    max: usize,
+) -> Result<(), LocalizeError> {
     if readings.len() < 2 {
         return Err(LocalizeError::TooFewReadings {
             got: readings.len(),
         });
     }
-    if readings.len() > MAX_READINGS {
+    if readings.len() > max {
         return Err(LocalizeError::TooManyReadings {
             got: readings.len(),
-            max: MAX_READINGS,
+            max,
         });
     }
     for (i, r) in readings.iter().enumerate() {

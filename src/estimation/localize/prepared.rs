@@ -144,6 +144,17 @@ impl Prepared {
     ) -> Result<Prepared, PrepareError> {
         let pose = forward(finger, &reading.hand, &reading.joints)
             .map_err(|_| PrepareError::Kinematics)?;
+        Prepared::from_pose(finger, &pose, &reading.joints, faces, origin)
+    }
+
+    /// As [`Prepared::new`], from the reading's forward kinematics.
+    pub fn from_pose(
+        finger: &Finger,
+        pose: &FingerPose,
+        joints: &[Vector3<f64>],
+        faces: &[FaceGeom],
+        origin: &Vector3<f64>,
+    ) -> Result<Prepared, PrepareError> {
         let links: Vec<LinkFrame> = pose
             .links
             .iter()
@@ -162,7 +173,7 @@ impl Prepared {
                 (n, n.dot(&(frame.rot * on_plane + frame.origin)))
             })
             .collect();
-        let joints = joint_models(finger, &pose, &reading.joints, origin)?;
+        let joints = joint_models(finger, pose, joints, origin)?;
         let sums = (0..joints.len())
             .map(|l| LeverSums::new(&joints[..=l]))
             .collect();

@@ -439,11 +439,29 @@ fn the_work_of_one_request_is_bounded() {
     let r = readings(&f, 1, &OBJECT, &distal_touches(2));
     let opts = LocalizeOptions::default();
     let many = vec![r[0].clone(); MAX_READINGS + 1];
+    let exhaustive = LocalizeOptions {
+        method: Some(Method::Exhaustive),
+        ..opts
+    };
     assert_eq!(
-        localize(&f, &many, None, &opts),
+        localize(&f, &many, None, &exhaustive),
         Err(LocalizeError::TooManyReadings {
             got: MAX_READINGS + 1,
             max: MAX_READINGS
+        })
+    );
+    // Beyond them the recursive method takes a recording, up to its own
+    // bound.
+    assert_eq!(
+        localize(&f, &many, None, &opts).map(|l| l.method),
+        Ok(Method::Recursive)
+    );
+    let too_many = vec![r[0].clone(); MAX_RECORDING_READINGS + 1];
+    assert_eq!(
+        localize(&f, &too_many, None, &opts),
+        Err(LocalizeError::TooManyReadings {
+            got: MAX_RECORDING_READINGS + 1,
+            max: MAX_RECORDING_READINGS
         })
     );
     // Identical readings prune nothing: every face of every reading lies

@@ -1,0 +1,696 @@
+//! Recursive contact localisation: every sample of a held contact is a
+//! reading, folded into a constant-size information form per face
+//! hypothesis, so the point is known live and sharpens as the hand moves.
+//!
+//! # The model
+//!
+//! The contact is at a point c that is fixed in the world (on the object)
+//! and lies on one face of link L. Every reading k (hand pose and measured
+//! deflections θ_j) puts c, for that face, on:
+//!
+//! 1. **the face plane** (eq. 6–7): `n_k · c = n_k · x_k`, n_k and x_k the
+//!    face's normal and a point of it, through the forward kinematics;
+//! 2. **a torque plane through each joint pivot** j ≤ L: the joint holds
+//!    `τ_j = R_j K_j θ_j = (c − p_j) × F` (eq. 8), which is perpendicular to
+//!    the lever, so `τ_j · c = τ_j · p_j`. With two joints the two planes
+//!    meet in the force's line of action; the face plane cuts that line at
+//!    the contact, so one reading can already fix a distal contact. With one
+//!    joint, c is fixed to a line on the face, and the hand's motion turns
+//!    the face plane about it;
+//! 3. **the consistency of one force** across the joints (no c): for two
+//!    joints `τ_{j−1} − τ_j = (p_j − p_{j−1}) × F`, so
+//!    `(τ_{j−1} − τ_j) · (p_j − p_{j−1}) = 0`; with the two torque planes
+//!    these are exactly the three conditions for one force F at c to give
+//!    both measured torques. Joints distal to L must be undeflected.
+//!
+//! Why the world frame: the world point is what stays fixed while the hand
+//! rocks about the contact, and the face plane holds wherever on the face
+//! the contact is, so a pad rolling over a rounded object (the contact
+//! moving on the pad) keeps every row true. Solving in the link frame would
+//! need the point fixed on the finger as well, which rolling breaks. A
+//! contact that slides over the object moves c itself; the forgetting below
+//! follows it.
+//!
+//! Every row is linear in c, so readings add: the normal equations of all
+//! rows so far are a 3×3 matrix, a 3-vector and a scalar, whatever their
+//! number, each update costs the same, and each step multiplies the old
+//! sums by λ (exponential forgetting, memory 1/(1 − λ) readings). Nothing
+//! is kept of a contact after it ends ([`LiveLocalizer::reset`]).
+//!
+//! # Noise and the uncertainty
+//!
+//! The rows are weighted by their noise, derived from the deflections':
+//! an error δθ_i of joint i (rad, in its rest frame) turns every link from
+//! i on by the world rotation `ω_i = R_i J_l(θ_i) δθ_i` about p_i, which
+//! moves a carried plane (a, d) by `δa = ω × a`, `δd = ω · (a × p_i)`, and
+//! changes the measured torque by `R_i K_i δθ_i`. Each reading's rows are
+//! whitened by the covariance this gives at the current estimate (generalised
+//! least squares), with a small extra `surface_noise` on the face row (the
+//! pad is soft, its box an idealisation).
+//!
+//! Each joint's noise has a white part (new every reading) and a
+//! systematic part (the same through a contact: a calibration error, which
+//! does not average out). The covariance of the point is the sandwich of
+//! both through the accumulated score (see [`super::information`]); its
+//! square-rooted trace, the RMS of the point's 3-D error, is the 1-σ radius
+//! reported. A 3-D Gaussian error lies within twice that radius with
+//! probability 95.4 % (all of it along one axis) to 99.3 % (isotropic).
+//!
+//! The face normal of a noisy reading is itself noisy, and least squares
+//! with noisy regressors is biased toward the pivots by about
+//! `(σ_θ / rocking angle)²` of the lever; the expected noise terms of the
+//! normal equations are subtracted (the errors-in-variables correction).
+//!
+//! # Tests of a hypothesis
+//!
+//! A hypothesis is **determined** once at least `min_readings` readings are
+//! in and the radius is at most `max_uncertainty` (an ill-conditioned
+//! information matrix — the hand has not moved — has a large or no radius).
+//! It is **consistent** when, as in algorithm 4.1.1, the point lies within
+//! the face in the current reading (extent, with the tolerance plus twice the
+//! radius), the force there (the fits of [`super::energy`] averaged in the
+//! link frame, any multiple of an unobservable axis added) presses into the
+//! face within its friction cone (μ = `max_friction`), and
+//! the weighted residual of all rows (the force consistency, or
+//! "minimum-energy", test in its least-squares form: χ²-distributed under
+//! the noise model) is at most κ² (`residual_tolerance`) times its 99.98th
+//! percentile. Of the consistent hypotheses the one with the least RMS
+//! residual in noise units is the answer, a pad before any other face.
+//!
+//! Why the pads first: under a load in the finger's plane of flexion (a
+//! press along the pad normal), the two flexion torques fix the force's line
+//! of action only to that plane, and a few degrees of rocking leave the
+//! plane of an adjacent face (the tip's end face, say) tangent to a sphere
+//! about the contact — consistent to second order in the rocking angle. The
+//! same readings are then also explained by a contact on the edge that face
+//! shares with the pad, with a different force. The model names the pad as
+//! the face that is meant to touch; where both explain the readings, the
+//! pad is reported. A press on another face is still found: the pad then
+//! fails the friction cone (the force lies along it).
+//!
+//! Units: m, rad, N. Positions in world; internally relative to the first
+//! reading's last pivot. Pure: no I/O, no clock.
+
+use nalgebra::Vector3;
+
+use super::constraints::{MAX_LINKS, ReadingFrame, rows};
+use super::energy::{PointForce, point_force};
+use super::information::{Information, Solution};
+use super::intersect::point_violation;
+use super::prepared::FaceGeom;
+use super::{DEFAULT_EXTENT_TOLERANCE, LocalizeError, Reading};
+use crate::estimation::kinematics::forward;
+use crate::estimation::model::{FaceRef, Finger};
+
+pub use super::information::JointNoise;
+
+/// 5 mm: a point less certain than this is not reported (the tip or a
+/// job's point stays). A tenth of the pads' length.
+pub const DEFAULT_MAX_UNCERTAINTY: f64 = 0.005;
+
+/// 1.5: the weighted residual may exceed the 99.98th percentile of its
+/// distribution under the noise model by at most 1.5² — the noise may be
+/// underestimated by half (pad softness, calibration misfit that varies over
+/// the motion) before a hypothesis is rejected.
+pub const DEFAULT_RESIDUAL_TOLERANCE: f64 = 1.5;
+
+/// 0.1 mm of face-plane noise beyond the deflections': the soft pad and the
+/// box model of the link.
+pub const DEFAULT_SURFACE_NOISE: f64 = 1e-4;
+
+/// Readings before a point may be reported (10 ms at 1 kHz).
+pub const DEFAULT_MIN_READINGS: usize = 10;
+
+/// μ = 1: a rubber pad on common objects grips with μ of about 0.3–1; a
+/// force needing more friction than that to stay put is not a contact on
+/// that face.
+pub const DEFAULT_MAX_FRICTION: f64 = 1.0;
+
+/// Tunables of the recursive localiser.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveOptions {
+    /// λ in (0, 1]: the weight of the past after each reading (1: no
+    /// forgetting).
+    pub forgetting: f64,
+    /// Largest 1-σ radius of a reported point, m.
+    pub max_uncertainty: f64,
+    /// κ: the weighted residual may be at most κ² times its 99.98th
+    /// percentile under the noise model.
+    pub residual_tolerance: f64,
+    /// Extent test tolerance, m (added to twice the radius).
+    pub extent_tolerance: f64,
+    /// Face-plane noise beyond the deflections', m.
+    pub surface_noise: f64,
+    pub min_readings: usize,
+    /// μ: the force must lie within the friction cone `|F_t| ≤ μ F_n` of
+    /// the face (pressing into it) in most readings.
+    pub max_friction: f64,
+}
+
+impl Default for LiveOptions {
+    fn default() -> Self {
+        LiveOptions {
+            forgetting: 1.0,
+            max_uncertainty: DEFAULT_MAX_UNCERTAINTY,
+            residual_tolerance: DEFAULT_RESIDUAL_TOLERANCE,
+            extent_tolerance: DEFAULT_EXTENT_TOLERANCE,
+            surface_noise: DEFAULT_SURFACE_NOISE,
+            min_readings: DEFAULT_MIN_READINGS,
+            max_friction: DEFAULT_MAX_FRICTION,
+        }
+    }
+}
+
+impl LiveOptions {
+    /// λ for a memory (time constant) of `memory_s` at `rate_hz` readings
+    /// per second: `exp(−1 / (rate · memory))`; infinite memory gives 1.
+    pub fn forgetting_for(memory_s: f64, rate_hz: f64) -> f64 {
+        if memory_s.is_finite() && memory_s > 0.0 && rate_hz > 0.0 {
+            (-1.0 / (rate_hz * memory_s)).exp()
+        } else {
+            1.0
+        }
+    }
+
+    fn validate(&self) -> Result<(), LocalizeError> {
+        let bad = |name, value, expected| {
+            Err(LocalizeError::InvalidOption {
+                name,
+                value,
+                expected,
+            })
+        };
+        if !(self.forgetting > 0.0 && self.forgetting <= 1.0) {
+            return bad("forgetting", self.forgetting, "in (0, 1]");
+        }
+        for (name, v) in [
+            ("max_friction", self.max_friction),
+            ("max_uncertainty", self.max_uncertainty),
+            ("residual_tolerance", self.residual_tolerance),
+            ("extent_tolerance", self.extent_tolerance),
+            ("surface_noise", self.surface_noise),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(name, v, "finite and ≥ 0");
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What failed for a hypothesis (SI units).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Verdict {
+    /// Not determined: the radius (m) if the point is solvable at all.
+    pub undetermined: Option<Option<f64>>,
+    /// The point is outside the face rectangle by this much, m.
+    pub outside: Option<f64>,
+    /// The point is this far off the face plane, m.
+    pub off_plane: Option<f64>,
+    /// No force explaining the deflections (their forgetting-weighted mean,
+    /// link frame) lies within the face's friction cone: the mean force's
+    /// tangential-to-normal ratio (infinite when it pulls).
+    pub friction: Option<f64>,
+    /// No force can act at the point (it lies on the pivots).
+    pub no_lever: bool,
+    /// The residual is too large: its ratio to its bound (κ² × the
+    /// 99.98th percentile), > 1.
+    pub residual: Option<f64>,
+}
+
+impl Verdict {
+    pub fn consistent(&self) -> bool {
+        *self == Verdict::default()
+    }
+}
+
+/// The force fit at a point in one reading (what
+/// [`crate::estimation::force::estimate_force`] gives).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForceFit {
+    /// World, N.
+    pub force: Vector3<f64>,
+    /// The unobservable axis (world), if any.
+    pub unobservable: Option<Vector3<f64>>,
+    /// Angle-space residual over all joints, rad.
+    pub residual: f64,
+}
+
+impl From<PointForce> for ForceFit {
+    fn from(p: PointForce) -> ForceFit {
+        ForceFit {
+            force: p.force,
+            unobservable: p.unobservable,
+            residual: p.residual,
+        }
+    }
+}
+
+/// One face hypothesis after the latest reading.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hypothesis {
+    pub face: FaceRef,
+    /// The least-squares point, world, m (`None` while not solvable).
+    pub point: Option<Vector3<f64>>,
+    /// 1-σ radius, m.
+    pub uncertainty: Option<f64>,
+    /// RMS residual of all rows in units of their noise.
+    pub residual: Option<f64>,
+    /// RMS distance of the point from the face planes, m.
+    pub geometric_residual: f64,
+    /// The force fit at the point in the latest reading (determined only).
+    pub force: Option<ForceFit>,
+    pub verdict: Verdict,
+}
+
+impl Hypothesis {
+    pub fn determined(&self) -> bool {
+        self.verdict.undetermined.is_none()
+    }
+
+    pub fn consistent(&self) -> bool {
+        self.verdict.consistent()
+    }
+}
+
+/// The reported point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveFix {
+    pub face: FaceRef,
+    /// World, m.
+    pub point: Vector3<f64>,
+    /// 1-σ radius, m.
+    pub uncertainty: f64,
+    pub residual: f64,
+}
+
+/// The state after a reading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveStatus {
+    /// Readings since the last reset.
+    pub readings: usize,
+    pub best: Option<LiveFix>,
+    /// Hypotheses that are determined.
+    pub determined: usize,
+    /// Hypotheses that are determined and consistent.
+    pub consistent: usize,
+}
+
+#[derive(Debug, Clone)]
+struct Track {
+    geom: FaceGeom,
+    /// The face's centre, link frame.
+    centre: Vector3<f64>,
+    info: Information,
+    /// Where the rows are whitened (relative): the last determined point.
+    weight_at: Option<Vector3<f64>>,
+    /// Forgetting-weighted Σ F and Σ u (unobservable axis, sign-aligned),
+    /// link frame, and Σ 1, while determined.
+    force_sum: Vector3<f64>,
+    axis_sum: Vector3<f64>,
+    force_weight: f64,
+    report: Hypothesis,
+}
+
+/// The recursive localiser of one finger (one contact at a time).
+#[derive(Debug, Clone)]
+pub struct LiveLocalizer {
+    tracks: Vec<Track>,
+    /// The links' pad faces (preferred among consistent hypotheses).
+    pads: Vec<FaceRef>,
+    origin: Option<Vector3<f64>>,
+    readings: usize,
+    opts: LiveOptions,
+}
+
+impl LiveLocalizer {
+    /// A localiser over `faces` (every face of every link by default).
+    pub fn new(
+        finger: &Finger,
+        faces: Option<&[FaceRef]>,
+        opts: LiveOptions,
+    ) -> Result<LiveLocalizer, LocalizeError> {
+        opts.validate()?;
+        if finger.links.len() > MAX_LINKS {
+            return Err(LocalizeError::TooManyLinks {
+                links: finger.links.len(),
+                max: MAX_LINKS,
+            });
+        }
+        let faces = super::resolve_faces(finger, faces)?;
+        let tracks = faces
+            .iter()
+            .map(|&face| {
+                let geom = FaceGeom::new(finger, face);
+                let (_, centre) = finger.links[face.link].geometry.face_plane(face.face);
+                Track {
+                    geom,
+                    centre,
+                    info: Information::new(),
+                    weight_at: None,
+                    force_sum: Vector3::zeros(),
+                    axis_sum: Vector3::zeros(),
+                    force_weight: 0.0,
+                    report: Hypothesis {
+                        face,
+                        point: None,
+                        uncertainty: None,
+                        residual: None,
+                        geometric_residual: 0.0,
+                        force: None,
+                        verdict: Verdict {
+                            undetermined: Some(None),
+                            ..Verdict::default()
+                        },
+                    },
+                }
+            })
+            .collect();
+        Ok(LiveLocalizer {
+            tracks,
+            pads: pads(finger),
+            origin: None,
+            readings: 0,
+            opts,
+        })
+    }
+
+    pub fn options(&self) -> &LiveOptions {
+        &self.opts
+    }
+
+    /// Forgets everything (the contact ended).
+    pub fn reset(&mut self) {
+        self.origin = None;
+        self.readings = 0;
+        for t in &mut self.tracks {
+            t.info = Information::new();
+            t.weight_at = None;
+            t.force_sum = Vector3::zeros();
+            t.axis_sum = Vector3::zeros();
+            t.force_weight = 0.0;
+            t.report.point = None;
+            t.report.uncertainty = None;
+            t.report.residual = None;
+            t.report.geometric_residual = 0.0;
+            t.report.force = None;
+            t.report.verdict = Verdict {
+                undetermined: Some(None),
+                ..Verdict::default()
+            };
+        }
+    }
+
+    /// Readings since the last reset.
+    pub fn readings(&self) -> usize {
+        self.readings
+    }
+
+    /// Every hypothesis as of the latest reading.
+    pub fn hypotheses(&self) -> impl Iterator<Item = &Hypothesis> {
+        self.tracks.iter().map(|t| &t.report)
+    }
+
+    /// The reference origin of this contact (world), once a reading is in.
+    pub fn origin(&self) -> Option<Vector3<f64>> {
+        self.origin
+    }
+
+    /// Takes one reading; `noise` has one entry per joint. A reading whose
+    /// joint count does not match the finger, or that is not finite, is
+    /// ignored.
+    pub fn update(&mut self, finger: &Finger, reading: &Reading, noise: &[JointNoise]) -> LiveStatus {
+        self.update_weighted(finger, reading, noise, None)
+    }
+
+    /// [`LiveLocalizer::update`] with the rows of hypothesis i whitened at
+    /// `weights[i]` (world) where given, instead of at its running estimate.
+    pub(super) fn update_weighted(
+        &mut self,
+        finger: &Finger,
+        reading: &Reading,
+        noise: &[JointNoise],
+        weights: Option<&[Option<Vector3<f64>>]>,
+    ) -> LiveStatus {
+        let n = finger.links.len();
+        if reading.joints.len() != n || noise.len() < n {
+            return self.status();
+        }
+        let Ok(pose) = forward(finger, &reading.hand, &reading.joints) else {
+            return self.status();
+        };
+        let origin = *self.origin.get_or_insert_with(|| pose.pivot(n - 1));
+        let Some(frame) = ReadingFrame::new(finger, &pose, &reading.joints, &origin) else {
+            return self.status();
+        };
+        self.readings += 1;
+        let opts = self.opts;
+        let readings = self.readings;
+        for (i, t) in self.tracks.iter_mut().enumerate() {
+            let fixed = weights
+                .and_then(|w| w.get(i).copied().flatten())
+                .map(|x| x - origin);
+            t.update(&frame, noise, &reading.joints, &opts, readings, fixed);
+            t.report.point = t.report.point.map(|p| p + origin);
+        }
+        self.status()
+    }
+
+    fn status(&self) -> LiveStatus {
+        let mut best: Option<&Hypothesis> = None;
+        let key = |h: &Hypothesis| (u8::from(!self.pads.contains(&h.face)), h.residual);
+        let (mut determined, mut consistent) = (0, 0);
+        for h in self.hypotheses() {
+            if !h.determined() {
+                continue;
+            }
+            determined += 1;
+            if !h.consistent() {
+                continue;
+            }
+            consistent += 1;
+            if best.is_none_or(|b| key(h) < key(b)) {
+                best = Some(h);
+            }
+        }
+        LiveStatus {
+            readings: self.readings,
+            best: best.and_then(|h| {
+                Some(LiveFix {
+                    face: h.face,
+                    point: h.point?,
+                    uncertainty: h.uncertainty?,
+                    residual: h.residual?,
+                })
+            }),
+            determined,
+            consistent,
+        }
+    }
+}
+
+/// The pad of every link.
+pub(super) fn pads(finger: &Finger) -> Vec<FaceRef> {
+    finger
+        .links
+        .iter()
+        .enumerate()
+        .map(|(link, l)| FaceRef { link, face: l.pad })
+        .collect()
+}
+
+impl Track {
+    /// One reading: rows, solve, tests. `report.point` is left relative.
+    fn update(
+        &mut self,
+        frame: &ReadingFrame,
+        noise: &[JointNoise],
+        theta: &[Vector3<f64>],
+        opts: &LiveOptions,
+        readings: usize,
+        fixed: Option<Vector3<f64>>,
+    ) {
+        let link = self.geom.face.link;
+        let lf = &frame.prepared.links[link];
+        let at = fixed
+            .or(self.weight_at)
+            .unwrap_or_else(|| lf.rot * self.centre + lf.origin);
+        self.info.forget(opts.forgetting);
+        self.force_sum *= opts.forgetting;
+        self.axis_sum *= opts.forgetting;
+        self.force_weight *= opts.forgetting;
+        let rows = rows(frame, &self.geom);
+        let face_sd = self
+            .info
+            .add(
+                &rows,
+                &at,
+                noise,
+                &theta[link + 1..],
+                &noise[link + 1..],
+                opts.surface_noise,
+            )
+            .unwrap_or(0.0);
+        let report = &mut self.report;
+        report.force = None;
+        let Some(sol) = self.info.solve(noise) else {
+            report.point = None;
+            report.uncertainty = None;
+            report.residual = None;
+            report.geometric_residual = 0.0;
+            report.verdict = Verdict {
+                undetermined: Some(None),
+                ..Verdict::default()
+            };
+            return;
+        };
+        report.point = Some(sol.point);
+        report.uncertainty = Some(sol.radius);
+        report.residual = Some(sol.normalised_residual());
+        report.geometric_residual = self.info.geometric_residual(&sol.point);
+        let determined = readings >= opts.min_readings && sol.radius <= opts.max_uncertainty;
+        if !determined {
+            report.verdict = Verdict {
+                undetermined: Some(Some(sol.radius)),
+                ..Verdict::default()
+            };
+            return;
+        }
+        self.weight_at = Some(sol.point);
+        self.report.verdict = self.tests(frame, &sol, face_sd, opts);
+    }
+
+    /// Extent, pressing and residual tests of a determined point.
+    fn tests(
+        &mut self,
+        frame: &ReadingFrame,
+        sol: &Solution,
+        face_sd: f64,
+        opts: &LiveOptions,
+    ) -> Verdict {
+        let g = &self.geom;
+        let lf = &frame.prepared.links[g.face.link];
+        let mut v = Verdict::default();
+        let tol = opts.extent_tolerance + 2.0 * sol.radius;
+        let (outside, off) = point_violation(&lf.link_point(&sol.point), g);
+        if outside > tol {
+            v.outside = Some(outside);
+        }
+        if off > tol + 3.0 * face_sd {
+            v.off_plane = Some(off);
+        }
+        match point_force(&frame.prepared, g.face.link, &sol.point) {
+            Some(fit) => {
+                // The mean force in the link frame: one reading's fit is as
+                // noisy as the stiff joint's deflection is small.
+                self.force_sum += lf.link_dir(&fit.force);
+                if let Some(u) = fit.unobservable {
+                    let u = lf.link_dir(&u);
+                    self.axis_sum += if u.dot(&self.axis_sum) < 0.0 { -u } else { u };
+                }
+                self.force_weight += 1.0;
+                let mean = self.force_sum / self.force_weight;
+                let axis = self.axis_sum.try_normalize(1e-12);
+                if !within_cone(&mean, axis.as_ref(), &g.normal, opts.max_friction) {
+                    let normal = -mean.dot(&g.normal);
+                    let tangential = (mean + g.normal * normal).norm();
+                    v.friction = Some(if normal > 0.0 {
+                        tangential / normal
+                    } else {
+                        f64::INFINITY
+                    });
+                }
+                self.report.force = Some(fit.into());
+            }
+            None => v.no_lever = true,
+        }
+        let excess = sol.excess() / opts.residual_tolerance.powi(2);
+        if excess > 1.0 {
+            v.residual = Some(excess);
+        }
+        v
+    }
+}
+
+/// Whether some force `force + λ u` (any λ when the axis `u` is
+/// unobservable, else λ = 0) presses into the face of outward normal `n`
+/// within the friction cone `|F_t| ≤ μ F_n`, `F_n = −F · n`. With
+/// `a + λ b` the normal part and `t + λ w` the tangential one, the cone is
+/// the quadratic `(|w|² − μ²b²) λ² + 2 (t·w − μ²ab) λ + |t|² − μ²a² ≤ 0`.
+pub(super) fn within_cone(
+    force: &Vector3<f64>,
+    u: Option<&Vector3<f64>>,
+    n: &Vector3<f64>,
+    mu: f64,
+) -> bool {
+    let a = -force.dot(n);
+    let t = force + n * a;
+    let Some(u) = u else {
+        return a > 0.0 && t.norm() <= mu * a;
+    };
+    let b = -u.dot(n);
+    let w = u + n * b;
+    let mu2 = mu * mu;
+    let qa = w.norm_squared() - mu2 * b * b;
+    let qb = t.dot(&w) - mu2 * a * b;
+    let qc = t.norm_squared() - mu2 * a * a;
+    // λ must make the normal part positive: λ > −a/b (b > 0), λ < −a/b
+    // (b < 0), any λ with a > 0 (b = 0).
+    if qa < 0.0 {
+        // The cone contains the line's direction (so b ≠ 0): far enough
+        // along it, towards a positive normal part, the force is inside.
+        return true;
+    }
+    if qa == 0.0 {
+        let dir = if b >= 0.0 { 1.0 } else { -1.0 };
+        return qb * dir < 0.0 || (qb == 0.0 && qc <= 0.0 && b != 0.0);
+    }
+    let disc = qb * qb - qa * qc;
+    if disc < 0.0 {
+        return false;
+    }
+    let r = disc.sqrt();
+    let (lo, hi) = ((-qb - r) / qa, (-qb + r) / qa);
+    if b > 0.0 {
+        hi > -a / b
+    } else if b < 0.0 {
+        lo < -a / b
+    } else {
+        a > 0.0
+    }
+}
+
+/// The 1-σ radius (m) of `point` (world) on the faces `faces` (one per
+/// reading) from `readings` with white deflection noise `noise` (one per
+/// joint), or `None` when the readings do not fix the point: the
+/// uncertainty of a point found by the exhaustive search.
+pub fn point_uncertainty(
+    finger: &Finger,
+    readings: &[Reading],
+    faces: &[FaceRef],
+    point: &Vector3<f64>,
+    noise: &[JointNoise],
+    surface_noise: f64,
+) -> Option<f64> {
+    let n = finger.links.len();
+    if n > MAX_LINKS || noise.len() < n || faces.len() != readings.len() {
+        return None;
+    }
+    let origin = *point;
+    let mut info = Information::new();
+    for (r, f) in readings.iter().zip(faces) {
+        let pose = forward(finger, &r.hand, &r.joints).ok()?;
+        let frame = ReadingFrame::new(finger, &pose, &r.joints, &origin)?;
+        let rows = rows(&frame, &FaceGeom::new(finger, *f));
+        let distal = f.link + 1;
+        info.add(
+            &rows,
+            &Vector3::zeros(),
+            noise,
+            &r.joints[distal..],
+            &noise[distal..],
+            surface_noise,
+        )?;
+    }
+    info.solve(noise).map(|s| s.radius)
+}

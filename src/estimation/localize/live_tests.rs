@@ -1,0 +1,456 @@
+//! Tests of the recursive localiser on synthetic contacts: readings in
+//! exact static equilibrium ([`super::synth`], through the independent
+//! forward model `equilibrium_deflections`), with seeded Gaussian noise
+//! where it says so. Expectations are the synthetic truth.
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use super::live::{JointNoise, LiveLocalizer, LiveOptions, LiveStatus, within_cone};
+use super::synth::{contact_reading, rocking_readings, rocking_rotation};
+use super::{ANGLE_NOISE, Reading};
+use crate::estimation::model::{Face, FaceRef, Finger, default_finger};
+use crate::sim::rng::SimRng;
+
+const OBJECT: Vector3<f64> = Vector3::new(0.31, -0.04, 0.12);
+const ROCK: f64 = 5.0 * std::f64::consts::PI / 180.0;
+
+fn base() -> UnitQuaternion<f64> {
+    UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.5, 0.8))
+}
+
+/// Weights only: noise-free readings with a systematic-only model are
+/// solved exactly (no regressor-noise correction applies).
+fn weights_only(finger: &Finger) -> Vec<JointNoise> {
+    vec![
+        JointNoise {
+            white: [0.0; 3],
+            systematic: [ANGLE_NOISE; 3],
+        };
+        finger.links.len()
+    ]
+}
+
+/// A point of `face` (fractions `u`, `v` of its two in-plane extents, kept
+/// 1.5 mm from the edges), and the face's outward normal in the hand frame
+/// with the finger at rest.
+fn face_point(finger: &Finger, face: FaceRef, u: f64, v: f64) -> (Vector3<f64>, Vector3<f64>) {
+    let geometry = &finger.links[face.link].geometry;
+    let (normal, mut q) = geometry.face_plane(face.face);
+    for ((axis, lo, hi), s) in geometry.face_extent(face.face).into_iter().zip([u, v]) {
+        q[axis] = lo + 1.5e-3 + (hi - lo - 3e-3) * s;
+    }
+    let rest = crate::estimation::kinematics::forward(
+        finger,
+        &nalgebra::Isometry3::identity(),
+        &vec![Vector3::zeros(); finger.links.len()],
+    )
+    .unwrap();
+    let n_hand = rest.link_rotation(face.link) * normal;
+    (q, n_hand)
+}
+
+/// Two unit axes perpendicular to `n` (and to each other).
+fn rocking_axes(n: &Vector3<f64>) -> [Vector3<f64>; 2] {
+    let a = n.cross(&Vector3::y()).try_normalize(1e-6).unwrap_or_else(|| n.cross(&Vector3::x()).normalize());
+    [a, n.cross(&a).normalize()]
+}
+
+/// Pressing into a face with outward normal `n` (hand frame): `mag` N
+/// along −n with a tangential part of 0.2 of it.
+fn press(n: &Vector3<f64>, mag: f64) -> Vector3<f64> {
+    let [t, _] = rocking_axes(n);
+    (-n + t * 0.2).normalize() * mag
+}
+
+fn feed(
+    loc: &mut LiveLocalizer,
+    finger: &Finger,
+    readings: &[Reading],
+    noise: &[JointNoise],
+) -> LiveStatus {
+    let mut last = None;
+    for r in readings {
+        last = Some(loc.update(finger, r, noise));
+    }
+    last.expect("at least one reading")
+}
+
+fn with_noise(readings: &mut [Reading], rng: &mut SimRng, sigma: f64) {
+    for r in readings {
+        for th in &mut r.joints {
+            for k in 0..3 {
+                th[k] += rng.normal(sigma);
+            }
+        }
+    }
+}
+
+#[test]
+fn noise_free_readings_give_the_point_on_every_face() {
+    let f = default_finger("f");
+    let noise = weights_only(&f);
+    let mut other_best = Vec::new();
+    for (k, face) in f.all_faces().into_iter().enumerate() {
+        let (u, v) = (0.2 + 0.05 * k as f64, 0.7 - 0.04 * k as f64);
+        let (q, n) = face_point(&f, face, u, v);
+        let readings = rocking_readings(
+            &f,
+            face.link,
+            &q,
+            &OBJECT,
+            &base(),
+            rocking_axes(&n),
+            ROCK,
+            &press(&n, 0.1),
+            100,
+        )
+        .unwrap();
+        let mut loc = LiveLocalizer::new(&f, None, LiveOptions::default()).unwrap();
+        let status = feed(&mut loc, &f, &readings, &noise);
+        let h = loc.hypotheses().find(|h| h.face == face).unwrap();
+        assert!(h.determined() && h.consistent(), "{face:?}: {h:?}");
+        let err = (h.point.unwrap() - OBJECT).norm();
+        assert!(err < 1e-6, "{face:?}: {err:e} m");
+        // Noise-free: zero but for the cancellation in s − 2bᵀc + cᵀAc.
+        assert!(h.residual.unwrap() < 1e-4, "{face:?}: {h:?}");
+        if status.best.map(|b| b.face) != Some(face) {
+            other_best.push((face, status.best.map(|b| b.face)));
+        }
+    }
+    // The true face is the best answer, except where another face explains
+    // the readings as well (none of the pads).
+    assert!(
+        other_best
+            .iter()
+            .all(|(f, _)| f.face != Face::NegZ),
+        "{other_best:?}"
+    );
+    assert!(other_best.len() <= 2, "{other_best:?}");
+}
+
+/// Random pad contacts with 0.3° white noise: the 1-σ radius covers the
+/// error as a 3-D Gaussian's would (≥ 90 % within 2σ), and 200 readings of a
+/// ±5° rocking give the point to about a millimetre.
+#[test]
+fn the_uncertainty_covers_the_error_under_white_noise() {
+    let f = default_finger("f");
+    let noise = vec![JointNoise::white(ANGLE_NOISE); 2];
+    let mut rng = SimRng::new(7);
+    let (mut within, mut errors, mut best_right) = (0usize, Vec::new(), 0usize);
+    let cases = 120;
+    for case in 0..cases {
+        let face = FaceRef {
+            link: case % 2,
+            face: Face::NegZ,
+        };
+        let (q, n) = face_point(&f, face, rng.uniform(), rng.uniform());
+        let base = base() * UnitQuaternion::from_scaled_axis(Vector3::new(rng.normal(0.5), rng.normal(0.5), rng.normal(0.5)));
+        let mut readings = rocking_readings(
+            &f,
+            face.link,
+            &q,
+            &OBJECT,
+            &base,
+            rocking_axes(&n),
+            ROCK,
+            &press(&n, rng.range(0.05, 0.3)),
+            200,
+        )
+        .unwrap();
+        with_noise(&mut readings, &mut rng, ANGLE_NOISE);
+        let mut loc = LiveLocalizer::new(&f, None, LiveOptions::default()).unwrap();
+        let status = feed(&mut loc, &f, &readings, &noise);
+        best_right += usize::from(status.best.map(|b| b.face) == Some(face));
+        let h = loc.hypotheses().find(|h| h.face == face).unwrap();
+        if status.best.map(|b| b.face) != Some(face) {
+            let err = |p: Option<Vector3<f64>>| p.map(|p| (p - OBJECT).norm() * 1e3);
+            eprintln!(
+                "case {case} {face:?}: true ρ {:?} {:?} err {:?} mm; best {:?}",
+                h.residual,
+                h.verdict,
+                err(h.point),
+                status.best.map(|b| (b.face, b.residual, (b.point - OBJECT).norm() * 1e3)),
+            );
+        }
+        let (Some(p), Some(r)) = (h.point, h.uncertainty) else {
+            panic!("case {case}: {h:?}");
+        };
+        let err = (p - OBJECT).norm();
+        within += usize::from(err <= 2.0 * r);
+        errors.push(err);
+    }
+    errors.sort_by(f64::total_cmp);
+    let coverage = within as f64 / cases as f64;
+    let median = errors[cases / 2];
+    assert!(coverage >= 0.9, "coverage {coverage}, median {median}");
+    assert!(median < 1.5e-3, "median {median}");
+    assert!(best_right as f64 >= 0.9 * cases as f64, "{best_right}");
+}
+
+/// A calibration error is the same in every reading of a contact: it does
+/// not average out, and the radius says so.
+#[test]
+fn the_uncertainty_covers_a_systematic_error() {
+    let f = default_finger("f");
+    let (white, systematic) = (0.02f64.to_radians(), ANGLE_NOISE);
+    let noise = vec![
+        JointNoise {
+            white: [white; 3],
+            systematic: [systematic; 3],
+        };
+        2
+    ];
+    let mut rng = SimRng::new(11);
+    let (mut within, mut radii) = (0usize, Vec::new());
+    let cases = 120;
+    for case in 0..cases {
+        let face = FaceRef {
+            link: case % 2,
+            face: Face::NegZ,
+        };
+        let (q, n) = face_point(&f, face, rng.uniform(), rng.uniform());
+        let mut readings = rocking_readings(
+            &f,
+            face.link,
+            &q,
+            &OBJECT,
+            &base(),
+            rocking_axes(&n),
+            ROCK,
+            &press(&n, rng.range(0.05, 0.3)),
+            400,
+        )
+        .unwrap();
+        let bias: Vec<Vector3<f64>> = (0..2)
+            .map(|_| Vector3::from_fn(|_, _| rng.normal(systematic)))
+            .collect();
+        for r in &mut readings {
+            for (th, b) in r.joints.iter_mut().zip(&bias) {
+                *th += b;
+            }
+        }
+        with_noise(&mut readings, &mut rng, white);
+        let mut loc = LiveLocalizer::new(&f, None, LiveOptions::default()).unwrap();
+        feed(&mut loc, &f, &readings, &noise);
+        let h = loc.hypotheses().find(|h| h.face == face).unwrap();
+        let err = (h.point.unwrap() - OBJECT).norm();
+        let r = h.uncertainty.unwrap();
+        within += usize::from(err <= 2.0 * r);
+        radii.push(r);
+    }
+    let coverage = within as f64 / cases as f64;
+    assert!(coverage >= 0.9, "coverage {coverage}");
+    // More readings would not shrink it: the radius stays at the bias's
+    // effect (a few tenths of a millimetre), not white noise's.
+    radii.sort_by(f64::total_cmp);
+    assert!(radii[cases / 2] > 2e-4, "{radii:?}");
+}
+
+/// The contact slides 10 mm along the distal pad (and over the object) in
+/// 2 s while the hand rocks: with a 0.2 s memory the estimate follows it
+/// within the lag of its memory (v · τ = 1 mm); without forgetting it does not.
+#[test]
+fn a_sliding_contact_is_tracked() {
+    let f = default_finger("f");
+    let noise = weights_only(&f);
+    let face = FaceRef {
+        link: 1,
+        face: Face::NegZ,
+    };
+    let (q0, n) = face_point(&f, face, 0.15, 0.5);
+    let axes = rocking_axes(&n);
+    // Over the object along the pad's length.
+    let along = base() * (f.links[1].joint.orientation.to_unit() * Vector3::x());
+    let rate = 1000.0;
+    let track = |memory_s: f64| -> (f64, f64) {
+        let opts = LiveOptions {
+            forgetting: LiveOptions::forgetting_for(memory_s, rate),
+            ..LiveOptions::default()
+        };
+        let mut loc = LiveLocalizer::new(&f, Some(&[face]), opts).unwrap();
+        let mut worst_late = 0.0f64;
+        let mut last = 0.0;
+        for k in 0..2000 {
+            let t = k as f64 / rate;
+            let slide = Vector3::new(0.005 * t, 0.0, 0.0);
+            let rot = rocking_rotation(&base(), axes, ROCK, (t * 4.0).fract());
+            let c = OBJECT + along * slide.x;
+            let r = contact_reading(&f, 1, &(q0 + slide), &c, &rot, &(rot * press(&n, 0.1))).unwrap();
+            let st = loc.update(&f, &r, &noise);
+            if k >= 1000 {
+                let p = st.best.map_or(f64::INFINITY, |b| (b.point - c).norm());
+                worst_late = worst_late.max(p);
+                last = p;
+            }
+        }
+        (worst_late, last)
+    };
+    let (worst, _) = track(0.2);
+    assert!(worst < 2e-3, "with forgetting: {worst}");
+    let (_, last) = track(f64::INFINITY);
+    assert!(last > 3e-3, "without forgetting: {last}");
+}
+
+#[test]
+fn a_reset_forgets_the_previous_contact() {
+    let f = default_finger("f");
+    let noise = weights_only(&f);
+    let contact = |face: FaceRef, u: f64, at: Vector3<f64>| {
+        let (q, n) = face_point(&f, face, u, 0.5);
+        rocking_readings(&f, face.link, &q, &at, &base(), rocking_axes(&n), ROCK, &press(&n, 0.1), 100)
+            .unwrap()
+    };
+    let distal = FaceRef {
+        link: 1,
+        face: Face::NegZ,
+    };
+    let first = contact(distal, 0.2, OBJECT);
+    let second_at = OBJECT + Vector3::new(0.0, 0.03, 0.0);
+    let second = contact(distal, 0.8, second_at);
+    let mut loc = LiveLocalizer::new(&f, None, LiveOptions::default()).unwrap();
+    feed(&mut loc, &f, &first, &noise);
+    loc.reset();
+    assert_eq!(loc.readings(), 0);
+    assert!(loc.hypotheses().all(|h| h.point.is_none() && !h.determined()));
+    let st = feed(&mut loc, &f, &second, &noise);
+    assert_eq!(st.readings, second.len());
+    let best = st.best.unwrap();
+    assert!((best.point - second_at).norm() < 1e-6, "{best:?}");
+    // Without the reset the two contacts mix.
+    let mut mixed = LiveLocalizer::new(&f, None, LiveOptions::default()).unwrap();
+    feed(&mut mixed, &f, &first, &noise);
+    let st = feed(&mut mixed, &f, &second, &noise);
+    let h = mixed.hypotheses().find(|h| h.face == distal).unwrap();
+    let err = h.point.map_or(f64::INFINITY, |p| (p - second_at).norm());
+    assert!(err > 1e-3 || !h.consistent(), "{err} {st:?}");
+}
+
+/// Without motion a proximal contact is a line on the pad (one face plane,
+/// one torque plane): it is not reported.
+#[test]
+fn a_still_hand_does_not_determine_a_proximal_contact() {
+    let f = default_finger("f");
+    let face = FaceRef {
+        link: 0,
+        face: Face::NegZ,
+    };
+    let (q, n) = face_point(&f, face, 0.5, 0.4);
+    let r = contact_reading(&f, 0, &q, &OBJECT, &base(), &(base() * press(&n, 0.1))).unwrap();
+    let mut rng = SimRng::new(3);
+    let mut readings = vec![r; 500];
+    with_noise(&mut readings, &mut rng, 0.01f64.to_radians());
+    let mut loc = LiveLocalizer::new(&f, None, LiveOptions::default()).unwrap();
+    let noise = vec![JointNoise::white(0.01f64.to_radians()); 2];
+    feed(&mut loc, &f, &readings, &noise);
+    let h = loc.hypotheses().find(|h| h.face == face).unwrap();
+    assert!(!h.determined(), "{h:?}");
+}
+
+/// Deflections in equilibrium with several contacts `(link, q, force)` (q
+/// in the link frame, force world): every joint balances the torques of the
+/// contacts on it and distal to it, with the kinematics moving with θ.
+fn equilibrium_of(
+    f: &Finger,
+    hand: &nalgebra::Isometry3<f64>,
+    contacts: &[(usize, Vector3<f64>, Vector3<f64>)],
+) -> Vec<Vector3<f64>> {
+    let mut th = vec![Vector3::zeros(); f.links.len()];
+    for _ in 0..400 {
+        let pose = crate::estimation::kinematics::forward(f, hand, &th).unwrap();
+        th = (0..f.links.len())
+            .map(|j| {
+                let tau: Vector3<f64> = contacts
+                    .iter()
+                    .filter(|(l, _, _)| *l >= j)
+                    .map(|(l, q, fw)| (pose.to_world(*l, q) - pose.pivot(j)).cross(fw))
+                    .sum();
+                let k = f.links[j].joint.stiffness_matrix().try_inverse().unwrap();
+                k * (pose.rest_rotation(j).inverse() * tau)
+            })
+            .collect();
+    }
+    th
+}
+
+/// Two contacts, on the distal pad (the hand rocking about it) and on the
+/// proximal pad with a sideways push (0.3 N: an abduction torque of about
+/// five times the angle noise), are not one contact on any face: no
+/// hypothesis is consistent. (A second force in the finger's plane of
+/// flexion would be: one force at the distal point with a different
+/// magnitude along its lever gives the same two flexion torques.)
+#[test]
+fn two_contacts_are_inconsistent_with_every_face() {
+    let f = default_finger("f");
+    let noise = vec![JointNoise::white(ANGLE_NOISE); 2];
+    let distal = FaceRef {
+        link: 1,
+        face: Face::NegZ,
+    };
+    let proximal = FaceRef {
+        link: 0,
+        face: Face::NegZ,
+    };
+    let (q1, n1) = face_point(&f, distal, 0.6, 0.5);
+    let (q0, n0) = face_point(&f, proximal, 0.5, 0.5);
+    let mut rng = SimRng::new(5);
+    let axes = rocking_axes(&n1);
+    let mut readings = Vec::new();
+    for k in 0..400 {
+        let rot = rocking_rotation(&base(), axes, ROCK, k as f64 / 400.0);
+        let turned = nalgebra::Isometry3::from_parts(nalgebra::Translation3::identity(), rot);
+        let second = rot * (press(&n0, 0.1) + Vector3::y() * 0.3);
+        let contacts = [(1, q1, rot * press(&n1, 0.1)), (0, q0, second)];
+        let joints = equilibrium_of(&f, &turned, &contacts);
+        let pose = crate::estimation::kinematics::forward(&f, &turned, &joints).unwrap();
+        let shift = OBJECT - pose.to_world(1, &q1);
+        readings.push(Reading {
+            hand: nalgebra::Isometry3::from_parts(nalgebra::Translation3::from(shift), rot),
+            joints,
+        });
+    }
+    // The single-contact case of the same motion is consistent.
+    let single: Vec<Reading> = readings
+        .iter()
+        .map(|r| {
+            let rot = r.hand.rotation;
+            contact_reading(&f, 1, &q1, &OBJECT, &rot, &(rot * press(&n1, 0.1))).unwrap()
+        })
+        .collect();
+    for (set, expect_consistent) in [(single, true), (readings, false)] {
+        let mut set = set;
+        with_noise(&mut set, &mut rng, ANGLE_NOISE);
+        let mut loc = LiveLocalizer::new(&f, None, LiveOptions::default()).unwrap();
+        let st = feed(&mut loc, &f, &set, &noise);
+        for h in loc.hypotheses().filter(|h| h.determined()) {
+            eprintln!("{:?} ρ {:?} {:?}", h.face, h.residual, h.verdict);
+        }
+        assert!(st.determined > 0, "{st:?}");
+        assert_eq!(st.consistent > 0, expect_consistent, "{st:?}");
+    }
+}
+
+#[test]
+fn the_friction_cone_by_hand() {
+    let n = Vector3::z();
+    // Pressing with a tangential part of half the normal one.
+    let f = Vector3::new(0.5, 0.0, -1.0);
+    assert!(within_cone(&f, None, &n, 1.0));
+    assert!(!within_cone(&f, None, &n, 0.4));
+    assert!(!within_cone(&-f, None, &n, 10.0));
+    // An unobservable axis in the face plane cannot change the normal part.
+    let x = Vector3::x();
+    assert!(within_cone(&Vector3::new(0.0, 0.0, -1.0), Some(&x), &n, 0.1));
+    assert!(!within_cone(&Vector3::new(0.0, 0.0, 1.0), Some(&x), &n, 10.0));
+    // An axis at 45° to the face: adding −λ of it presses, with a ratio
+    // that falls to 1 as λ grows, so μ = 1.2 admits it and μ ≤ 1 does not.
+    let u = Vector3::new(1.0, 0.0, 1.0).normalize();
+    let pull = Vector3::new(0.0, 0.0, 0.1);
+    assert!(within_cone(&pull, Some(&u), &n, 1.2));
+    assert!(!within_cone(&pull, Some(&u), &n, 1.0));
+    assert!(!within_cone(&pull, Some(&u), &n, 0.9));
+    // A steeper axis (60° from the face) reaches inside a cone of μ = 0.9:
+    // tan 30° = 0.58.
+    let steep = Vector3::new(0.5, 0.0, 3f64.sqrt() / 2.0);
+    assert!(within_cone(&pull, Some(&steep), &n, 0.9));
+    assert!(!within_cone(&pull, Some(&steep), &n, 0.5));
+}
