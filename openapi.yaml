@@ -1902,11 +1902,15 @@ components:
         readings:
           type: array
           minItems: 2
-          maxItems: 16
+          maxItems: 5000
           description: >-
             The finger touching one fixed object point, the hand perturbed between readings.
-            At most 16, and at most 200 000 face tuples (faces^readings, less what the pairwise
-            pre-test prunes) are evaluated; beyond either the answer is 400 with the reason.
+            Up to 16 readings are searched exhaustively (`method` `exhaustive`: every tuple of
+            faces, one per reading; at most 200 000 tuples, faces^readings less what the pairwise
+            pre-test prunes, are evaluated, beyond that the answer is 400 with the reason).
+            From 17 to 5000 readings are a continuous recording of one held contact, in time
+            order, localised recursively (`method` `recursive`: one face for all readings,
+            cost linear in their number).
           items: {$ref: '#/components/schemas/Reading'}
         faces:
           type: [array, 'null']
@@ -1932,6 +1936,19 @@ components:
           type: [integer, 'null']
           minimum: 0
           description: How many candidates to list (default 8; the rest are counted in `omitted`).
+        method:
+          type: [string, 'null']
+          enum: [exhaustive, recursive, null]
+          description: >-
+            `exhaustive` (algorithm 4.1.1 over face tuples, at most 16 readings) or `recursive`
+            (the live localiser over the readings in order, one face hypothesis per face, at most
+            5000); by default exhaustive up to 16 readings and recursive beyond.
+        angle_noise:
+          type: [number, 'null']
+          exclusiveMinimum: 0
+          description: >-
+            White noise of every deflection component, rad (default 0.3° = 0.00524): the weights
+            of the recursive method and the candidates' `uncertainty_m`.
         model:
           description: The hand model to use instead of the daemon's; `null` or absent for the daemon's.
           oneOf:
@@ -1951,11 +1968,17 @@ components:
           items: {$ref: '#/components/schemas/RotationVector'}
     Localization:
       type: object
-      required: [candidates, best, omitted, pruned]
+      required: [candidates, best, omitted, pruned, method]
       properties:
+        method:
+          type: string
+          enum: [exhaustive, recursive]
+          description: How the readings were localised (see `LocalizeRequest.method`).
         candidates:
           type: array
-          description: Ranked; consistent candidates by `score`, then rejected ones, those that passed more tests first.
+          description: >-
+            Ranked; consistent candidates by `score`, then rejected ones, those that passed more
+            tests first. For the recursive method, consistent pads before other faces.
           items: {$ref: '#/components/schemas/Candidate'}
         best:
           type: [integer, 'null']
@@ -1964,7 +1987,7 @@ components:
         omitted:
           type: integer
           minimum: 0
-          description: Face tuples tested in full but not listed (beyond `max_candidates`).
+          description: Face tuples (recursive, faces) tested in full but not listed (beyond `max_candidates`).
         pruned:
           type: integer
           minimum: 0
@@ -1974,7 +1997,7 @@ components:
       description: One face tuple (one face per reading) and what the tests made of it.
       required: [faces, kind, point, segment, geometric_residual, force, force_residual,
                  consistent, rejected_because, stage, forces, unobservable, force_residuals,
-                 point_link, score]
+                 point_link, score, uncertainty_m]
       properties:
         faces:
           type: array
@@ -2042,7 +2065,17 @@ components:
         score:
           type: number
           minimum: 0
-          description: '`(geometric_residual / extent_tolerance)² + (force_residual / angle_tolerance)²` (dimensionless); lower is better.'
+          description: >-
+            `(geometric_residual / extent_tolerance)² + (force_residual / angle_tolerance)²`
+            (dimensionless); lower is better. For the recursive method, the squared RMS residual of
+            all readings' constraints in units of their noise.
+        uncertainty_m:
+          type: [number, 'null']
+          minimum: 0
+          description: >-
+            1-σ radius of `point`'s uncertainty (the RMS of its 3-D error) from the readings and
+            `angle_noise`, m; `null` for a candidate that is not consistent (exhaustive) or not
+            determined (recursive).
 
     # ---- trace ----
     TraceRequest:
@@ -2985,7 +3018,7 @@ components:
           $ref: '#/components/schemas/EstimateQuality'
     ContactPoint:
       type: object
-      required: [link, face, source, point_link, point_world]
+      required: [link, face, source, point_link, point_world, uncertainty_m, readings]
       properties:
         link: {type: string, description: The contacted link's name.}
         face:
@@ -2993,18 +3026,28 @@ components:
           description: The contacted face (`+x` … `-z`), or `null` when unknown.
         source:
           type: string
-          enum: [tip, localized]
-          description: '`tip`: the link''s tip assumed (tracing); `localized`: found by localisation.'
+          enum: [tip, live, job]
+          description: '`tip`: the last link''s tip assumed (nothing localised); `live`: localised from the hand''s motion during this contact; `job`: found by a localize job.'
         point_link:
           $ref: '#/components/schemas/Vec3'
           description: The point in the link's frame, m.
         point_world:
           $ref: '#/components/schemas/Vec3'
           description: The point in world, m.
+        uncertainty_m:
+          type: [number, 'null']
+          minimum: 0
+          description: 1-σ radius of the point's uncertainty (the RMS of its 3-D error), m; `null` for the tip.
+        readings:
+          type: integer
+          minimum: 0
+          description: Readings (samples) of this contact the live localiser has taken; a live point rests on them.
     EstimateQuality:
       type: object
-      required: [calibration_missing, stale, single_contact_assumed]
+      required: [calibration_missing, stale, single_contact_consistent]
       properties:
         calibration_missing: {type: boolean, description: A joint of the finger has no active calibration (its deflection reads zero).}
         stale: {type: boolean, description: The finger's sensor node is stale.}
-        single_contact_assumed: {type: boolean, description: 'The estimate assumes a single contact on the finger (always true of this method, paper §5).'}
+        single_contact_consistent:
+          type: [boolean, 'null']
+          description: 'Whether one contact force explains the deflections (the force-consistency test): `true` for a live point and for a tip or job point that passes it on this sample, `false` when no face hypothesis or point does; `null` without contact.'

@@ -128,11 +128,12 @@ def estimate(finger=1):
         "volts": [2.61, 2.48, 2.55, 2.50], "contact": "contact",
         "contact_point": {"link": "distal", "face": "-z", "source": "tip",
                           "point_link": [0.045, 0.0, -0.007],
-                          "point_world": [0.31, 0.02, 0.09]},
+                          "point_world": [0.31, 0.02, 0.09],
+                          "uncertainty_m": None, "readings": 125},
         "force": [0.0, 0.8, -0.1], "force_magnitude": 0.806,
         "unobservable": None,
         "quality": {"calibration_missing": False, "stale": False,
-                    "single_contact_assumed": True},
+                    "single_contact_consistent": True},
     }
 
 

@@ -126,7 +126,7 @@ async fn tour_calibrate_trace_localize() {
     let (_, latest) = get(&c, &d.url("/v1/estimates/latest")).await;
     let e = &latest["estimates"][0];
     if e["contact"] == "contact" {
-        assert_eq!(e["contact_point"]["source"], "localized", "{e}");
+        assert_eq!(e["contact_point"]["source"], "job", "{e}");
     }
 }
 

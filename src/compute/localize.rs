@@ -155,4 +155,60 @@ mod tests {
             }
         }
     }
+
+    /// 200 readings of a ±5° rocking with 0.3° Gaussian noise on every
+    /// deflection component, posted as a recording: the point to within
+    /// 1.5 mm (median) on either pad. (The 1000-case study beside the paper's
+    /// 2- and 3-reading method is `examples/localize_live.rs`.)
+    #[test]
+    fn a_rocking_recording_gives_the_point_to_a_millimetre() {
+        use crate::estimation::geometry::to_array;
+        use crate::estimation::localize::synth::PadPress;
+        use crate::sim::rng::SimRng;
+        use nalgebra::{UnitQuaternion, Vector3};
+        let model = HandModel::default_sdm();
+        let finger = &model.fingers[0];
+        let mut rng = SimRng::new(2026);
+        let noise = 0.3f64.to_radians();
+        for link in [0, 1] {
+            let mut errors = Vec::new();
+            for _ in 0..60 {
+                let press = PadPress::new(finger, link, [(); 5].map(|_| rng.uniform()));
+                let base = UnitQuaternion::from_scaled_axis(Vector3::from_fn(|_, _| rng.range(-1.0, 1.0)));
+                let c = Vector3::from_fn(|_, _| rng.range(-0.3, 0.3));
+                let readings = press.readings(finger, &c, &base, 5f64.to_radians(), 200).unwrap();
+                let req = LocalizeRequest {
+                    finger: 0,
+                    readings: readings
+                        .iter()
+                        .map(|r| ReadingIn {
+                            hand_pose: Pose::from_isometry(&r.hand),
+                            joints: r
+                                .joints
+                                .iter()
+                                .map(|j| to_array(&j.map(|x| x + rng.normal(noise))))
+                                .collect(),
+                        })
+                        .collect(),
+                    faces: None,
+                    min_angle: None,
+                    extent_tolerance: None,
+                    angle_tolerance: None,
+                    max_candidates: Some(2),
+                    method: None,
+                    angle_noise: None,
+                    model: None,
+                };
+                let a = localize(&req, &model).unwrap();
+                assert_eq!(a.method, Method::Recursive);
+                let err = a
+                    .best
+                    .map_or(f64::INFINITY, |b| (Vector3::from(a.candidates[b].point) - c).norm());
+                errors.push(err);
+            }
+            errors.sort_by(f64::total_cmp);
+            let median = errors[errors.len() / 2];
+            assert!(median <= 1.5e-3, "link {link}: median {median} m, {errors:?}");
+        }
+    }
 }

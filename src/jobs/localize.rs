@@ -265,6 +265,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
                             .faces
                             .first()
                             .map(|f| f.split(':').nth(1).unwrap_or(f).to_string()),
+                        uncertainty: best.uncertainty_m,
                     }),
                 })
                 .await;

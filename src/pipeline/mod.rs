@@ -4,10 +4,21 @@
 //! ADC counts → volts → calibrated joint deflections (the active
 //! calibration of each joint, with the newest tare's rest voltages) →
 //! contact detection (the paper's running average and thresholds on the
-//! base joint) → contact point → force (paper §5). The contact point is the
-//! finger's tip while nothing better is known (the tracing assumption), or
-//! the point a localise job found, held in its link's frame for as long as
-//! the contact persists.
+//! base joint) → contact point → force (paper §5). While a contact is held,
+//! every sample (the hand pose at its time and the deflections) is a reading
+//! of the recursive localiser ([`crate::estimation::localize::live`]); once
+//! the readings determine the point it is the contact point (`"live"`).
+//! Until then the point is the one a localise job found, held in its link's
+//! frame for as long as the contact persists (`"job"`), or else the
+//! finger's tip (`"tip"`, the tracing assumption). The localiser forgets
+//! everything when the contact ends.
+//!
+//! The localiser's noise model per joint axis: white noise measured here,
+//! from the second differences of the calibrated deflections
+//! (`E[(θ_k − 2θ_{k−1} + θ_{k−2})²] = 6σ²` for white noise, blind to any
+//! motion slower than a few samples), and the calibration's own measured
+//! error as the systematic part (the same through a contact); 0.3° for
+//! either while it is not known.
 //!
 //! Synchronous and allocation-light: the task that owns the bus calls
 //! [`Pipeline::process`] for every sample and publishes the result. Time is
@@ -22,6 +33,8 @@ use crate::estimation::calibration::Calibration;
 use crate::estimation::force::estimate_force;
 use crate::estimation::geometry::to_array;
 use crate::estimation::kinematics::forward;
+use crate::estimation::localize::live::{JointNoise, LiveLocalizer, LiveOptions, LiveStatus};
+use crate::estimation::localize::{ANGLE_NOISE, DEFAULT_ANGLE_TOLERANCE, Reading};
 use crate::estimation::model::{Finger, HandModel};
 use crate::estimation::surface::{ContactDetector, OptionsError, TraceOptions};
 use crate::hand::device::Sample;
@@ -43,7 +56,17 @@ pub struct PipelineConfig {
     pub rate_hz: f64,
     /// ADC reference, V.
     pub supply_v: f64,
+    /// The recursive localiser (its `forgetting` is set from
+    /// `live_memory_s` and `rate_hz`).
+    pub live: LiveOptions,
+    /// Time constant of the localiser's forgetting, s: a contact that slides
+    /// is followed with about this lag.
+    pub live_memory_s: f64,
 }
+
+/// 1 s: about one rocking cycle of the hand, and a millimetre of lag for
+/// a contact sliding at 1 mm/s.
+pub const DEFAULT_LIVE_MEMORY_S: f64 = 1.0;
 
 impl Default for PipelineConfig {
     fn default() -> Self {
@@ -51,6 +74,8 @@ impl Default for PipelineConfig {
             detection: TraceOptions::default(),
             rate_hz: 1000.0,
             supply_v: ADC_SUPPLY_V,
+            live: LiveOptions::default(),
+            live_memory_s: DEFAULT_LIVE_MEMORY_S,
         }
     }
 }
@@ -62,6 +87,8 @@ pub struct HeldContact {
     pub link: usize,
     pub point_link: Vector3<f64>,
     pub face: Option<String>,
+    /// 1-σ radius of the point's uncertainty, m.
+    pub uncertainty: Option<f64>,
 }
 
 /// Where the estimate's contact point comes from.
@@ -70,8 +97,10 @@ pub struct HeldContact {
 pub enum ContactSource {
     /// The finger's tip (the tracing assumption).
     Tip,
+    /// Localised from the hand's motion during this contact.
+    Live,
     /// The point a localise job found.
-    Localized,
+    Job,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -83,6 +112,11 @@ pub struct ContactPoint {
     pub source: ContactSource,
     pub point_link: [f64; 3],
     pub point_world: [f64; 3],
+    /// 1-σ radius of the point's uncertainty, m (`None` for the tip).
+    pub uncertainty_m: Option<f64>,
+    /// Readings of this contact the live localiser has taken (the live
+    /// point rests on them).
+    pub readings: usize,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -92,16 +126,17 @@ pub enum ContactState {
     Contact,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Quality {
     /// Some joint has no active calibration (its deflection is reported as
     /// zero).
     pub calibration_missing: bool,
     /// The finger's sensor node is stale.
     pub stale: bool,
-    /// The estimate assumes a single contact on the finger (always true of
-    /// this method, paper §5; reported so clients can say so).
-    pub single_contact_assumed: bool,
+    /// Whether one contact force explains the deflections: `true` when the
+    /// point in use passes the force-consistency test, `false` when no
+    /// face hypothesis or point does, `None` without contact.
+    pub single_contact_consistent: Option<bool>,
 }
 
 /// One estimate of one finger, at the sensor rate.
@@ -156,6 +191,61 @@ struct FingerPipe {
     detector: ContactDetector,
     held: Option<HeldContact>,
     seq: u64,
+    /// SYNC of the previous sample (a gap restarts the noise meters).
+    last_sync: Option<u16>,
+    /// `None` for a finger with more links than the localiser takes.
+    live: Option<LiveLocalizer>,
+    /// White noise of each joint's deflection, measured.
+    white: Vec<NoiseMeter>,
+    /// Each joint's calibration error (systematic), rad per axis.
+    accuracy: Vec<Option<[f64; 3]>>,
+}
+
+/// A running estimate of white noise per axis from second differences of
+/// consecutive samples: `σ² ≈ E[(θ_k − 2θ_{k−1} + θ_{k−2})²] / 6`,
+/// exponentially averaged over about `NOISE_WINDOW` samples.
+#[derive(Debug, Clone, PartialEq)]
+struct NoiseMeter {
+    last: [Option<Vector3<f64>>; 2],
+    var: Vector3<f64>,
+    count: usize,
+}
+
+/// Samples in the white-noise average (2 s at 1 kHz), and before it is used.
+const NOISE_WINDOW: usize = 2000;
+const NOISE_MIN_SAMPLES: usize = 50;
+
+
+impl NoiseMeter {
+    fn new() -> NoiseMeter {
+        NoiseMeter {
+            last: [None, None],
+            var: Vector3::zeros(),
+            count: 0,
+        }
+    }
+
+    /// A sample (`None`: uncalibrated, or a gap before it). Once measured,
+    /// a second difference beyond 5σ (a step: a touch, a release) is not
+    /// noise and is left out.
+    fn push(&mut self, theta: Option<Vector3<f64>>) {
+        if let (Some(t), Some(a), Some(b)) = (theta, self.last[0], self.last[1]) {
+            let d2 = (t - a * 2.0 + b).map(|x| x * x / 6.0);
+            let step = self.count >= NOISE_MIN_SAMPLES
+                && (0..3).any(|k| d2[k] > 25.0 * self.var[k].max(1e-18));
+            if !step {
+                self.count += 1;
+                let k = 1.0 / (self.count.min(NOISE_WINDOW) as f64);
+                self.var += (d2 - self.var) * k;
+            }
+        }
+        self.last = [theta, self.last[0]];
+    }
+
+    /// σ per axis, rad, once enough samples are in.
+    fn sigma(&self) -> Option<[f64; 3]> {
+        (self.count >= NOISE_MIN_SAMPLES).then(|| self.var.map(f64::sqrt).into())
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -265,6 +355,29 @@ impl Pipeline {
         Ok(())
     }
 
+    /// The measured error of a joint's calibration, rad per axis (its RMS
+    /// against the truth it was fitted to): the systematic part of the live
+    /// localiser's noise. `None`: 0.3°.
+    pub fn set_accuracy(
+        &mut self,
+        finger: usize,
+        joint: usize,
+        rms: Option<[f64; 3]>,
+    ) -> Result<(), PipelineError> {
+        let pipe = self
+            .fingers
+            .get_mut(finger)
+            .filter(|f| joint < f.accuracy.len())
+            .ok_or(PipelineError::NoSuchJoint { finger, joint })?;
+        pipe.accuracy[joint] = rms.filter(|r| r.iter().all(|v| v.is_finite() && *v >= 0.0));
+        Ok(())
+    }
+
+    /// The live localiser's noise model of a finger's joints as it stands.
+    pub fn noise(&self, finger: usize) -> Option<Vec<JointNoise>> {
+        self.fingers.get(finger).map(FingerPipe::noise)
+    }
+
     /// Holds a localised contact point until the contact ends.
     pub fn hold_contact(&mut self, finger: usize, held: Option<HeldContact>) {
         if let Some(f) = self.fingers.get_mut(finger) {
@@ -306,9 +419,10 @@ impl Pipeline {
             .collect();
         let mut quality = Quality {
             stale,
-            single_contact_assumed: true,
             ..Quality::default()
         };
+        let gap = pipe.last_sync.is_some_and(|s| sample.sync != s.wrapping_add(1));
+        pipe.last_sync = Some(sample.sync);
         let mut joints = Vec::with_capacity(finger.links.len());
         for (j, idx) in pipe.sensors.iter().enumerate() {
             let v: Vec<f64> = idx.iter().map(|&k| volts[k]).collect();
@@ -316,29 +430,20 @@ impl Pipeline {
             if theta.is_none() {
                 quality.calibration_missing = true;
             }
+            if gap {
+                pipe.white[j].push(None);
+            }
+            pipe.white[j].push(theta.map(Vector3::from));
             joints.push(Vector3::from(theta.unwrap_or([0.0; 3])));
         }
-        let contact = pipe
-            .detector
-            .push(&joints)
-            .map(|o| o.contact)
-            .unwrap_or(false);
-        if !contact {
-            pipe.held = None;
-        }
-        pipe.seq += 1;
-        let mut estimate = Estimate {
+        let head = Estimate {
             t,
-            seq: pipe.seq,
+            seq: 0,
             finger: fi,
             sync: sample.sync,
-            joints: joints.iter().map(to_array).collect(),
+            joints: Vec::new(),
             volts,
-            contact: if contact {
-                ContactState::Contact
-            } else {
-                ContactState::None
-            },
+            contact: ContactState::None,
             contact_point: None,
             force: None,
             force_magnitude: None,
@@ -347,17 +452,95 @@ impl Pipeline {
             hand_pose: *hand_pose,
             counts: sample.counts,
         };
-        if contact {
-            contact_and_force(
-                finger,
-                hand_pose,
-                &joints,
-                pipe.held.as_ref(),
-                &mut estimate,
-            );
-        }
-        Some(estimate)
+        Some(conclude(finger, pipe, &joints, head))
     }
+
+    /// [`Pipeline::process`] from calibrated deflections (tests of what
+    /// follows the calibration).
+    #[cfg(test)]
+    pub(crate) fn process_deflections(
+        &mut self,
+        finger: usize,
+        sync: u16,
+        joints: &[Vector3<f64>],
+        hand_pose: &Isometry3<f64>,
+    ) -> Option<Estimate> {
+        let f = self.model.fingers.get(finger)?;
+        let pipe = self.fingers.get_mut(finger)?;
+        for (m, th) in pipe.white.iter_mut().zip(joints) {
+            m.push(Some(*th));
+        }
+        let head = Estimate {
+            t: f64::from(sync) * 1e-3,
+            seq: 0,
+            finger,
+            sync,
+            joints: Vec::new(),
+            volts: Vec::new(),
+            contact: ContactState::None,
+            contact_point: None,
+            force: None,
+            force_magnitude: None,
+            unobservable: None,
+            quality: Quality::default(),
+            hand_pose: *hand_pose,
+            counts: [0; 4],
+        };
+        Some(conclude(f, pipe, joints, head))
+    }
+}
+
+/// Contact detection, the live localiser, the contact point and the force:
+/// `head` with the sample's time, voltages and quality filled in.
+fn conclude(
+    finger: &Finger,
+    pipe: &mut FingerPipe,
+    joints: &[Vector3<f64>],
+    mut estimate: Estimate,
+) -> Estimate {
+    let contact = pipe
+        .detector
+        .push(joints)
+        .map(|o| o.contact)
+        .unwrap_or(false);
+    if !contact {
+        pipe.held = None;
+        if let Some(live) = &mut pipe.live {
+            if live.readings() > 0 {
+                live.reset();
+            }
+        }
+    }
+    pipe.seq += 1;
+    estimate.seq = pipe.seq;
+    estimate.joints = joints.iter().map(to_array).collect();
+    estimate.contact = if contact {
+        ContactState::Contact
+    } else {
+        ContactState::None
+    };
+    if contact {
+        let noise = pipe.noise();
+        let live = if estimate.quality.calibration_missing {
+            None
+        } else {
+            let reading = Reading {
+                hand: estimate.hand_pose,
+                joints: joints.to_vec(),
+            };
+            pipe.live
+                .as_mut()
+                .map(|l| l.update(finger, &reading, &noise))
+        };
+        let known = Known {
+            held: pipe.held.as_ref(),
+            live: live.as_ref(),
+            noise: &noise,
+        };
+        let hand = estimate.hand_pose;
+        contact_and_force(finger, &hand, joints, &known, &mut estimate);
+    }
+    estimate
 }
 
 /// Which of a SENSORS frame's counts belong to each joint: the model's
@@ -390,6 +573,10 @@ fn finger_pipe(i: usize, f: &Finger, config: &PipelineConfig) -> Result<FingerPi
         joint: config.detection.joint.min(n - 1),
         ..config.detection
     };
+    let live = LiveOptions {
+        forgetting: LiveOptions::forgetting_for(config.live_memory_s, config.rate_hz),
+        ..config.live
+    };
     Ok(FingerPipe {
         sensors,
         calibrations: vec![None; n],
@@ -398,10 +585,27 @@ fn finger_pipe(i: usize, f: &Finger, config: &PipelineConfig) -> Result<FingerPi
         detector: ContactDetector::new(n, &detection)?,
         held: None,
         seq: 0,
+        live: LiveLocalizer::new(f, None, live).ok(),
+        white: vec![NoiseMeter::new(); n],
+        accuracy: vec![None; n],
+        last_sync: None,
     })
 }
 
 impl FingerPipe {
+    /// The noise model of every joint: measured white noise (0.3° until
+    /// measured) and the calibration's error (0.3° when unknown).
+    fn noise(&self) -> Vec<JointNoise> {
+        self.white
+            .iter()
+            .zip(&self.accuracy)
+            .map(|(w, a)| JointNoise {
+                white: w.sigma().unwrap_or([ANGLE_NOISE; 3]),
+                systematic: a.unwrap_or([ANGLE_NOISE; 3]),
+            })
+            .collect()
+    }
+
     /// Rebuilds the applied calibration of `joint` from its calibration and
     /// tare (a tare with the wrong number of voltages is ignored).
     fn refresh(&mut self, joint: usize) {
@@ -418,45 +622,89 @@ impl FingerPipe {
     }
 }
 
-/// The contact point (held, else the tip) and the force at it.
+/// What is known of the contact besides this sample.
+struct Known<'a> {
+    held: Option<&'a HeldContact>,
+    live: Option<&'a LiveStatus>,
+    noise: &'a [JointNoise],
+}
+
+/// 3.7σ: the 99th percentile of the angle residual of a single contact
+/// (χ with 3–4 degrees of freedom) in units of the deflection noise.
+const RESIDUAL_SIGMAS: f64 = DEFAULT_ANGLE_TOLERANCE / ANGLE_NOISE;
+
+/// The contact point (live, else held, else the tip), the force at it and
+/// the single-contact verdict.
 fn contact_and_force(
     finger: &Finger,
     hand: &Isometry3<f64>,
     joints: &[Vector3<f64>],
-    held: Option<&HeldContact>,
+    known: &Known,
     out: &mut Estimate,
 ) {
+    let (held, live) = (known.held, known.live);
     let Ok(pose) = forward(finger, hand, joints) else {
         return;
     };
     let last = finger.links.len() - 1;
-    let (link, point_link, face, source) = match held {
-        Some(h) if h.link < finger.links.len() => (
+    let readings = live.map_or(0, |l| l.readings);
+    let (link, world, face, source, uncertainty) = match (live.and_then(|l| l.best), held) {
+        (Some(fix), _) => (
+            fix.face.link,
+            fix.point,
+            Some(fix.face.face.as_str().to_string()),
+            ContactSource::Live,
+            Some(fix.uncertainty),
+        ),
+        (None, Some(h)) if h.link < finger.links.len() => (
             h.link,
-            h.point_link,
+            pose.to_world(h.link, &h.point_link),
             h.face.clone(),
-            ContactSource::Localized,
+            ContactSource::Job,
+            h.uncertainty,
         ),
         _ => {
             let Some(tip) = finger.links[last].tip else {
                 return;
             };
-            let tip = Vector3::from(tip);
+            let tip = pose.to_world(last, &Vector3::from(tip));
             let face = Some(finger.links[last].pad.as_str().to_string());
-            (last, tip, face, ContactSource::Tip)
+            (last, tip, face, ContactSource::Tip, None)
         }
     };
-    let world = pose.to_world(link, &point_link);
     out.contact_point = Some(ContactPoint {
         link: finger.links[link].name.clone(),
         face,
         source,
-        point_link: to_array(&point_link),
+        point_link: to_array(&pose.to_link(link, &world)),
         point_world: to_array(&world),
+        uncertainty_m: uncertainty,
+        readings,
     });
-    if let Ok(f) = estimate_force(finger, &pose, joints, link, &world) {
+    let fit = estimate_force(finger, &pose, joints, link, &world).ok();
+    if let Some(f) = &fit {
         out.force = Some(to_array(&f.force));
         out.force_magnitude = Some(f.force.norm());
         out.unobservable = f.unobservable.as_ref().map(to_array);
     }
+    out.quality.single_contact_consistent = Some(match live {
+        Some(l) if l.best.is_some() => true,
+        // Determined face hypotheses, none consistent: no single contact.
+        Some(l) if l.determined > 0 => false,
+        // Not determined yet: the point in use, tested on this sample
+        // against the RMS deflection noise.
+        _ => fit.is_some_and(|f| f.angle_residual <= RESIDUAL_SIGMAS * rms_noise(known.noise)),
+    });
+}
+
+/// The RMS over joints and axes of the total (white and systematic)
+/// deflection noise, rad.
+fn rms_noise(noise: &[JointNoise]) -> f64 {
+    let (sum, n) = noise.iter().fold((0.0, 0.0), |(s, n), j| {
+        let v: f64 = (0..3)
+            .map(|k| j.white[k].powi(2) + j.systematic[k].powi(2))
+            .sum();
+        (s + v, n + 3.0)
+    });
+    if n > 0.0 { (sum / n).sqrt() } else { ANGLE_NOISE }
 }

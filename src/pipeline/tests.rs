@@ -174,6 +174,7 @@ fn held_contact_is_used_then_dropped_when_contact_ends() {
             link: 0,
             point_link: c,
             face: Some("-z".into()),
+            uncertainty: Some(0.002),
         }),
     );
     let mut e = None;
@@ -182,7 +183,8 @@ fn held_contact_is_used_then_dropped_when_contact_ends() {
     }
     let e = e.unwrap();
     let cp = e.contact_point.clone().unwrap();
-    assert_eq!(cp.source, ContactSource::Localized);
+    assert_eq!(cp.source, ContactSource::Job);
+    assert_eq!(cp.uncertainty_m, Some(0.002));
     assert_eq!(cp.link, "proximal");
     // One joint: the force along the lever is unobservable; the observable
     // part equals the true force minus its lever component.
@@ -236,4 +238,120 @@ fn a_tare_replaces_the_rest_voltages() {
     assert!(e.joints[0][1].abs() < 1e-12);
     assert!(p.set_rest(0, 5, None).is_err());
     assert!(p.set_calibration(9, 0, None).is_err());
+}
+
+mod live {
+    use super::*;
+    use crate::estimation::localize::synth::{contact_reading, rocking_rotation};
+    use nalgebra::UnitQuaternion;
+
+    const OBJECT: Vector3<f64> = Vector3::new(0.3, 0.05, 0.1);
+
+    fn base() -> UnitQuaternion<f64> {
+        UnitQuaternion::from_scaled_axis(Vector3::new(0.2, -0.4, 0.3))
+    }
+
+    /// A pipeline that has run for 0.3 s without contact (its white-noise
+    /// meters have seen the still, noise-free finger).
+    fn warmed() -> Pipeline {
+        let mut p = Pipeline::new(HandModel::default_sdm(), PipelineConfig::default()).unwrap();
+        for k in 0..300u16 {
+            p.process_deflections(0, 60000 + k, &[Vector3::zeros(); 2], &Isometry3::identity());
+        }
+        p
+    }
+
+    /// One sample of a press at `q` (link 1 frame) with `force_hand`, the hand
+    /// rocking ±5° about the contact at 2 Hz about `axes`.
+    fn rocked(
+        p: &mut Pipeline,
+        k: u16,
+        q: &Vector3<f64>,
+        force_hand: &Vector3<f64>,
+        axes: [Vector3<f64>; 2],
+    ) -> Estimate {
+        let f = p.model().fingers[0].clone();
+        let rot = rocking_rotation(&base(), axes, 5f64.to_radians(), (f64::from(k) / 500.0).fract());
+        let r = contact_reading(&f, 1, q, &OBJECT, &rot, &(rot * force_hand)).unwrap();
+        p.process_deflections(0, k, &r.joints, &r.hand).unwrap()
+    }
+
+    /// Pressed on the distal pad and rocked, the stream's point becomes the
+    /// live one (noise-free: the true point), the force is the true force,
+    /// and releasing the contact forgets it.
+    #[test]
+    fn a_rocked_press_becomes_a_live_point_until_released() {
+        let mut p = warmed();
+        let q = Vector3::new(0.02, 0.003, -0.007);
+        // The distal pad's outward normal at rest is (−0.5, 0, −0.866).
+        let n = Vector3::new(-0.5, 0.0, -0.866);
+        let force = (-n + Vector3::new(0.866, 0.0, -0.5) * 0.2).normalize() * 0.15;
+        let axes = [Vector3::y(), n.cross(&Vector3::y())];
+        let mut contact_samples = 0;
+        let mut last = None;
+        for k in 0..1500u16 {
+            let e = rocked(&mut p, k, &q, &force, axes);
+            contact_samples += usize::from(e.contact == ContactState::Contact);
+            last = Some(e);
+        }
+        let e = last.unwrap();
+        let cp = e.contact_point.clone().unwrap();
+        if cp.source != ContactSource::Live {
+            for h in p.fingers[0].live.as_ref().unwrap().hypotheses() {
+                eprintln!("{h:?}");
+            }
+        }
+        assert_eq!(cp.source, ContactSource::Live, "{cp:?}");
+        assert_eq!((cp.link.as_str(), cp.face.as_deref()), ("distal", Some("-z")));
+        assert!((Vector3::from(cp.point_world) - OBJECT).norm() < 1e-6, "{cp:?}");
+        assert!((Vector3::from(cp.point_link) - q).norm() < 1e-6, "{cp:?}");
+        assert!(cp.uncertainty_m.is_some_and(|u| u > 0.0 && u < 5e-3), "{cp:?}");
+        assert_eq!(cp.readings, contact_samples);
+        assert_eq!(e.quality.single_contact_consistent, Some(true));
+        let rot = rocking_rotation(&base(), axes, 5f64.to_radians(), (1499.0 / 500.0f64).fract());
+        let truth = rot * force;
+        let f = Vector3::from(e.force.unwrap());
+        assert!((f - truth).norm() < 1e-6 * truth.norm(), "{f} vs {truth}");
+        // Release: no contact, nothing claimed.
+        let hand = Isometry3::identity();
+        let mut e = None;
+        for k in 1500..1530u16 {
+            e = p.process_deflections(0, k, &[Vector3::zeros(); 2], &hand);
+        }
+        let e = e.unwrap();
+        assert_eq!(e.contact, ContactState::None);
+        assert!(e.contact_point.is_none());
+        assert_eq!(e.quality.single_contact_consistent, None);
+        // A new press starts from nothing: the tip until its readings
+        // determine the point.
+        let first = (1530..1600u16)
+            .map(|k| rocked(&mut p, k, &q, &force, axes))
+            .find(|e| e.contact == ContactState::Contact)
+            .unwrap();
+        let cp = first.contact_point.unwrap();
+        assert_eq!(cp.source, ContactSource::Tip);
+        assert_eq!(cp.readings, 1);
+        assert_eq!(cp.uncertainty_m, None);
+    }
+
+    /// Pressed on the side of the distal link, the stream does not claim the
+    /// tip: the live localiser finds the side face.
+    #[test]
+    fn a_press_on_the_side_is_located_on_the_side() {
+        let mut p = warmed();
+        let q = Vector3::new(0.03, 0.009, 0.001);
+        // The distal +y face's outward normal is y in every frame here.
+        let n = Vector3::y();
+        let force = (-n + Vector3::new(0.866, 0.0, -0.5) * 0.1).normalize() * 0.3;
+        let axes = [Vector3::new(0.866, 0.0, -0.5), Vector3::new(0.5, 0.0, 0.866)];
+        let mut last = None;
+        for k in 0..1500u16 {
+            last = Some(rocked(&mut p, k, &q, &force, axes));
+        }
+        let e = last.unwrap();
+        let cp = e.contact_point.clone().unwrap();
+        assert_eq!(cp.source, ContactSource::Live, "{e:?}");
+        assert_eq!((cp.link.as_str(), cp.face.as_deref()), ("distal", Some("+y")));
+        assert!((Vector3::from(cp.point_world) - OBJECT).norm() < 1e-6, "{cp:?}");
+    }
 }

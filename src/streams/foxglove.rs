@@ -497,7 +497,7 @@ pub fn schema(feed: Feed) -> Value {
                     "properties": {
                         "calibration_missing": {"type": "boolean"},
                         "stale": {"type": "boolean"},
-                        "single_contact_assumed": {"type": "boolean"},
+                        "single_contact_consistent": {"type": ["boolean", "null"]},
                     },
                 },
             },
@@ -579,9 +579,12 @@ fn contact_point_schema() -> Value {
         "properties": {
             "link": {"type": "string"},
             "face": {"type": ["string", "null"]},
-            "source": {"enum": ["tip", "localized"]},
+            "source": {"enum": ["tip", "live", "job"]},
             "point_link": vec3(),
             "point_world": vec3(),
+            "uncertainty_m": {"type": ["number", "null"], "minimum": 0,
+                              "description": "1-sigma radius of the point, m"},
+            "readings": {"type": "integer", "minimum": 0},
         },
     })
 }

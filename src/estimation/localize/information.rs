@@ -2,29 +2,34 @@
 //! point, with exponential forgetting, and its solution with a covariance
 //! (see [`super::live`] for the derivation).
 //!
-//! Per reading the rows are whitened by their noise covariance
-//! `S = Σ_i J_i Σ_i J_iᵀ` (J_i the rows' residual Jacobians at the weight
-//! point, Σ_i = diag(σ_i²) the deflection noise of joint i, white plus
-//! systematic), `S = L Lᵀ`, `ã = L⁻¹ a`, and summed:
+//! The unknowns are the point c (m, relative to the reference origin) and
+//! the systematic deflection errors of the joints, `b_j = D_j β_j` (D_j the
+//! diagonal of their standard deviations, β_j of unit prior variance: a
+//! calibration error is the same in every reading of a contact). A reading's
+//! rows, `a_r · c − d_r = J_r b + white noise`, are whitened by their noise
+//! covariance `S = Σ_i J_i (Σw_i + s² Σs_i) J_iᵀ` at the weight point
+//! (`S = L Lᵀ`; s² Σs the share of the calibration error that varies over a
+//! contact, plus the terms of the module's weighting) into rows
+//! `h_r · x = d̃_r` of x = (c, β): `h_r = L⁻¹ (a_r, −J_r D)`. The joints
+//! distal to the contacted link add `θ_j − D_j β_j = noise` (they must be
+//! undeflected but for their calibration error). Summed:
 //!
 //! ```text
-//!   A = Σ λ^k ã ãᵀ    b = Σ λ^k ã d̃    s = Σ λ^k d̃²    m = Σ λ^k rows
-//!   E_A = Σ λ^k D̃a Σw D̃aᵀ,  E_b = Σ λ^k D̃a Σw D̃d      (errors in the regressors)
-//!   B_i = Σ λ^k ã J̃_iᵀ                                 (a bias δθ_i moves the score)
-//!   C  = Σ λ^2k (Σ_i B_ik Σw_i B_ikᵀ)                    (white noise of the score)
+//!   H = Σ λ^k h hᵀ    g = Σ λ^k h d̃    s = Σ λ^k d̃²    m = Σ λ^k rows
+//!   W = Σ λ^2k h hᵀ                                   (the score's white covariance)
+//!   E_A = Σ λ^k D̃a Σw D̃aᵀ,  E_b = Σ λ^k D̃a Σw D̃d     (errors in the regressors a)
 //! ```
 //!
-//! with k the reading's age. The point solves `(A − E_A) c = b − E_b`, its
-//! covariance is the sandwich `(A − E_A)⁻¹ (C + Σ_i B_i Σs_i B_iᵀ) (A −
-//! E_A)⁻¹`, and the weighted residual `s − 2 bᵀc + cᵀ A c` has about
-//! `m − 3` degrees of freedom and, for rows of unit variance, a standard
-//! deviation of `√(2 Σ λ^2k rows)`. Positions relative to the reference
-//! origin.
+//! with k the reading's age. With the prior `|β|²` (P = diag(0, I)) the
+//! estimate solves `(H + P − E_A) x = g − E_b` (the corrections on the c
+//! block), its covariance is the sandwich `A⁻¹ (W + P) A⁻¹` (A the matrix
+//! on the left; without forgetting, W + P = A and this is A⁻¹), and the
+//! residual `s − 2 gᵀx + xᵀ H x + |β|²` has about `m − 3` degrees of freedom
+//! and, for unit rows, a standard deviation of `√(2 Σ λ^2k rows)`.
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::constraints::{MAX_LINKS, MAX_ROWS, Rows};
-use super::sym::Sym3;
 
 /// The noise of one joint's deflection, 1σ per axis of its rotation vector,
 /// rad: `white` is independent from reading to reading, `systematic` is the
@@ -44,37 +49,47 @@ impl JointNoise {
         }
     }
 
-    fn total_var(&self, k: usize) -> f64 {
-        self.white[k].powi(2) + self.systematic[k].powi(2)
-    }
-
     fn white_var(&self) -> Vector3<f64> {
         Vector3::from(self.white.map(|s| s * s))
     }
-
-    fn systematic_var(&self) -> Vector3<f64> {
-        Vector3::from(self.systematic.map(|s| s * s))
-    }
 }
 
-/// `m · diag(v) · nᵀ` for 3×3 m, n.
-fn scaled_outer(m: &Matrix3<f64>, v: &Vector3<f64>, n: &Matrix3<f64>) -> Matrix3<f64> {
-    m * Matrix3::from_diagonal(v) * n.transpose()
+/// How a reading's rows are weighted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Weighting {
+    /// The contact point's own uncertainty in every reading (soft pad), m.
+    pub surface: f64,
+    /// The weight point's distance from the truth (1σ), m.
+    pub at_sd: f64,
+    /// The share of the systematic error taken to vary from reading to
+    /// reading: weighted like white noise, not corrected for as regressor
+    /// noise.
+    pub varying_share: f64,
 }
+
+/// Unknowns: the point and three bias coordinates per joint.
+const P: usize = 3 + 3 * MAX_LINKS;
+
+type Square = [[f64; P]; P];
+
+/// The smallest white variance of a distal joint's deflection, rad² (its
+/// rows would otherwise be infinitely certain with noise-free data).
+const DISTAL_FLOOR: f64 = 1e-18;
 
 /// The accumulated information of one face hypothesis.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Information {
-    a: Matrix3<f64>,
-    b: Vector3<f64>,
+    /// Unknowns in use: 3 + 3 · links.
+    p: usize,
+    h: Square,
+    g: [f64; P],
     s: f64,
     m: f64,
     /// Σ λ^2k rows: the spread of the residual under forgetting.
     m2: f64,
+    w: Square,
     ea: Matrix3<f64>,
     eb: Vector3<f64>,
-    c: Matrix3<f64>,
-    bias: [Matrix3<f64>; MAX_LINKS],
     /// Unweighted face planes (for the geometric residual): Σ n nᵀ, Σ n d,
     /// Σ d², Σ 1.
     gn: Matrix3<f64>,
@@ -91,12 +106,11 @@ pub(super) struct Solution {
     pub covariance: Matrix3<f64>,
     /// √trace(covariance), m: the RMS of the point's error.
     pub radius: f64,
-    /// The weighted squared residual at `point`.
+    /// The weighted squared residual at the solution.
     pub ssr: f64,
     /// Rows less the three coordinates (effective, with forgetting).
     pub dof: f64,
-    /// The standard deviation of `ssr` under the noise model (χ²-like,
-    /// `√(2 Σ λ^2k rows)`).
+    /// The standard deviation of `ssr` under the noise model (χ²-like).
     pub spread: f64,
 }
 
@@ -120,21 +134,19 @@ impl Solution {
     }
 }
 
-/// The relative rank tolerance of the 3×3 solves.
-const RANK_TOL: f64 = 1e-12;
-
 impl Information {
-    pub fn new() -> Information {
+    /// Empty information for a finger of `links` links (≤ MAX_LINKS).
+    pub fn new(links: usize) -> Information {
         Information {
-            a: Matrix3::zeros(),
-            b: Vector3::zeros(),
+            p: 3 + 3 * links.min(MAX_LINKS),
+            h: [[0.0; P]; P],
+            g: [0.0; P],
             s: 0.0,
             m: 0.0,
             m2: 0.0,
+            w: [[0.0; P]; P],
             ea: Matrix3::zeros(),
             eb: Vector3::zeros(),
-            c: Matrix3::zeros(),
-            bias: [Matrix3::zeros(); MAX_LINKS],
             gn: Matrix3::zeros(),
             gb: Vector3::zeros(),
             gs: 0.0,
@@ -148,98 +160,133 @@ impl Information {
         if lambda == 1.0 {
             return;
         }
-        self.a *= lambda;
-        self.b *= lambda;
+        let p = self.p;
+        for i in 0..p {
+            for j in 0..p {
+                self.h[i][j] *= lambda;
+                self.w[i][j] *= lambda * lambda;
+            }
+            self.g[i] *= lambda;
+        }
         self.s *= lambda;
         self.m *= lambda;
         self.m2 *= lambda * lambda;
         self.ea *= lambda;
         self.eb *= lambda;
-        self.c *= lambda * lambda;
-        for b in &mut self.bias {
-            *b *= lambda;
-        }
         self.gn *= lambda;
         self.gb *= lambda;
         self.gs *= lambda;
         self.gw *= lambda;
     }
 
-    /// Adds one reading's rows, whitened at `at`; `distal_*` are the
-    /// deflections and noise of the joints distal to the contacted link,
-    /// which must be zero. `surface` (m) is added in quadrature to the face
-    /// row's noise. Returns the face row's standard deviation (m), or `None`
-    /// when the rows' covariance is not positive definite (nothing added).
+    /// One whitened row `h · x = d`.
+    fn push(&mut self, h: &[f64; P], d: f64) {
+        let p = self.p;
+        for i in 0..p {
+            if h[i] == 0.0 {
+                continue;
+            }
+            for j in 0..p {
+                let v = h[i] * h[j];
+                self.h[i][j] += v;
+                self.w[i][j] += v;
+            }
+            self.g[i] += h[i] * d;
+        }
+        self.s += d * d;
+    }
+
+    /// Adds one reading's rows, whitened at `at`; `distal_theta` are the
+    /// deflections of the joints distal to the contacted link (joint
+    /// `rows.joints` on). `noise` has one entry per joint of the finger.
+    /// Returns the face row's standard deviation (m), or `None` when the
+    /// rows' covariance is not positive definite (nothing added).
     pub fn add(
         &mut self,
         rows: &Rows,
         at: &Vector3<f64>,
         noise: &[JointNoise],
         distal_theta: &[Vector3<f64>],
-        distal_noise: &[JointNoise],
-        surface: f64,
+        w: &Weighting,
     ) -> Option<f64> {
         let m = rows.m;
         let nj = rows.joints;
-        // Residual Jacobians and their covariance.
         let mut jac = [[Vector3::zeros(); MAX_LINKS]; MAX_ROWS];
         for (r, row) in jac.iter_mut().enumerate().take(m) {
             for (i, slot) in row.iter_mut().enumerate().take(nj) {
                 *slot = rows.residual_jacobian(r, i, at);
             }
         }
-        let mut tot = [Vector3::zeros(); MAX_LINKS];
         let mut white = [Vector3::zeros(); MAX_LINKS];
-        for (i, n) in noise[..nj].iter().enumerate() {
-            tot[i] = Vector3::new(n.total_var(0), n.total_var(1), n.total_var(2));
+        let mut sys = [Vector3::zeros(); MAX_LINKS];
+        for (i, n) in noise.iter().enumerate().take(MAX_LINKS) {
             white[i] = n.white_var();
+            sys[i] = Vector3::from(n.systematic);
+        }
+        // White noise and the varying share of the systematic one (at least
+        // a millionth of its variance, so that no row is infinitely certain).
+        let share = w.varying_share.powi(2).max(1e-6);
+        let mut floor = [Vector3::zeros(); MAX_LINKS];
+        for i in 0..nj {
+            floor[i] = white[i] + sys[i].component_mul(&sys[i]) * share;
         }
         let mut cov = [[0.0; MAX_ROWS]; MAX_ROWS];
         for r in 0..m {
             for q in 0..=r {
                 let v: f64 = (0..nj)
-                    .map(|i| jac[r][i].component_mul(&tot[i]).dot(&jac[q][i]))
+                    .map(|i| jac[r][i].component_mul(&floor[i]).dot(&jac[q][i]))
                     .sum();
                 cov[r][q] = v;
                 cov[q][r] = v;
             }
         }
-        // The weight point itself is uncertain by the surface noise: every
-        // row's residual gets |a|² s² (for the face row, s²).
+        // The contact's own uncertainty (surface) moves every row by a · δx;
+        // the weight point's error moves the systematic terms, linearised
+        // at it, by (Da D β) · δx.
+        let point_var = w.surface.powi(2) + w.at_sd.powi(2);
         for (r, row) in cov.iter_mut().enumerate().take(m) {
-            row[r] += rows.a[r].norm_squared() * surface * surface + row[r] * 1e-12 + 1e-300;
+            let carried: f64 = (0..nj)
+                .map(|i| (rows.da[r][i] * Matrix3::from_diagonal(&sys[i])).norm_squared())
+                .sum();
+            row[r] += rows.a[r].norm_squared() * w.surface.powi(2)
+                + carried * point_var
+                + row[r] * 1e-12
+                + 1e-300;
         }
         let face_sd = cov[0][0].sqrt();
         let li = lower_inverse(&cholesky(&cov, m)?, m);
         let whiten = |r: usize, f: &dyn Fn(usize) -> f64| -> f64 {
             (0..=r).map(|k| li[r][k] * f(k)).sum()
         };
-        let mut score_jac = [Matrix3::zeros(); MAX_LINKS];
         for r in 0..m {
+            let mut h = [0.0; P];
             let a = Vector3::from_fn(|x, _| whiten(r, &|k| rows.a[k][x]));
-            let d = whiten(r, &|k| rows.d[k]);
-            self.a += a * a.transpose();
-            self.b += a * d;
-            self.s += d * d;
+            h[..3].copy_from_slice(a.as_slice());
             for i in 0..nj {
                 let j = Vector3::from_fn(|x, _| whiten(r, &|k| jac[k][i][x]));
-                score_jac[i] += a * j.transpose();
-                let da = Matrix3::from_fn(|x, y| whiten(r, &|k| rows.da[k][i][(x, y)]));
+                for x in 0..3 {
+                    h[3 + 3 * i + x] = -j[x] * sys[i][x];
+                }
+                let da = nalgebra::Matrix3::from_fn(|x, y| whiten(r, &|k| rows.da[k][i][(x, y)]));
                 let dd = Vector3::from_fn(|x, _| whiten(r, &|k| rows.dd[k][i][x]));
-                self.ea += scaled_outer(&da, &white[i], &da);
+                self.ea += da * Matrix3::from_diagonal(&white[i]) * da.transpose();
                 self.eb += da * dd.component_mul(&white[i]);
             }
+            self.push(&h, whiten(r, &|k| rows.d[k]));
         }
         let mut added = m as f64;
-        for i in 0..nj {
-            self.bias[i] += score_jac[i];
-            self.c += scaled_outer(&score_jac[i], &white[i], &score_jac[i]);
-        }
-        for (theta, n) in distal_theta.iter().zip(distal_noise) {
-            for k in 0..3 {
-                self.s += theta[k] * theta[k] / n.total_var(k).max(1e-300);
+        for (j, theta) in distal_theta.iter().enumerate() {
+            let joint = nj + j;
+            if joint >= MAX_LINKS {
+                break;
             }
-            added += 3.0;
+            for x in 0..3 {
+                let sd = (white[joint][x] + sys[joint][x].powi(2) * share + DISTAL_FLOOR).sqrt();
+                let mut h = [0.0; P];
+                h[3 + 3 * joint + x] = -sys[joint][x] / sd;
+                self.push(&h, -theta[x] / sd);
+                added += 1.0;
+            }
         }
         self.m += added;
         self.m2 += added;
@@ -260,27 +307,70 @@ impl Information {
         (q.max(0.0) / self.gw).sqrt()
     }
 
-    /// The point and its covariance, with the systematic noise `noise`
-    /// (one per joint); `None` while the information does not fix all three
-    /// coordinates. The correction for noisy regressors is used when it
-    /// would make the system singular: then what looked like information is
-    /// the noise's own, and the point is not determined.
-    pub fn solve(&self, noise: &[JointNoise]) -> Option<Solution> {
-        let inv = Sym3::from_matrix(&(self.a - self.ea))
-            .inverse(RANK_TOL)?
-            .to_matrix();
-        let point = inv * (self.b - self.eb);
-        let mut score = self.c;
-        for (b, n) in self.bias.iter().zip(noise) {
-            score += scaled_outer(b, &n.systematic_var(), b);
+    /// The point and its covariance; `None` while the information does not
+    /// fix all three coordinates (also when the correction for noisy
+    /// regressors takes away what looked like information: that was the
+    /// noise's own).
+    pub fn solve(&self) -> Option<Solution> {
+        let p = self.p;
+        let mut a = self.h;
+        for (i, row) in a.iter_mut().enumerate().take(p).skip(3) {
+            row[i] += 1.0;
         }
-        let covariance = inv * score * inv;
-        let ssr = (self.s - 2.0 * self.b.dot(&point) + point.dot(&(self.a * point))).max(0.0);
+        let mut rhs = self.g;
+        for i in 0..3 {
+            for j in 0..3 {
+                a[i][j] -= self.ea[(i, j)];
+            }
+            rhs[i] -= self.eb[i];
+        }
+        // The point's block must be well posed on its own scale.
+        let scale = (0..3).map(|i| a[i][i]).fold(0.0, f64::max);
+        if !(scale > 0.0 && scale.is_finite()) {
+            return None;
+        }
+        let inv = spd_inverse(&a, p)?;
+        let mut x = [0.0; P];
+        for i in 0..p {
+            x[i] = (0..p).map(|j| inv[i][j] * rhs[j]).sum();
+        }
+        let point = Vector3::new(x[0], x[1], x[2]);
+        // Covariance of the point: rows 0..3 of A⁻¹ (W + P) A⁻¹.
+        let mut covariance = Matrix3::zeros();
+        for i in 0..3 {
+            for k in 0..3 {
+                let mut v = 0.0;
+                for u in 0..p {
+                    if inv[i][u] == 0.0 {
+                        continue;
+                    }
+                    for w in 0..p {
+                        let mid = self.w[u][w] + if u == w && u >= 3 { 1.0 } else { 0.0 };
+                        v += inv[i][u] * mid * inv[w][k];
+                    }
+                }
+                covariance[(i, k)] = v;
+            }
+        }
+        let trace = covariance.trace();
+        // A point block below 1e-12 of its scale is not determined.
+        if !(trace.is_finite() && trace >= 0.0) || trace * scale > 1e12 {
+            return None;
+        }
+        let mut ssr = self.s;
+        for i in 0..p {
+            ssr -= 2.0 * self.g[i] * x[i];
+            let hx: f64 = (0..p).map(|j| self.h[i][j] * x[j]).sum();
+            ssr += x[i] * hx;
+            if i >= 3 {
+                ssr += x[i] * x[i];
+            }
+        }
         Some(Solution {
             point,
             covariance,
-            radius: covariance.trace().max(0.0).sqrt(),
-            ssr,
+            radius: trace.sqrt(),
+            ssr: ssr.max(0.0),
             dof: self.m - 3.0,
             spread: (2.0 * self.m2).sqrt(),
         })
@@ -289,8 +379,8 @@ impl Information {
 
 /// Cholesky factor L (lower) of the leading m×m block; `None` unless
 /// positive definite.
-fn cholesky(s: &[[f64; MAX_ROWS]; MAX_ROWS], m: usize) -> Option<[[f64; MAX_ROWS]; MAX_ROWS]> {
-    let mut l = [[0.0; MAX_ROWS]; MAX_ROWS];
+fn cholesky<const N: usize>(s: &[[f64; N]; N], m: usize) -> Option<[[f64; N]; N]> {
+    let mut l = [[0.0; N]; N];
     for j in 0..m {
         let d = s[j][j] - (0..j).map(|k| l[j][k] * l[j][k]).sum::<f64>();
         if !(d > 0.0 && d.is_finite()) {
@@ -306,8 +396,8 @@ fn cholesky(s: &[[f64; MAX_ROWS]; MAX_ROWS], m: usize) -> Option<[[f64; MAX_ROWS
 }
 
 /// The inverse of a lower-triangular m×m L (itself lower triangular).
-fn lower_inverse(l: &[[f64; MAX_ROWS]; MAX_ROWS], m: usize) -> [[f64; MAX_ROWS]; MAX_ROWS] {
-    let mut inv = [[0.0; MAX_ROWS]; MAX_ROWS];
+fn lower_inverse<const N: usize>(l: &[[f64; N]; N], m: usize) -> [[f64; N]; N] {
+    let mut inv = [[0.0; N]; N];
     for i in 0..m {
         inv[i][i] = 1.0 / l[i][i];
         for j in 0..i {
@@ -318,21 +408,32 @@ fn lower_inverse(l: &[[f64; MAX_ROWS]; MAX_ROWS], m: usize) -> [[f64; MAX_ROWS];
     inv
 }
 
+/// The inverse of the leading m×m block of a symmetric positive definite
+/// matrix, `(L⁻¹)ᵀ L⁻¹`.
+fn spd_inverse<const N: usize>(a: &[[f64; N]; N], m: usize) -> Option<[[f64; N]; N]> {
+    let li = lower_inverse(&cholesky(a, m)?, m);
+    let mut inv = [[0.0; N]; N];
+    for i in 0..m {
+        for j in 0..=i {
+            let v: f64 = (i..m).map(|k| li[k][i] * li[k][j]).sum();
+            inv[i][j] = v;
+            inv[j][i] = v;
+        }
+    }
+    Some(inv)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn cholesky_and_lower_inverse_of_a_known_matrix() {
+    fn cholesky_and_inverses_of_a_known_matrix() {
         // [[4,2,0],[2,5,1],[0,1,3]] = L Lᵀ with L = [[2,0,0],[1,2,0],[0,0.5,√2.75]].
-        let mut s = [[0.0; MAX_ROWS]; MAX_ROWS];
-        s[0][0] = 4.0;
-        s[0][1] = 2.0;
-        s[1][0] = 2.0;
-        s[1][1] = 5.0;
-        s[1][2] = 1.0;
-        s[2][1] = 1.0;
-        s[2][2] = 3.0;
+        let mut s = [[0.0; 3]; 3];
+        s[0] = [4.0, 2.0, 0.0];
+        s[1] = [2.0, 5.0, 1.0];
+        s[2] = [0.0, 1.0, 3.0];
         let l = cholesky(&s, 3).unwrap();
         assert_eq!(l[0][0], 2.0);
         assert_eq!(l[1][0], 1.0);
@@ -340,10 +441,13 @@ mod tests {
         assert_eq!(l[2][1], 0.5);
         assert!((l[2][2] - 2.75f64.sqrt()).abs() < 1e-15);
         let li = lower_inverse(&l, 3);
+        let inv = spd_inverse(&s, 3).unwrap();
         for i in 0..3 {
             for j in 0..3 {
                 let p: f64 = (0..3).map(|k| li[i][k] * l[k][j]).sum();
                 assert!((p - f64::from(u8::from(i == j))).abs() < 1e-15);
+                let q: f64 = (0..3).map(|k| s[i][k] * inv[k][j]).sum();
+                assert!((q - f64::from(u8::from(i == j))).abs() < 1e-14);
             }
         }
         s[2][2] = -1.0;

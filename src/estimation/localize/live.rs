@@ -45,16 +45,21 @@
 //! moves a carried plane (a, d) by `δa = ω × a`, `δd = ω · (a × p_i)`, and
 //! changes the measured torque by `R_i K_i δθ_i`. Each reading's rows are
 //! whitened by the covariance this gives at the current estimate (generalised
-//! least squares), with a small extra `surface_noise` on the face row (the
-//! pad is soft, its box an idealisation).
+//! least squares); the weight point itself is uncertain by `surface_noise`
+//! (the pad is soft, its box an idealisation).
 //!
 //! Each joint's noise has a white part (new every reading) and a
 //! systematic part (the same through a contact: a calibration error, which
-//! does not average out). The covariance of the point is the sandwich of
-//! both through the accumulated score (see [`super::information`]); its
+//! does not average out). The systematic errors are unknowns beside the
+//! point, with their variance as a prior (a random effect): a row direction
+//! that a calibration error could shift in every reading alike — the torque
+//! planes under a bias of the stiff abduction axis, say — carries no more
+//! than that error allows, and the point's covariance includes it. Its
 //! square-rooted trace, the RMS of the point's 3-D error, is the 1-σ radius
-//! reported. A 3-D Gaussian error lies within twice that radius with
-//! probability 95.4 % (all of it along one axis) to 99.3 % (isotropic).
+//! reported (with forgetting, the sandwich form; see
+//! [`super::information`]). A 3-D Gaussian error lies within twice that
+//! radius with probability 95.4 % (all of it along one axis) to 99.3 %
+//! (isotropic).
 //!
 //! The face normal of a noisy reading is itself noisy, and least squares
 //! with noisy regressors is biased toward the pivots by about
@@ -95,7 +100,7 @@ use nalgebra::Vector3;
 
 use super::constraints::{MAX_LINKS, ReadingFrame, rows};
 use super::energy::{PointForce, point_force};
-use super::information::{Information, Solution};
+use super::information::{Information, Solution, Weighting};
 use super::intersect::point_violation;
 use super::prepared::FaceGeom;
 use super::{DEFAULT_EXTENT_TOLERANCE, LocalizeError, Reading};
@@ -126,6 +131,11 @@ pub const DEFAULT_MIN_READINGS: usize = 10;
 /// that face.
 pub const DEFAULT_MAX_FRICTION: f64 = 1.0;
 
+/// A quarter: a calibration's error is a smooth function of the deflection,
+/// and a held contact sweeps a few degrees of it, so part of it changes
+/// from reading to reading.
+pub const DEFAULT_VARYING_SHARE: f64 = 0.25;
+
 /// Tunables of the recursive localiser.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LiveOptions {
@@ -143,8 +153,11 @@ pub struct LiveOptions {
     pub surface_noise: f64,
     pub min_readings: usize,
     /// μ: the force must lie within the friction cone `|F_t| ≤ μ F_n` of
-    /// the face (pressing into it) in most readings.
+    /// the face (pressing into it).
     pub max_friction: f64,
+    /// The share of the systematic deflection error taken to vary from
+    /// reading to reading (weighted like white noise).
+    pub varying_share: f64,
 }
 
 impl Default for LiveOptions {
@@ -157,6 +170,7 @@ impl Default for LiveOptions {
             surface_noise: DEFAULT_SURFACE_NOISE,
             min_readings: DEFAULT_MIN_READINGS,
             max_friction: DEFAULT_MAX_FRICTION,
+            varying_share: DEFAULT_VARYING_SHARE,
         }
     }
 }
@@ -185,6 +199,7 @@ impl LiveOptions {
         }
         for (name, v) in [
             ("max_friction", self.max_friction),
+            ("varying_share", self.varying_share),
             ("max_uncertainty", self.max_uncertainty),
             ("residual_tolerance", self.residual_tolerance),
             ("extent_tolerance", self.extent_tolerance),
@@ -299,11 +314,16 @@ pub struct LiveStatus {
 #[derive(Debug, Clone)]
 struct Track {
     geom: FaceGeom,
-    /// The face's centre, link frame.
+    /// Links of the finger.
+    links: usize,
+    /// The face's centre, link frame, and the largest distance of a point
+    /// of the face from it, m.
     centre: Vector3<f64>,
+    half_diagonal: f64,
     info: Information,
-    /// Where the rows are whitened (relative): the last determined point.
-    weight_at: Option<Vector3<f64>>,
+    /// Where the rows are whitened (relative): the last determined point,
+    /// and its radius.
+    weight_at: Option<(Vector3<f64>, f64)>,
     /// Forgetting-weighted Σ F and Σ u (unobservable axis, sign-aligned),
     /// link frame, and Σ 1, while determined.
     force_sum: Vector3<f64>,
@@ -342,11 +362,20 @@ impl LiveLocalizer {
             .iter()
             .map(|&face| {
                 let geom = FaceGeom::new(finger, face);
-                let (_, centre) = finger.links[face.link].geometry.face_plane(face.face);
+                let geometry = &finger.links[face.link].geometry;
+                let (_, centre) = geometry.face_plane(face.face);
+                let half_diagonal = geometry
+                    .face_extent(face.face)
+                    .iter()
+                    .map(|(_, lo, hi)| (0.5 * (hi - lo)).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
                 Track {
                     geom,
+                    links: finger.links.len(),
                     centre,
-                    info: Information::new(),
+                    half_diagonal,
+                    info: Information::new(finger.links.len()),
                     weight_at: None,
                     force_sum: Vector3::zeros(),
                     axis_sum: Vector3::zeros(),
@@ -384,7 +413,7 @@ impl LiveLocalizer {
         self.origin = None;
         self.readings = 0;
         for t in &mut self.tracks {
-            t.info = Information::new();
+            t.info = Information::new(t.links);
             t.weight_at = None;
             t.force_sum = Vector3::zeros();
             t.axis_sum = Vector3::zeros();
@@ -424,13 +453,14 @@ impl LiveLocalizer {
     }
 
     /// [`LiveLocalizer::update`] with the rows of hypothesis i whitened at
-    /// `weights[i]` (world) where given, instead of at its running estimate.
+    /// `weights[i]` (world point and its 1σ, m) where given, instead of at
+    /// its running estimate.
     pub(super) fn update_weighted(
         &mut self,
         finger: &Finger,
         reading: &Reading,
         noise: &[JointNoise],
-        weights: Option<&[Option<Vector3<f64>>]>,
+        weights: Option<&[Option<(Vector3<f64>, f64)>]>,
     ) -> LiveStatus {
         let n = finger.links.len();
         if reading.joints.len() != n || noise.len() < n {
@@ -449,7 +479,7 @@ impl LiveLocalizer {
         for (i, t) in self.tracks.iter_mut().enumerate() {
             let fixed = weights
                 .and_then(|w| w.get(i).copied().flatten())
-                .map(|x| x - origin);
+                .map(|(x, sd)| (x - origin, sd));
             t.update(&frame, noise, &reading.joints, &opts, readings, fixed);
             t.report.point = t.report.point.map(|p| p + origin);
         }
@@ -508,13 +538,13 @@ impl Track {
         theta: &[Vector3<f64>],
         opts: &LiveOptions,
         readings: usize,
-        fixed: Option<Vector3<f64>>,
+        fixed: Option<(Vector3<f64>, f64)>,
     ) {
         let link = self.geom.face.link;
         let lf = &frame.prepared.links[link];
-        let at = fixed
+        let (at, at_sd) = fixed
             .or(self.weight_at)
-            .unwrap_or_else(|| lf.rot * self.centre + lf.origin);
+            .unwrap_or_else(|| (lf.rot * self.centre + lf.origin, self.half_diagonal));
         self.info.forget(opts.forgetting);
         self.force_sum *= opts.forgetting;
         self.axis_sum *= opts.forgetting;
@@ -527,13 +557,16 @@ impl Track {
                 &at,
                 noise,
                 &theta[link + 1..],
-                &noise[link + 1..],
-                opts.surface_noise,
+                &Weighting {
+                    surface: opts.surface_noise,
+                    at_sd,
+                    varying_share: opts.varying_share,
+                },
             )
             .unwrap_or(0.0);
         let report = &mut self.report;
         report.force = None;
-        let Some(sol) = self.info.solve(noise) else {
+        let Some(sol) = self.info.solve() else {
             report.point = None;
             report.uncertainty = None;
             report.residual = None;
@@ -546,6 +579,11 @@ impl Track {
         };
         report.point = Some(sol.point);
         report.uncertainty = Some(sol.radius);
+        // Whiten at the estimate as soon as it is better known than the face.
+        let known = self.weight_at.map_or(self.half_diagonal, |(_, sd)| sd);
+        if fixed.is_none() && sol.radius < known {
+            self.weight_at = Some((sol.point, sol.radius));
+        }
         report.residual = Some(sol.normalised_residual());
         report.geometric_residual = self.info.geometric_residual(&sol.point);
         let determined = readings >= opts.min_readings && sol.radius <= opts.max_uncertainty;
@@ -556,7 +594,7 @@ impl Track {
             };
             return;
         }
-        self.weight_at = Some(sol.point);
+        self.weight_at = Some((sol.point, sol.radius));
         self.report.verdict = self.tests(frame, &sol, face_sd, opts);
     }
 
@@ -677,20 +715,17 @@ pub fn point_uncertainty(
         return None;
     }
     let origin = *point;
-    let mut info = Information::new();
+    let mut info = Information::new(n);
     for (r, f) in readings.iter().zip(faces) {
         let pose = forward(finger, &r.hand, &r.joints).ok()?;
         let frame = ReadingFrame::new(finger, &pose, &r.joints, &origin)?;
         let rows = rows(&frame, &FaceGeom::new(finger, *f));
-        let distal = f.link + 1;
-        info.add(
-            &rows,
-            &Vector3::zeros(),
-            noise,
-            &r.joints[distal..],
-            &noise[distal..],
-            surface_noise,
-        )?;
+        let w = Weighting {
+            surface: surface_noise,
+            at_sd: 0.0,
+            varying_share: DEFAULT_VARYING_SHARE,
+        };
+        info.add(&rows, &Vector3::zeros(), noise, &r.joints[f.link + 1..], &w)?;
     }
-    info.solve(noise).map(|s| s.radius)
+    info.solve().map(|s| s.radius)
 }

@@ -57,9 +57,9 @@ pub(super) fn run(
     for r in readings {
         first.update(finger, r, &noise);
     }
-    let weights: Vec<Option<Vector3<f64>>> = first
+    let weights: Vec<Option<(Vector3<f64>, f64)>> = first
         .hypotheses()
-        .map(|h| h.point.filter(|_| h.uncertainty.is_some_and(|u| u <= live.max_uncertainty)))
+        .map(|h| h.point.zip(h.uncertainty).filter(|(_, u)| *u <= live.max_uncertainty))
         .collect();
     let mut second = LiveLocalizer::new(finger, Some(faces), live)?;
     for r in readings {

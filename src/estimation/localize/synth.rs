@@ -78,3 +78,68 @@ pub fn rocking_rotation(
     let turn = axes[0] * (amplitude * phi.sin()) + axes[1] * (amplitude * (2.0 * phi).sin());
     base * UnitQuaternion::from_scaled_axis(turn)
 }
+
+/// A press on the pad of `link` rocked about the contact: the study case of
+/// the accuracy tests. `u` are five numbers in [0, 1): the point on the pad
+/// (2 mm from its edges), the force (0.05–0.3 N into the pad, a tangential
+/// part of up to 0.3 of it in any direction). The rocking turns the hand by
+/// ±`amplitude` about two axes perpendicular to the pad normal.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PadPress {
+    pub link: usize,
+    /// The contact point, link frame.
+    pub q: Vector3<f64>,
+    /// The force on the finger, hand frame.
+    pub force_hand: Vector3<f64>,
+    /// Rocking axes, hand frame.
+    pub axes: [Vector3<f64>; 2],
+}
+
+impl PadPress {
+    pub fn new(finger: &Finger, link: usize, u: [f64; 5]) -> PadPress {
+        let l = &finger.links[link];
+        let (normal, mut q) = l.geometry.face_plane(l.pad);
+        for ((axis, lo, hi), s) in l.geometry.face_extent(l.pad).into_iter().zip([u[0], u[1]]) {
+            q[axis] = lo + 2e-3 + (hi - lo - 4e-3) * s;
+        }
+        let zero = vec![Vector3::zeros(); finger.links.len()];
+        let rest = forward(finger, &Isometry3::identity(), &zero).expect("joint count");
+        let n = rest.link_rotation(link) * normal;
+        let a = n
+            .cross(&Vector3::y())
+            .try_normalize(1e-6)
+            .unwrap_or_else(|| n.cross(&Vector3::x()).normalize());
+        let b = n.cross(&a);
+        let phi = std::f64::consts::TAU * u[3];
+        let mu = 0.3 * u[4].sqrt();
+        let dir = (-n + (a * phi.cos() + b * phi.sin()) * mu).normalize();
+        PadPress {
+            link,
+            q,
+            force_hand: dir * (0.05 + 0.25 * u[2]),
+            axes: [a, b],
+        }
+    }
+
+    /// `n` readings of the rocking with the contact at the world point `c`.
+    pub fn readings(
+        &self,
+        finger: &Finger,
+        c: &Vector3<f64>,
+        base: &UnitQuaternion<f64>,
+        amplitude: f64,
+        n: usize,
+    ) -> Result<Vec<Reading>, ForceError> {
+        rocking_readings(
+            finger,
+            self.link,
+            &self.q,
+            c,
+            base,
+            self.axes,
+            amplitude,
+            &self.force_hand,
+            n,
+        )
+    }
+}
