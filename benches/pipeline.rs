@@ -7,6 +7,14 @@
 //! saturated 1 Mbit/s bus, which carries at most ~7,400 8-byte frames/s).
 //! The frames come from the simulated firmware, with the calibration
 //! excitation on finger 0 so the values move.
+//!
+//! Beside it, in the same run: the daemon's own [`Pipeline::process`] on the
+//! same frames without contact (decode, volts, calibrations, white-noise
+//! meters, contact detection; target ≥ 1,000,000 frames/s), and one
+//! reading of the live localiser as the pipeline makes it during a contact
+//! (every face hypothesis of a two-link finger, and the force at the point;
+//! the budget is 4 fingers at 1 kHz within a quarter of a core, 62.5 µs a
+//! reading).
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -18,12 +26,16 @@ use handd::estimation::force::estimate_force;
 use handd::estimation::kinematics::forward;
 use handd::estimation::model::HandModel;
 use handd::estimation::surface::{ContactDetector, TraceOptions};
+use handd::estimation::localize::live::{JointNoise, LiveLocalizer, LiveOptions};
+use handd::estimation::localize::synth::PadPress;
+use handd::hand::device::Sample;
 use handd::hand::protocol::{ADC_SUPPLY_V, Message, counts_to_volts, decode};
+use handd::pipeline::{Pipeline, PipelineConfig};
 use handd::sim::excitation::Excitation;
 use handd::sim::firmware::Firmware;
 use handd::sim::hand::{SimConfig, SimHand};
 use handd::sim::scene::Scene;
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::{Isometry3, UnitQuaternion, Vector3};
 
 fn frames(n: usize) -> Vec<CanFrame> {
     let scene = Scene {
@@ -97,6 +109,73 @@ fn bench(c: &mut Criterion) {
             };
             if let Some(tip) = pose.tip(finger_model) {
                 black_box(estimate_force(finger_model, &pose, &avg, 1, &tip).ok());
+            }
+        })
+    });
+    let mut pipeline =
+        Pipeline::new(HandModel::default_sdm(), PipelineConfig::default()).expect("pipeline");
+    for finger in 0..4 {
+        for joint in 0..2 {
+            pipeline
+                .set_calibration(finger, joint, Some(cal[joint].clone()))
+                .expect("joint");
+        }
+    }
+    let mut sync = 0u16;
+    g.bench_function("pipeline_process_no_contact_per_frame", |b| {
+        b.iter(|| {
+            let f = &frames[i % frames.len()];
+            i += 1;
+            let Ok(Message::Sensors { finger, counts }) = decode(black_box(f)) else {
+                return;
+            };
+            if finger == 0 {
+                sync = sync.wrapping_add(1);
+            }
+            let sample = Sample {
+                finger,
+                sync,
+                t: f64::from(sync) * 1e-3,
+                counts,
+            };
+            black_box(pipeline.process(&sample, &hand, false));
+        })
+    });
+    // A distal-pad press rocked ±5°, 0.3° noise: 2000 readings, cycled.
+    let finger = &model.fingers[0];
+    let press = PadPress::new(finger, 1, [0.4, 0.6, 0.5, 0.3, 0.5]);
+    let base = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.5, 0.8));
+    let c = Vector3::new(0.3, 0.0, 0.1);
+    let mut readings = press
+        .readings(finger, &c, &base, 5f64.to_radians(), 2000)
+        .expect("equilibrium");
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    for r in &mut readings {
+        for th in &mut r.joints {
+            for k in 0..3 {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                let u = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                th[k] += u * 0.3f64.to_radians() * 12f64.sqrt();
+            }
+        }
+    }
+    let opts = LiveOptions {
+        forgetting: LiveOptions::forgetting_for(1.0, 1000.0),
+        ..LiveOptions::default()
+    };
+    let mut live = LiveLocalizer::new(finger, None, opts).expect("localiser");
+    let noise = vec![JointNoise::white(0.3f64.to_radians()); 2];
+    let mut k = 0usize;
+    g.bench_function("live_localisation_per_reading", |b| {
+        b.iter(|| {
+            let r = &readings[k % readings.len()];
+            k += 1;
+            let status = live.update(finger, black_box(r), &noise);
+            if let Some(fix) = status.best {
+                let pose = forward(finger, &r.hand, &r.joints).expect("pose");
+                black_box(estimate_force(finger, &pose, &r.joints, fix.face.link, &fix.point).ok());
             }
         })
     });
