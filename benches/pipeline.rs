@@ -112,16 +112,40 @@ fn bench(c: &mut Criterion) {
             }
         })
     });
+    // Calibrations that keep every deflection a hundredth of the above, far
+    // below the contact thresholds: no contact on any finger (checked).
+    let quiet = Calibration::new(
+        FeatureSpec::Paper.resolve().expect("paper features"),
+        &cal[0]
+            .matrix_rows()
+            .iter()
+            .map(|r| r.iter().map(|x| x * 0.01).collect())
+            .collect::<Vec<Vec<f64>>>(),
+        vec![2.4, 2.4],
+    )
+    .expect("calibration");
     let mut pipeline =
         Pipeline::new(HandModel::default_sdm(), PipelineConfig::default()).expect("pipeline");
     for finger in 0..4 {
         for joint in 0..2 {
             pipeline
-                .set_calibration(finger, joint, Some(cal[joint].clone()))
+                .set_calibration(finger, joint, Some(quiet.clone()))
                 .expect("joint");
         }
     }
     let mut sync = 0u16;
+    for (n, f) in frames.iter().enumerate() {
+        if let Ok(Message::Sensors { finger, counts }) = decode(f) {
+            let sample = Sample {
+                finger,
+                sync: n as u16,
+                t: n as f64 * 1e-3,
+                counts,
+            };
+            let e = pipeline.process(&sample, &hand, false).expect("a finger of the model");
+            assert!(e.contact_point.is_none(), "contact in the no-contact bench");
+        }
+    }
     g.bench_function("pipeline_process_no_contact_per_frame", |b| {
         b.iter(|| {
             let f = &frames[i % frames.len()];

@@ -1517,6 +1517,29 @@ async fn every_endpoint_answers_and_refuses_bad_input() {
             b["guess"] = json!([0, 0, 0]);
             b
         }),
+        ("method fancy", {
+            let mut b = lb.clone();
+            b["method"] = json!("fancy");
+            b
+        }),
+        ("angle_noise 0", {
+            let mut b = lb.clone();
+            b["angle_noise"] = json!(0.0);
+            b
+        }),
+        ("17 readings, exhaustive", {
+            let mut b = lb.clone();
+            let r = b["readings"][0].clone();
+            b["readings"] = json!(vec![r; 17]);
+            b["method"] = json!("exhaustive");
+            b
+        }),
+        ("5001 readings", {
+            let mut b = lb.clone();
+            let r = b["readings"][0].clone();
+            b["readings"] = json!(vec![r; 5001]);
+            b
+        }),
     ];
     for (label, b) in lcases {
         let a = d.post_json(p, &b).await;

@@ -154,6 +154,14 @@ pub async fn activate_calibration(
                 e.to_string(),
             )
         })?;
+    let _ = s
+        .link
+        .send(Command::Accuracy {
+            finger: c.finger,
+            joint: c.joint,
+            rms: crate::daemon::link::report_accuracy(&c.report),
+        })
+        .await;
     Ok(Json(serde_json::to_value(rec).unwrap_or(Value::Null)))
 }
 
@@ -175,6 +183,14 @@ pub async fn reload_calibrations(s: &AppState) -> Result<(), ApiError> {
                     finger: c.finger,
                     joint: c.joint,
                     calibration: Some(cal),
+                })
+                .await;
+            let _ = s
+                .link
+                .send(Command::Accuracy {
+                    finger: c.finger,
+                    joint: c.joint,
+                    rms: crate::daemon::link::report_accuracy(&c.report),
                 })
                 .await;
         }

@@ -70,7 +70,25 @@ pub enum Command {
         finger: usize,
         held: Option<HeldContact>,
     },
+    /// A joint's calibration error, rad per axis (see
+    /// [`Pipeline::set_accuracy`]).
+    Accuracy {
+        finger: usize,
+        joint: usize,
+        rms: Option<[f64; 3]>,
+    },
     Model(HandModel),
+}
+
+/// The per-axis RMS error of a calibration report (`per_axis[k].rms_error`,
+/// rad), if it has one.
+pub fn report_accuracy(report: &serde_json::Value) -> Option<[f64; 3]> {
+    let axes = report.get("per_axis")?.as_array()?;
+    let mut out = [0.0; 3];
+    for (k, slot) in out.iter_mut().enumerate() {
+        *slot = axes.get(k)?.get("rms_error")?.as_f64()?;
+    }
+    Some(out)
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -479,6 +497,11 @@ impl<B: Bus> Task<B> {
                 }
             }
             Command::HoldContact { finger, held } => self.pipeline.hold_contact(finger, held),
+            Command::Accuracy { finger, joint, rms } => {
+                if let Err(e) = self.pipeline.set_accuracy(finger, joint, rms) {
+                    tracing::warn!(error = %e, "calibration accuracy not applied");
+                }
+            }
             Command::Model(model) => {
                 let config = *self.pipeline.config();
                 match Pipeline::new(model.clone(), config) {

@@ -37,7 +37,7 @@ use crate::sim::node::{NodeTaps, SharedFirmware};
 use crate::sim::scene::Scene;
 use crate::store::Store;
 use config::{Config, Source};
-use link::{Command, LinkHandle, unix_now};
+use link::{Command, LinkHandle, report_accuracy, unix_now};
 use rig::{Rig, SimRig};
 
 /// The SQLite file in the data directory.
@@ -236,6 +236,12 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                     finger: c.finger,
                     joint: c.joint,
                     calibration: Some(cal),
+                })
+                .await?;
+                link.send(Command::Accuracy {
+                    finger: c.finger,
+                    joint: c.joint,
+                    rms: report_accuracy(&c.report),
                 })
                 .await?;
             }

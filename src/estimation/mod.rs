@@ -12,7 +12,7 @@
 //! | [`calibration`] | eq. 1–2 | hall voltages → joint deflections; clock sync |
 //! | [`surface`] | §3 | contact detection while tracing; circle/cylinder fits |
 //! | [`force`] | eq. 8–9 | contact force from deflections and a contact point |
-//! | [`localize`] | §4, alg. 4.1.1 | contact localisation from several readings |
+//! | [`localize`] | §4, alg. 4.1.1 | contact localisation from several readings, and live from a held contact |
 //!
 //! Conventions are those of DESIGN.md §1: SI units, rotation vectors θ in
 //! each joint's rest frame with rotation `exp([θ]×)`, `τ = K θ`.

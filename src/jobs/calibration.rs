@@ -170,6 +170,13 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
                 calibration: Some(cal.clone()),
             })
             .await;
+        let _ = link
+            .send(Command::Accuracy {
+                finger: p.finger,
+                joint: p.joint,
+                rms: crate::daemon::link::report_accuracy(&report),
+            })
+            .await;
     }
     ctx.note("done");
     let stored =

@@ -41,6 +41,13 @@
 //! [`Localization::pruned`] and not listed. The pruning never changes which
 //! candidates are consistent.
 //!
+//! That is the exhaustive method, for a handful of readings (at most
+//! [`MAX_READINGS`]). A continuous recording of one held contact — hundreds
+//! or thousands of readings in time order — goes through the recursive
+//! localiser of [`live`] instead (one face for all readings, constant work
+//! per reading, see `recording`); [`localize`] switches at more than
+//! [`MAX_READINGS`] readings unless told which to use.
+//!
 //! Units: m, rad, N. Positions are world. Pure: no I/O, no clock, no logging.
 
 mod constraints;
