@@ -206,10 +206,18 @@ paths:
       summary: Feed the arm's current hand pose (real arms)
       description: |
         With real hardware the arm's controller sends `world_T_hand`, the
-        pose of the hand in world (m), as often as it can; the live pipeline
-        uses the newest one (its age is `hand_pose_age_s` in `GET /v1/hand`).
-        In simulation the simulated arm owns the pose and the request is
-        refused (409).
+        pose of the hand in world (m), as often as it can, best with `t`,
+        the time the arm was at it. The live pipeline keeps the poses of the
+        last second and takes, for each sensor sample, the pose at the
+        sample's time: interpolated between the poses around it (position
+        linearly, orientation by slerp); past the newest, extrapolated with
+        the last two poses' velocity for at most 50 ms and then held. Each
+        estimate says how far its pose was from a known one
+        (`quality.pose_age_s`) and whether it was extrapolated
+        (`quality.pose_extrapolated`). Without `t` a pose is stamped when it
+        arrives. The newest pose's age is `hand_pose_age_s` in
+        `GET /v1/hand`. In simulation the simulated arm owns the pose and
+        the request is refused (409).
       requestBody:
         required: true
         content:
@@ -219,9 +227,10 @@ paths:
             example:
               position: [0.25, 0.0, 0.15]
               orientation: {x: 0.0, y: 0.0, z: 0.0, w: 1.0}
+              t: 1767225600.125
       responses:
         '200':
-          description: The pose now in use.
+          description: The pose received.
           content:
             application/json:
               schema:
@@ -2128,11 +2137,15 @@ components:
         readings:
           type: array
           minItems: 2
-          maxItems: 16
+          maxItems: 5000
           description: >-
             The finger touching one fixed object point, the hand perturbed between readings.
-            At most 16, and at most 200 000 face tuples (faces^readings, less what the pairwise
-            pre-test prunes) are evaluated; beyond either the answer is 400 with the reason.
+            Up to 16 readings are searched exhaustively (`method` `exhaustive`: every tuple of
+            faces, one per reading; at most 200 000 tuples, faces^readings less what the pairwise
+            pre-test prunes, are evaluated, beyond that the answer is 400 with the reason).
+            From 17 to 5000 readings are a continuous recording of one held contact, in time
+            order, localised recursively (`method` `recursive`: one face for all readings,
+            cost linear in their number).
           items: {$ref: '#/components/schemas/Reading'}
         faces:
           type: [array, 'null']
@@ -2158,6 +2171,19 @@ components:
           type: [integer, 'null']
           minimum: 0
           description: How many candidates to list (default 8; the rest are counted in `omitted`).
+        method:
+          type: [string, 'null']
+          enum: [exhaustive, recursive, null]
+          description: >-
+            `exhaustive` (algorithm 4.1.1 over face tuples, at most 16 readings) or `recursive`
+            (the live localiser over the readings in order, one face hypothesis per face, at most
+            5000); by default exhaustive up to 16 readings and recursive beyond.
+        angle_noise:
+          type: [number, 'null']
+          exclusiveMinimum: 0
+          description: >-
+            White noise of every deflection component, rad (default 0.3° = 0.00524): the weights
+            of the recursive method and the candidates' `uncertainty_m`.
         model:
           description: The hand model to use instead of the daemon's; `null` or absent for the daemon's.
           oneOf:
@@ -2177,11 +2203,17 @@ components:
           items: {$ref: '#/components/schemas/RotationVector'}
     Localization:
       type: object
-      required: [candidates, best, omitted, pruned]
+      required: [candidates, best, omitted, pruned, method]
       properties:
+        method:
+          type: string
+          enum: [exhaustive, recursive]
+          description: How the readings were localised (see `LocalizeRequest.method`).
         candidates:
           type: array
-          description: Ranked; consistent candidates by `score`, then rejected ones, those that passed more tests first.
+          description: >-
+            Ranked; consistent candidates by `score`, then rejected ones, those that passed more
+            tests first. For the recursive method, consistent pads before other faces.
           items: {$ref: '#/components/schemas/Candidate'}
         best:
           type: [integer, 'null']
@@ -2190,7 +2222,7 @@ components:
         omitted:
           type: integer
           minimum: 0
-          description: Face tuples tested in full but not listed (beyond `max_candidates`).
+          description: Face tuples (recursive, faces) tested in full but not listed (beyond `max_candidates`).
         pruned:
           type: integer
           minimum: 0
@@ -2200,7 +2232,7 @@ components:
       description: One face tuple (one face per reading) and what the tests made of it.
       required: [faces, kind, point, segment, geometric_residual, force, force_residual,
                  consistent, rejected_because, stage, forces, unobservable, force_residuals,
-                 point_link, score]
+                 point_link, score, uncertainty_m]
       properties:
         faces:
           type: array
@@ -2268,7 +2300,17 @@ components:
         score:
           type: number
           minimum: 0
-          description: '`(geometric_residual / extent_tolerance)² + (force_residual / angle_tolerance)²` (dimensionless); lower is better.'
+          description: >-
+            `(geometric_residual / extent_tolerance)² + (force_residual / angle_tolerance)²`
+            (dimensionless); lower is better. For the recursive method, the squared RMS residual of
+            all readings' constraints in units of their noise.
+        uncertainty_m:
+          type: [number, 'null']
+          minimum: 0
+          description: >-
+            1-σ radius of `point`'s uncertainty (the RMS of its 3-D error) from the readings and
+            `angle_noise`, m; `null` for a candidate that is not consistent (exhaustive) or not
+            determined (recursive).
 
     # ---- trace ----
     TraceRequest:
@@ -2538,6 +2580,12 @@ components:
           description: m.
         orientation:
           $ref: '#/components/schemas/Quat'
+        t:
+          type: [number, 'null']
+          description: |
+            When the arm was at this pose: Unix time, s, on the daemon's clock
+            (within 60 s of it, else 400). Omitted or `null`: the time the
+            request arrives.
     HandPose:
       type: object
       required: [hand_pose]
@@ -3350,7 +3398,7 @@ components:
             gives the newest aged to the request.
     ContactPoint:
       type: object
-      required: [link, face, source, point_link, point_world]
+      required: [link, face, source, point_link, point_world, uncertainty_m, readings]
       properties:
         link: {type: string, description: The contacted link's name.}
         face:
@@ -3358,21 +3406,31 @@ components:
           description: The contacted face (`+x` … `-z`), or `null` when unknown.
         source:
           type: string
-          enum: [tip, localized]
-          description: '`tip`: the link''s tip assumed (tracing); `localized`: found by localisation.'
+          enum: [tip, live, job]
+          description: '`tip`: the last link''s tip assumed (nothing localised); `live`: localised from the hand''s motion during this contact; `job`: found by a localize job.'
         point_link:
           $ref: '#/components/schemas/Vec3'
           description: The point in the link's frame, m.
         point_world:
           $ref: '#/components/schemas/Vec3'
           description: The point in world, m.
+        uncertainty_m:
+          type: [number, 'null']
+          minimum: 0
+          description: 1-σ radius of the point's uncertainty (the RMS of its 3-D error), m; `null` for the tip.
+        readings:
+          type: integer
+          minimum: 0
+          description: Readings (samples) of this contact the live localiser has taken; a live point rests on them.
     EstimateQuality:
       type: object
-      required: [calibration_missing, stale, single_contact_assumed, out_of_range]
+      required: [calibration_missing, stale, single_contact_consistent, out_of_range, pose_age_s, pose_extrapolated]
       properties:
         calibration_missing: {type: boolean, description: A joint of the finger has no active calibration (its deflection reads zero).}
         stale: {type: boolean, description: 'The finger''s sensor node has gone silent (no frame for 20 ms): the estimate repeats the last sample''s values, `age_s` says how old they are.'}
-        single_contact_assumed: {type: boolean, description: 'The estimate assumes a single contact on the finger (always true of this method, paper §5).'}
+        single_contact_consistent:
+          type: [boolean, 'null']
+          description: 'Whether one contact force explains the deflections (the force-consistency test): `true` for a live point and for a tip or job point that passes it on this sample, `false` when no face hypothesis or point does; `null` without contact.'
         out_of_range:
           type: array
           items: {type: boolean}
@@ -3382,3 +3440,14 @@ components:
             fitted span, at least 2 mV). Such a joint is not used for the
             force: where the force needs it, `force` is `null`. `false` for a
             joint without a calibration or whose fitted range is unknown.
+        pose_age_s:
+          type: [number, 'null']
+          minimum: 0
+          description: |
+            How far in time the hand pose used is from a known one, s: 0 when
+            the sample's time lies between two timed poses (or the simulator
+            gives the pose), else the time from the nearest known pose; `null`
+            before any pose is known (the identity is used).
+        pose_extrapolated:
+          type: boolean
+          description: The pose was extrapolated past the newest known one with the last two poses' velocity, for at most 50 ms (then held).

@@ -1517,6 +1517,29 @@ async fn every_endpoint_answers_and_refuses_bad_input() {
             b["guess"] = json!([0, 0, 0]);
             b
         }),
+        ("method fancy", {
+            let mut b = lb.clone();
+            b["method"] = json!("fancy");
+            b
+        }),
+        ("angle_noise 0", {
+            let mut b = lb.clone();
+            b["angle_noise"] = json!(0.0);
+            b
+        }),
+        ("17 readings, exhaustive", {
+            let mut b = lb.clone();
+            let r = b["readings"][0].clone();
+            b["readings"] = json!(vec![r; 17]);
+            b["method"] = json!("exhaustive");
+            b
+        }),
+        ("5001 readings", {
+            let mut b = lb.clone();
+            let r = b["readings"][0].clone();
+            b["readings"] = json!(vec![r; 5001]);
+            b
+        }),
     ];
     for (label, b) in lcases {
         let a = d.post_json(p, &b).await;
@@ -2570,6 +2593,61 @@ async fn replayed_source_takes_poses_and_truth() {
         a.status,
         a.body
     );
+
+    // Timed poses: `t` is when the arm was there, on the daemon's clock;
+    // not a number, or far from that clock, is refused naming `t`.
+    let id_q = json!({"x": 0, "y": 0, "z": 0, "w": 1});
+    for bad in [json!("soon"), json!(1000.0), json!(true)] {
+        let a = d
+            .put_json(
+                "/v1/hand/pose",
+                &json!({"position": [0, 0, 0], "orientation": id_q, "t": bad}),
+            )
+            .await;
+        assert!(
+            a.error_problem(400, "invalid_request").is_none() && a.body.contains("t:"),
+            "t = {bad}: {} {}",
+            a.status,
+            a.body
+        );
+    }
+    // The daemon's clock, from the newest estimate.
+    let dr = &d;
+    let now = move || async move {
+        let v = dr.get("/v1/estimates/latest").await.json();
+        let e = &v["estimates"][0];
+        e["t"].as_f64().expect("an estimate's t") + e["age_s"].as_f64().expect("its age")
+    };
+    let quality = move || async move {
+        let v = dr.get("/v1/estimates/latest").await.json();
+        v["estimates"][0]["quality"].clone()
+    };
+    // Two poses 10 ms apart, the newest now: samples after it extrapolate.
+    let t1 = now().await;
+    for (t, x) in [(t1 - 0.01, 0.2), (t1, 0.21)] {
+        let a = d
+            .put_json(
+                "/v1/hand/pose",
+                &json!({"position": [x, 0, 0.1], "orientation": id_q, "t": t}),
+            )
+            .await;
+        assert_eq!(a.status, 200, "a timed pose: {}", a.body);
+    }
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let q = quality().await;
+    assert_eq!(q["pose_extrapolated"], true, "{q}");
+    assert!(q["pose_age_s"].as_f64().expect("an age") > 0.05, "{q}");
+    // A pose 30 s ahead: the samples between lie between two poses.
+    let a = d
+        .put_json(
+            "/v1/hand/pose",
+            &json!({"position": [0.5, 0, 0.1], "orientation": id_q, "t": t1 + 30.0}),
+        )
+        .await;
+    assert_eq!(a.status, 200, "{}", a.body);
+    tokio::time::sleep(Duration::from_millis(100)).await;
+    let q = quality().await;
+    assert_eq!((&q["pose_extrapolated"], &q["pose_age_s"]), (&json!(false), &json!(0.0)), "{q}");
 
     // Jobs that drive the arm are refused without one.
     let a = d.post_json("/v1/jobs", &trace_job(30.0)).await;

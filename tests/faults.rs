@@ -72,7 +72,11 @@ async fn injected_faults_are_reported_and_recovered() {
     );
     assert_eq!(h["fingers"][0]["gaps"], 0);
 
-    // Bus off: the bus goes silent, then recovers.
+    // Bus off: the bus goes silent, then recovers. (A loaded machine can
+    // stall the daemon past the 50 ms silence limit too: count from here.)
+    let recoveries = hand(&c, &d).await["bus"]["recoveries"]
+        .as_u64()
+        .expect("recoveries");
     let (s, _) = post(
         &c,
         &d.url("/v1/sim/faults"),
@@ -86,7 +90,8 @@ async fn injected_faults_are_reported_and_recovered() {
     .await
     .expect("the bus reported silent");
     until(&c, &d, Duration::from_secs(2), |h| {
-        h["bus"]["silent"] == false && h["bus"]["recoveries"] == 1
+        h["bus"]["silent"] == false
+            && h["bus"]["recoveries"].as_u64().is_some_and(|r| r > recoveries)
     })
     .await
     .expect("the bus recovered");

@@ -84,7 +84,7 @@ pub fn hand_json(s: &AppState) -> Result<Value, ApiError> {
     });
     let pose_age = match &s.rig {
         Rig::Sim(_) => Some(0.0),
-        Rig::External => (pose_t > 0.0).then(|| crate::daemon::link::unix_now() - pose_t),
+        Rig::External => (pose_t > 0.0).then(|| (s.link.live.now() - pose_t).max(0.0)),
     };
     Ok(json!({
         "state": state,
@@ -198,10 +198,22 @@ pub async fn recover(State(s): State<AppState>) -> Result<Json<Value>, ApiError>
     hand_json(&s).map(Json)
 }
 
+/// How far a timed pose's `t` may lie from the daemon's clock, s: beyond,
+/// it is a time on another clock (a monotonic or ROS time by mistake).
+pub const POSE_CLOCK_WINDOW_S: f64 = 60.0;
+
 pub async fn put_pose(
     State(s): State<AppState>,
-    JsonBody(body): JsonBody,
+    JsonBody(mut body): JsonBody,
 ) -> Result<Json<Value>, ApiError> {
+    // `t`, when given, is when the arm was at the pose (Unix s, the
+    // daemon's clock); the rest is the pose.
+    let t = match body.as_object_mut().and_then(|o| o.remove("t")) {
+        None | Some(Value::Null) => None,
+        Some(v) => Some(v.as_f64().filter(|t| t.is_finite()).ok_or_else(|| {
+            ApiError::invalid(format!("t: expected a number (Unix time, s), got {v}"))
+        })?),
+    };
     let pose: Pose = parse_value(body).map_err(ApiError::invalid)?;
     let iso = crate::compute::hand_isometry(&pose, "pose")?;
     if matches!(s.rig, Rig::Sim(_)) {
@@ -210,10 +222,32 @@ pub async fn put_pose(
             "the simulated arm sets the hand pose; PUT /v1/hand/pose is for real arms (--can, --replay)",
         ));
     }
+    let now = s.link.live.now();
+    let t = match t {
+        None => now,
+        Some(t) if (t - now).abs() <= POSE_CLOCK_WINDOW_S => t,
+        Some(t) => {
+            return Err(ApiError::invalid(format!(
+                "t: {t} is {:.3} s from the daemon's clock (Unix time, now {now:.3}); a pose's t \
+                 is when the arm was there, on the daemon's clock, within {POSE_CLOCK_WINDOW_S} s \
+                 of now",
+                t - now
+            )));
+        }
+    };
     s.link
         .live
-        .pose
-        .send_replace((crate::daemon::link::unix_now(), iso));
+        .poses
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .insert(t, iso);
+    s.link.live.pose.send_if_modified(|cur| {
+        let newer = t >= cur.0;
+        if newer {
+            *cur = (t, iso);
+        }
+        newer
+    });
     Ok(Json(json!({"hand_pose": Pose::from_isometry(&iso)})))
 }
 

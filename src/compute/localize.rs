@@ -1,12 +1,20 @@
 //! `POST /v1/compute/localize`: contact localisation from two or more
 //! readings (paper §4, algorithm 4.1.1; see
 //! [`crate::estimation::localize`]).
+//!
+//! Up to 16 readings are searched exhaustively (every tuple of faces, one
+//! per reading: the paper's method for a handful of perturbations); 17 to
+//! 5000 readings are taken as a continuous recording of one held contact
+//! and go through the recursive localiser, in time order, with cost linear
+//! in their number. `"method"` forces either.
 
 use serde::{Deserialize, Serialize};
 
 use super::{ComputeError, hand_isometry, joint_vectors, pick_finger, pick_model};
 use crate::estimation::geometry::{Pose, Vec3};
-use crate::estimation::localize::{self, Localization, LocalizeError, LocalizeOptions, Reading};
+use crate::estimation::localize::{
+    self, Localization, LocalizeError, LocalizeOptions, Method, Reading,
+};
 use crate::estimation::model::HandModel;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -29,6 +37,13 @@ pub struct LocalizeRequest {
     /// How many candidates to list (the rest are counted).
     #[serde(default)]
     pub max_candidates: Option<usize>,
+    /// `"exhaustive"` or `"recursive"`; by default exhaustive up to 16
+    /// readings, recursive beyond.
+    #[serde(default)]
+    pub method: Option<Method>,
+    /// White noise of every deflection component, rad (default 0.3°).
+    #[serde(default)]
+    pub angle_noise: Option<f64>,
     #[serde(default)]
     pub model: Option<HandModel>,
 }
@@ -79,6 +94,8 @@ pub fn localize(
         extent_tolerance: req.extent_tolerance.unwrap_or(d.extent_tolerance),
         angle_tolerance: req.angle_tolerance.unwrap_or(d.angle_tolerance),
         max_candidates_reported: req.max_candidates.unwrap_or(d.max_candidates_reported),
+        angle_noise: req.angle_noise.unwrap_or(d.angle_noise),
+        method: req.method,
     };
     localize::localize(finger, &readings, faces.as_deref(), &opts).map_err(|e| match e {
         LocalizeError::SingularStiffness { .. } => ComputeError::unsolvable(e.to_string()),
@@ -136,6 +153,62 @@ mod tests {
             ] {
                 assert!(c.get(key).is_some(), "missing {key}");
             }
+        }
+    }
+
+    /// 200 readings of a ±5° rocking with 0.3° Gaussian noise on every
+    /// deflection component, posted as a recording: the point to within
+    /// 1.5 mm (median) on either pad. (The 1000-case study beside the paper's
+    /// 2- and 3-reading method is `examples/localize_live.rs`.)
+    #[test]
+    fn a_rocking_recording_gives_the_point_to_a_millimetre() {
+        use crate::estimation::geometry::to_array;
+        use crate::estimation::localize::synth::PadPress;
+        use crate::sim::rng::SimRng;
+        use nalgebra::{UnitQuaternion, Vector3};
+        let model = HandModel::default_sdm();
+        let finger = &model.fingers[0];
+        let mut rng = SimRng::new(2026);
+        let noise = 0.3f64.to_radians();
+        for link in [0, 1] {
+            let mut errors = Vec::new();
+            for _ in 0..60 {
+                let press = PadPress::new(finger, link, [(); 5].map(|_| rng.uniform()));
+                let base = UnitQuaternion::from_scaled_axis(Vector3::from_fn(|_, _| rng.range(-1.0, 1.0)));
+                let c = Vector3::from_fn(|_, _| rng.range(-0.3, 0.3));
+                let readings = press.readings(finger, &c, &base, 5f64.to_radians(), 200).unwrap();
+                let req = LocalizeRequest {
+                    finger: 0,
+                    readings: readings
+                        .iter()
+                        .map(|r| ReadingIn {
+                            hand_pose: Pose::from_isometry(&r.hand),
+                            joints: r
+                                .joints
+                                .iter()
+                                .map(|j| to_array(&j.map(|x| x + rng.normal(noise))))
+                                .collect(),
+                        })
+                        .collect(),
+                    faces: None,
+                    min_angle: None,
+                    extent_tolerance: None,
+                    angle_tolerance: None,
+                    max_candidates: Some(2),
+                    method: None,
+                    angle_noise: None,
+                    model: None,
+                };
+                let a = localize(&req, &model).unwrap();
+                assert_eq!(a.method, Method::Recursive);
+                let err = a
+                    .best
+                    .map_or(f64::INFINITY, |b| (Vector3::from(a.candidates[b].point) - c).norm());
+                errors.push(err);
+            }
+            errors.sort_by(f64::total_cmp);
+            let median = errors[errors.len() / 2];
+            assert!(median <= 1.5e-3, "link {link}: median {median} m, {errors:?}");
         }
     }
 }

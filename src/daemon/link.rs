@@ -19,6 +19,7 @@ use tokio_util::sync::CancellationToken;
 use crate::bus::{Bus, BusError, CanFrame};
 use crate::estimation::calibration::Calibration;
 use crate::estimation::model::{ActuatorLimits, HandModel};
+use crate::estimation::timed_pose::PoseHistory;
 use crate::hand::device::DeviceState;
 use crate::hand::protocol::{
     ActuatorCommand, ActuatorStatus, DeviceState as HandState, EstopSource, Message, Setpoint,
@@ -73,7 +74,25 @@ pub enum Command {
         finger: usize,
         held: Option<HeldContact>,
     },
+    /// A joint's calibration error, rad per axis (see
+    /// [`Pipeline::set_accuracy`]).
+    Accuracy {
+        finger: usize,
+        joint: usize,
+        rms: Option<[f64; 3]>,
+    },
     Model(HandModel),
+}
+
+/// The per-axis RMS error of a calibration report (`per_axis[k].rms_error`,
+/// rad), if it has one.
+pub fn report_accuracy(report: &serde_json::Value) -> Option<[f64; 3]> {
+    let axes = report.get("per_axis")?.as_array()?;
+    let mut out = [0.0; 3];
+    for (k, slot) in out.iter_mut().enumerate() {
+        *slot = axes.get(k)?.get("rms_error")?.as_f64()?;
+    }
+    Some(out)
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -132,6 +151,12 @@ pub struct Live {
     pub read_only: bool,
     /// The hand pose, with the time it was set (s, monotonic since start).
     pub pose: watch::Sender<(f64, Isometry3<f64>)>,
+    /// Whether the hand pose comes from clients (`PUT /v1/hand/pose`, the
+    /// stream's `publish pose`) into [`Live::poses`], rather than from the
+    /// simulator with each tick.
+    pub client_poses: bool,
+    /// The clients' timed poses: each sample takes the pose at its time.
+    pub poses: std::sync::Mutex<PoseHistory>,
     running: AtomicBool,
     /// The task's clock: Unix time at `epoch`, then monotonic.
     epoch: tokio::time::Instant,
@@ -201,6 +226,7 @@ pub fn spawn<B: Bus + 'static>(
     config: PipelineConfig,
     read_only: bool,
     pose: watch::Sender<(f64, Isometry3<f64>)>,
+    client_poses: bool,
     shutdown: CancellationToken,
 ) -> Result<(LinkHandle, tokio::task::JoinHandle<()>), crate::pipeline::PipelineError> {
     let pipeline = Pipeline::new(model.clone(), config)?;
@@ -226,6 +252,8 @@ pub fn spawn<B: Bus + 'static>(
         counters: LinkCounters::default(),
         read_only,
         pose,
+        client_poses,
+        poses: std::sync::Mutex::new(PoseHistory::new()),
         running: AtomicBool::new(true),
         epoch,
         unix0,
@@ -466,8 +494,18 @@ impl<B: Bus> Task<B> {
         };
         let fi = usize::from(sample.finger);
         let stale = self.device.nodes.get(fi).is_some_and(|n| n.stale);
-        let hand = self.live.pose.borrow().1;
-        let Some(e) = self.pipeline.process(&sample, &hand, stale) else {
+        let e = if self.live.client_poses {
+            let poses = self
+                .live
+                .poses
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            self.pipeline.process_at(&sample, |t| poses.at(t), stale)
+        } else {
+            let hand = self.live.pose.borrow().1;
+            self.pipeline.process(&sample, &hand, stale)
+        };
+        let Some(e) = e else {
             return;
         };
         let e = Arc::new(e);
@@ -570,6 +608,11 @@ impl<B: Bus> Task<B> {
                 }
             }
             Command::HoldContact { finger, held } => self.pipeline.hold_contact(finger, held),
+            Command::Accuracy { finger, joint, rms } => {
+                if let Err(e) = self.pipeline.set_accuracy(finger, joint, rms) {
+                    tracing::warn!(error = %e, "calibration accuracy not applied");
+                }
+            }
             Command::Model(model) => {
                 let config = *self.pipeline.config();
                 match Pipeline::new(model.clone(), config) {

@@ -38,7 +38,7 @@ use crate::sim::node::{NodeTaps, SharedFirmware};
 use crate::sim::scene::Scene;
 use crate::store::Store;
 use config::{Config, Source};
-use link::{Command, LinkHandle, unix_now};
+use link::{Command, LinkHandle, report_accuracy, unix_now};
 use rig::{Rig, SimRig};
 
 /// The SQLite file in the data directory.
@@ -187,6 +187,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                 pipeline,
                 false,
                 pose_tx,
+                false,
                 shutdown.clone(),
             )?;
             let rig = Rig::Sim(Arc::new(SimRig::new(
@@ -206,6 +207,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                 pipeline,
                 false,
                 pose_tx,
+                true,
                 shutdown.clone(),
             )?;
             (link, Rig::External, None, None)
@@ -226,6 +228,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                 pipeline,
                 true,
                 pose_tx,
+                true,
                 shutdown.clone(),
             )?;
             (link, Rig::External, None, None)
@@ -239,6 +242,12 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                     finger: c.finger,
                     joint: c.joint,
                     calibration: Some(cal),
+                })
+                .await?;
+                link.send(Command::Accuracy {
+                    finger: c.finger,
+                    joint: c.joint,
+                    rms: report_accuracy(&c.report),
                 })
                 .await?;
             }

@@ -174,6 +174,7 @@ fn held_contact_is_used_then_dropped_when_contact_ends() {
             link: 0,
             point_link: c,
             face: Some("-z".into()),
+            uncertainty: Some(0.002),
         }),
     );
     let mut e = None;
@@ -182,7 +183,8 @@ fn held_contact_is_used_then_dropped_when_contact_ends() {
     }
     let e = e.unwrap();
     let cp = e.contact_point.clone().unwrap();
-    assert_eq!(cp.source, ContactSource::Localized);
+    assert_eq!(cp.source, ContactSource::Job);
+    assert_eq!(cp.uncertainty_m, Some(0.002));
     assert_eq!(cp.link, "proximal");
     // One joint: the force along the lever is unobservable; the observable
     // part equals the true force minus its lever component.
@@ -339,4 +341,226 @@ fn the_fitted_range_moves_with_a_tare() {
         .process(&sample(1, 0.0, counts), &Isometry3::identity(), false)
         .unwrap();
     assert_eq!(e.quality.out_of_range, vec![true, false]);
+}
+
+mod live {
+    use super::*;
+    use crate::estimation::localize::synth::{contact_reading, rocking_rotation};
+    use nalgebra::UnitQuaternion;
+
+    const OBJECT: Vector3<f64> = Vector3::new(0.3, 0.05, 0.1);
+
+    fn base() -> UnitQuaternion<f64> {
+        UnitQuaternion::from_scaled_axis(Vector3::new(0.2, -0.4, 0.3))
+    }
+
+    /// A pipeline that has run for 0.3 s without contact (its white-noise
+    /// meters have seen the still, noise-free finger).
+    fn warmed() -> Pipeline {
+        let mut p = Pipeline::new(HandModel::default_sdm(), PipelineConfig::default()).unwrap();
+        for k in 0..300u16 {
+            p.process_deflections(0, 60000 + k, &[Vector3::zeros(); 2], &Isometry3::identity());
+        }
+        p
+    }
+
+    /// One sample of a press at `q` (link 1 frame) with `force_hand`, the hand
+    /// rocking ±5° about the contact at 2 Hz about `axes`.
+    fn rocked(
+        p: &mut Pipeline,
+        k: u16,
+        q: &Vector3<f64>,
+        force_hand: &Vector3<f64>,
+        axes: [Vector3<f64>; 2],
+    ) -> Estimate {
+        let f = p.model().fingers[0].clone();
+        let rot = rocking_rotation(&base(), axes, 5f64.to_radians(), (f64::from(k) / 500.0).fract());
+        let r = contact_reading(&f, 1, q, &OBJECT, &rot, &(rot * force_hand)).unwrap();
+        p.process_deflections(0, k, &r.joints, &r.hand).unwrap()
+    }
+
+    /// Pressed on the distal pad and rocked, the stream's point becomes the
+    /// live one (noise-free: the true point), the force is the true force,
+    /// and releasing the contact forgets it.
+    #[test]
+    fn a_rocked_press_becomes_a_live_point_until_released() {
+        let mut p = warmed();
+        let q = Vector3::new(0.02, 0.003, -0.007);
+        // The distal pad's outward normal at rest is (−0.5, 0, −0.866).
+        let n = Vector3::new(-0.5, 0.0, -0.866);
+        let force = (-n + Vector3::new(0.866, 0.0, -0.5) * 0.2).normalize() * 0.15;
+        let axes = [Vector3::y(), n.cross(&Vector3::y())];
+        let mut contact_samples = 0;
+        let mut last = None;
+        for k in 0..1500u16 {
+            let e = rocked(&mut p, k, &q, &force, axes);
+            contact_samples += usize::from(e.contact == ContactState::Contact);
+            last = Some(e);
+        }
+        let e = last.unwrap();
+        let cp = e.contact_point.clone().unwrap();
+        if cp.source != ContactSource::Live {
+            for h in p.fingers[0].live.as_ref().unwrap().hypotheses() {
+                eprintln!("{h:?}");
+            }
+        }
+        assert_eq!(cp.source, ContactSource::Live, "{cp:?}");
+        assert_eq!((cp.link.as_str(), cp.face.as_deref()), ("distal", Some("-z")));
+        assert!((Vector3::from(cp.point_world) - OBJECT).norm() < 1e-6, "{cp:?}");
+        assert!((Vector3::from(cp.point_link) - q).norm() < 1e-6, "{cp:?}");
+        assert!(cp.uncertainty_m.is_some_and(|u| u > 0.0 && u < 5e-3), "{cp:?}");
+        assert_eq!(cp.readings, contact_samples);
+        assert_eq!(e.quality.single_contact_consistent, Some(true));
+        let rot = rocking_rotation(&base(), axes, 5f64.to_radians(), (1499.0 / 500.0f64).fract());
+        let truth = rot * force;
+        let f = Vector3::from(e.force.unwrap());
+        assert!((f - truth).norm() < 1e-6 * truth.norm(), "{f} vs {truth}");
+        // Release: no contact, nothing claimed.
+        let hand = Isometry3::identity();
+        let mut e = None;
+        for k in 1500..1530u16 {
+            e = p.process_deflections(0, k, &[Vector3::zeros(); 2], &hand);
+        }
+        let e = e.unwrap();
+        assert_eq!(e.contact, ContactState::None);
+        assert!(e.contact_point.is_none());
+        assert_eq!(e.quality.single_contact_consistent, None);
+        // A new press starts from nothing: the tip until its readings
+        // determine the point.
+        let first = (1530..1600u16)
+            .map(|k| rocked(&mut p, k, &q, &force, axes))
+            .find(|e| e.contact == ContactState::Contact)
+            .unwrap();
+        let cp = first.contact_point.unwrap();
+        assert_eq!(cp.source, ContactSource::Tip);
+        assert_eq!(cp.readings, 1);
+        assert_eq!(cp.uncertainty_m, None);
+    }
+
+    /// Pressed on the side of the distal link, the stream does not claim the
+    /// tip: the live localiser finds the side face.
+    #[test]
+    fn a_press_on_the_side_is_located_on_the_side() {
+        let mut p = warmed();
+        let q = Vector3::new(0.03, 0.009, 0.001);
+        // The distal +y face's outward normal is y in every frame here.
+        let n = Vector3::y();
+        let force = (-n + Vector3::new(0.866, 0.0, -0.5) * 0.1).normalize() * 0.3;
+        let axes = [Vector3::new(0.866, 0.0, -0.5), Vector3::new(0.5, 0.0, 0.866)];
+        let mut last = None;
+        for k in 0..1500u16 {
+            last = Some(rocked(&mut p, k, &q, &force, axes));
+        }
+        let e = last.unwrap();
+        let cp = e.contact_point.clone().unwrap();
+        assert_eq!(cp.source, ContactSource::Live, "{e:?}");
+        assert_eq!((cp.link.as_str(), cp.face.as_deref()), ("distal", Some("+y")));
+        assert!((Vector3::from(cp.point_world) - OBJECT).norm() < 1e-6, "{cp:?}");
+    }
+}
+
+mod timed_poses {
+    use super::*;
+    use crate::estimation::timed_pose::PoseHistory;
+
+    /// The arm's true pose at `t`: a slow sweep (peak 3 cm/s, 0.1 m/s²)
+    /// with a yaw swing, as a probing arm moves.
+    fn truth(t: f64) -> Isometry3<f64> {
+        let w = 2.0 * std::f64::consts::PI * 0.5;
+        Isometry3::new(
+            Vector3::new(0.1 + 0.01 * (w * t).sin(), 0.005 * (w * t).cos(), 0.2),
+            Vector3::z() * (0.05 * (w * t).sin()),
+        )
+    }
+
+    fn tip_pressing() -> (Pipeline, [u16; 4]) {
+        let model = HandModel::default_sdm();
+        let finger = model.fingers[0].clone();
+        let tip = Vector3::from(finger.links[1].tip.unwrap());
+        let th = equilibrium_deflections(
+            &finger,
+            &Isometry3::identity(),
+            1,
+            &tip,
+            &Vector3::new(0.05, 0.1, 0.6),
+        )
+        .unwrap();
+        let counts = [40000u16, 30000, 41000, 30500];
+        let rest = [volts(33000), volts(33000)];
+        let mut p = Pipeline::new(model, PipelineConfig::default()).unwrap();
+        for j in 0..2 {
+            let at = [volts(counts[2 * j]), volts(counts[2 * j + 1])];
+            p.set_calibration(0, j, Some(calibration_hitting(th[j].into(), at, rest)))
+                .unwrap();
+        }
+        (p, counts)
+    }
+
+    /// Poses reported at 1 kHz, each stamped with the time the arm was
+    /// there and delivered 20 ms later, against the same poses stamped on
+    /// arrival (a pose without `t`) and the true pose of every sample.
+    #[test]
+    fn poses_stamped_with_their_time_give_the_true_world_point_despite_a_20_ms_delay() {
+        const DELAY: f64 = 0.020;
+        let (mut exact, counts) = tip_pressing();
+        let (mut timed, mut arrival) = (exact.clone(), exact.clone());
+        let (mut timed_h, mut arrival_h) = (PoseHistory::new(), PoseHistory::new());
+        let t0 = 100.0;
+        let mut next_pose = 0u32;
+        let (mut err_timed, mut err_arrival, mut compared) = (0.0f64, 0.0f64, 0);
+        for k in 0..3000u32 {
+            let t = t0 + f64::from(k) * 1e-3;
+            // Deliver every pose that has arrived by this sample.
+            while t0 + f64::from(next_pose) * 1e-3 + DELAY <= t + 1e-12 {
+                let tp = t0 + f64::from(next_pose) * 1e-3;
+                timed_h.insert(tp, truth(tp));
+                arrival_h.insert(tp + DELAY, truth(tp));
+                next_pose += 1;
+            }
+            let s = sample(k as u16, t, counts);
+            let e = exact.process(&s, &truth(t), false).unwrap();
+            let a = timed.process_at(&s, |t| timed_h.at(t), false).unwrap();
+            let b = arrival.process_at(&s, |t| arrival_h.at(t), false).unwrap();
+            assert!((e.t - t).abs() < 1e-9);
+            if k < 100 {
+                continue;
+            }
+            // 20 ms past the newest pose: extrapolated.
+            assert!(a.quality.pose_extrapolated, "{:?}", a.quality);
+            assert!((a.quality.pose_age_s.unwrap() - DELAY).abs() < 1.5e-3);
+            let (Some(pe), Some(pa), Some(pb)) =
+                (&e.contact_point, &a.contact_point, &b.contact_point)
+            else {
+                panic!("contact on sample {k}: {e:?}");
+            };
+            let w = |p: &ContactPoint| Vector3::from(p.point_world);
+            err_timed = err_timed.max((w(pa) - w(pe)).norm());
+            err_arrival = err_arrival.max((w(pb) - w(pe)).norm());
+            compared += 1;
+        }
+        println!(
+            "world contact point, max error over {compared} samples: timed poses {:.4} mm, \
+             stamped on arrival {:.3} mm",
+            err_timed * 1e3,
+            err_arrival * 1e3
+        );
+        assert!(compared > 2500);
+        assert!(err_timed < 1e-4, "timed: {err_timed} m");
+        // Stamped on arrival, the pose is 20 ms behind: 0.6 mm at 3 cm/s.
+        assert!(err_arrival > 5e-4, "arrival-stamped: {err_arrival} m");
+    }
+
+    #[test]
+    fn without_a_pose_the_identity_is_used_and_the_age_is_null() {
+        let (mut p, counts) = tip_pressing();
+        let e = p.process_at(&sample(0, 1.0, counts), |_| None, false).unwrap();
+        assert_eq!(e.hand_pose, Isometry3::identity());
+        assert_eq!(e.quality.pose_age_s, None);
+        assert!(!e.quality.pose_extrapolated);
+        let e = p
+            .process(&sample(1, 1.001, counts), &truth(0.0), false)
+            .unwrap();
+        assert_eq!(e.hand_pose, truth(0.0));
+        assert_eq!(e.quality.pose_age_s, Some(0.0));
+    }
 }

@@ -184,6 +184,20 @@ impl Firmware {
         self.actuator.current = 0.0;
     }
 
+    /// The machine that runs the simulator stalled: its ticks are late and
+    /// it is catching up on the ones it missed. The host shares that
+    /// machine, so no host heartbeat could have come meanwhile, and the
+    /// lapse is not held against the host: the heartbeat watchdog counts
+    /// from now. (A real hand has a processor of its own; this keeps a
+    /// loaded machine from faulting its simulated hand. A host that falls
+    /// silent while the simulator keeps time still faults it.)
+    pub fn forgive_stall(&mut self) {
+        let now = self.hand.time();
+        if let Some(t) = &mut self.last_host_heartbeat {
+            *t = t.max(now);
+        }
+    }
+
     /// One sample period: the hand's frames for it.
     pub fn tick(&mut self) -> Result<Vec<CanFrame>, SimError> {
         let now = self.hand.time();
@@ -373,6 +387,30 @@ mod tests {
         assert_eq!(fw.state(), DeviceState::Enabled);
         // 0.5 A × 20 N/A.
         assert!((fw.tension() - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_stall_of_the_machine_is_not_a_lost_heartbeat() {
+        let mut fw = firmware();
+        heartbeat(&mut fw);
+        fw.receive(&encode(&Message::ActuatorCommand(
+            ActuatorCommand::current_from_a(0.5, true, 1),
+        )));
+        // 200 late ticks of a stalled machine, each forgiven: still enabled.
+        for _ in 0..200 {
+            fw.forgive_stall();
+            fw.tick().unwrap();
+        }
+        assert_eq!(fw.state(), DeviceState::Enabled);
+        // Back on time and the host silent: the watchdog stops the motor
+        // 60 ms on.
+        let mut k = 0;
+        while fw.state() == DeviceState::Enabled && k < 200 {
+            fw.tick().unwrap();
+            k += 1;
+        }
+        assert_eq!(fw.state(), DeviceState::Fault);
+        assert!((60..=62).contains(&k), "stopped after {k} ticks");
     }
 
     #[test]

@@ -25,6 +25,10 @@ pub enum NodeError {
 
 /// Runs `firmware` on `bus` for `ticks` sample periods (forever with
 /// `None`), returning the firmware at the end.
+/// A tick this late means the machine, not the host, stalled: the
+/// simulator and the host share it (see [`Firmware::forgive_stall`]).
+const STALL: Duration = Duration::from_millis(20);
+
 pub async fn run<B: Bus>(
     mut firmware: Firmware,
     mut bus: B,
@@ -37,7 +41,10 @@ pub async fn run<B: Bus>(
     clock.set_missed_tick_behavior(MissedTickBehavior::Burst);
     let mut done = 0u64;
     while ticks.is_none_or(|n| done < n) {
-        clock.tick().await;
+        let due = clock.tick().await;
+        if due.elapsed() > STALL {
+            firmware.forgive_stall();
+        }
         for frame in firmware.tick()? {
             bus.send(frame).await?;
         }
@@ -94,9 +101,13 @@ pub async fn run_shared<B: Bus>(
     let mut clock = interval(Duration::from_secs_f64(1.0 / rate));
     clock.set_missed_tick_behavior(MissedTickBehavior::Burst);
     loop {
-        clock.tick().await;
+        let due = clock.tick().await;
+        let stalled = due.elapsed() > STALL;
         let (frames, pose, report, truth) = {
             let mut fw = lock(&firmware);
+            if stalled {
+                fw.forgive_stall();
+            }
             let frames = fw.tick()?;
             let hand = fw.hand();
             let pose = (hand.time(), hand.hand_pose());

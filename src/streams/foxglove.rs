@@ -528,9 +528,12 @@ pub fn schema(feed: Feed) -> Value {
                     "properties": {
                         "calibration_missing": {"type": "boolean"},
                         "stale": {"type": "boolean"},
-                        "single_contact_assumed": {"type": "boolean"},
+                        "single_contact_consistent": {"type": ["boolean", "null"]},
                         "out_of_range": {"type": "array", "items": {"type": "boolean"},
                                          "description": "per joint: outside the calibration's fitted range"},
+                        "pose_age_s": {"type": ["number", "null"], "minimum": 0,
+                                       "description": "how far in time the hand pose is from a known one, s"},
+                        "pose_extrapolated": {"type": "boolean"},
                     },
                 },
             },
@@ -637,9 +640,12 @@ fn contact_point_schema() -> Value {
         "properties": {
             "link": {"type": "string"},
             "face": {"type": ["string", "null"]},
-            "source": {"enum": ["tip", "localized"]},
+            "source": {"enum": ["tip", "live", "job"]},
             "point_link": vec3(),
             "point_world": vec3(),
+            "uncertainty_m": {"type": ["number", "null"], "minimum": 0,
+                              "description": "1-sigma radius of the point, m"},
+            "readings": {"type": "integer", "minimum": 0},
         },
     })
 }
