@@ -272,6 +272,39 @@ paths:
           $ref: '#/components/responses/PayloadTooLarge'
         '415':
           $ref: '#/components/responses/UnsupportedMediaType'
+  /v1/model/urdf:
+    get:
+      tags: [model]
+      operationId: getModelUrdf
+      summary: The current hand model as URDF
+      description: |
+        The current hand model as a URDF document (robot name `handd`).
+        The root link `hand` is the hand frame; the link
+        `{finger}_{link}` is exactly handd's link frame, with the link's
+        box as its visual and collision geometry. Each compliant joint is
+        three revolute joints `{finger}_{link}_x`, `_y`, `_z` about x, y
+        and z, in that order, joined by massless links
+        `{finger}_{link}_x_link` and `_y_link`: a deflection θ is the
+        joint positions (a, b, c) with Rx(a)·Ry(b)·Rz(c) = exp([θ]×) (the
+        intrinsic X-Y-Z Euler angles of the deflection, zero at rest), so
+        a URDF tool's forward kinematics equals handd's. Each joint's
+        stiffness K (N·m/rad, rest frame, row by row) is the text of a
+        `<handd:stiffness>` in a `<handd:compliant_joint>` element
+        (namespace `urn:handd:urdf`), which URDF parsers skip. A model
+        whose names collide once joined (finger `a` link `b_c` and finger
+        `a_b` link `c`) has no URDF: 409 `conflict`, naming the field.
+      responses:
+        '200':
+          description: The URDF document.
+          content:
+            application/xml:
+              schema:
+                type: string
+        '401':
+          $ref: '#/components/responses/Unauthorized'
+        '409':
+          $ref: '#/components/responses/Conflict'
+          description: The model's names collide in URDF (`conflict`).
   /v1/calibrations:
     get:
       tags: [calibrations]

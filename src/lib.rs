@@ -18,6 +18,8 @@
 //! - [`config`] — the daemon's configuration (TOML file, command line,
 //!   defaults), pure so that its file format can be fuzzed without the
 //!   daemon; re-exported as `daemon::config`.
+//! - [`export`] — the hand model in other tools' formats (URDF), pure;
+//!   `GET /v1/model/urdf` and `handd model urdf` write it.
 //! - [`sim`] — the physically based simulated hand.
 //! - [`pipeline`] — samples to estimates at the sensor rate: calibrated
 //!   deflections, contact, contact point, force.
@@ -50,6 +52,7 @@ pub mod daemon;
 #[cfg(feature = "daemon")]
 pub mod dashboard;
 pub mod estimation;
+pub mod export;
 pub mod hand;
 #[cfg(feature = "daemon")]
 pub mod jobs;

@@ -147,6 +147,19 @@ enum ModelAction {
         #[arg(long, value_enum, default_value_t = Format::Json)]
         format: Format,
     },
+    /// Write the model as URDF (links, boxes, each compliant joint as
+    /// three revolute joints x, y, z, the stiffness) to FILE, or to
+    /// standard output when FILE is omitted or `-`.
+    Urdf {
+        file: Option<PathBuf>,
+        /// The hand model (JSON or TOML); the built-in SDM-like model by
+        /// default.
+        #[arg(long, env = "HANDD_MODEL")]
+        model: Option<PathBuf>,
+        /// The robot's name in the URDF.
+        #[arg(long, default_value = handd::export::urdf::DEFAULT_ROBOT_NAME)]
+        name: String,
+    },
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -230,6 +243,24 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Model { action }) => match action {
             ModelAction::Default { format } => print_model(&HandModel::default_sdm(), format),
             ModelAction::Check { file, format } => print_model(&load_model(&file)?, format),
+            ModelAction::Urdf { file, model, name } => {
+                let model = match model {
+                    Some(p) => load_model(&p)?,
+                    None => HandModel::default_sdm(),
+                };
+                let text = handd::export::urdf(&model, &name)?;
+                match file {
+                    Some(p) if p != Path::new("-") => std::fs::write(&p, text)
+                        .with_context(|| format!("writing {}", p.display())),
+                    _ => {
+                        use std::io::Write as _;
+                        std::io::stdout()
+                            .lock()
+                            .write_all(text.as_bytes())
+                            .context("writing standard output")
+                    }
+                }
+            }
         },
         Some(Command::Compute { kind, file, model }) => {
             let model = match model {

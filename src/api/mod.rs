@@ -11,6 +11,7 @@
 //! | [`error`] | the error body, JSON body extraction with clear messages |
 //! | [`auth`] | bearer-token check (constant time) |
 //! | [`hand`] | `/v1/hand*`, `/v1/model`, `/v1/estimates/latest`, `/v1/health` |
+//! | [`model_export`] | `/v1/model/urdf` (the hand model as URDF) |
 //! | [`records`] | `/v1/calibrations*`, `/v1/jobs*` |
 //! | [`recordings`] | `/v1/recordings*` (candump and MCAP files) |
 //! | [`compute`] | the stateless `/v1/compute/*` |
@@ -28,6 +29,7 @@ pub mod foxglove;
 pub mod hand;
 pub mod limits;
 pub mod metrics;
+pub mod model_export;
 pub mod recordings;
 pub mod records;
 pub mod sim;
@@ -61,6 +63,7 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("put", "/v1/hand/pose"),
     ("get", "/v1/model"),
     ("put", "/v1/model"),
+    ("get", "/v1/model/urdf"),
     ("get", "/v1/calibrations"),
     ("post", "/v1/calibrations"),
     ("get", "/v1/calibrations/{id}"),
@@ -114,6 +117,7 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/hand/recover", post(hand::recover))
         .route("/v1/hand/pose", axum::routing::put(hand::put_pose))
         .route("/v1/model", get(hand::get_model).put(hand::put_model))
+        .route("/v1/model/urdf", get(model_export::get_urdf))
         .route("/v1/estimates/latest", get(hand::latest_estimates))
         .route("/v1/calibrations/{id}", get(records::get_calibration))
         .route(
