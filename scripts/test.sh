@@ -5,7 +5,7 @@
 # integration tests (among them the tour of docs/src/tour.md against the
 # real daemon), and the interop checks against independent implementations (cantools on
 # api/hand.dbc, numpy.linalg.lstsq on the calibration fit, the mcap package
-# and python-can on recordings, schemathesis on openapi.yaml and the live
+# and python-can on recordings, urchin on the URDF export, schemathesis on openapi.yaml and the live
 # daemon; jsonschema, websockets, the AsyncAPI
 # parser and headless Chromium on the streams and their examples).
 set -euo pipefail
@@ -45,6 +45,9 @@ scripts/foxglove_interop.sh 500 60
 
 echo "== recordings: MCAP read by the mcap package, candump by python-can"
 scripts/recording_check.sh "$py" 3
+
+echo "== URDF export: urchin's forward kinematics against handd's (built-in and unlike model)"
+"$py" scripts/urdf_check.py --handd "$HANDD_BIN" --fk "$rel/examples/urdf_fk" --samples 500
 
 echo "== schemathesis: openapi.yaml against a live daemon (all checks)"
 scripts/schemathesis.sh "$py" "${HANDD_ST_EXAMPLES:-10}"
