@@ -104,7 +104,8 @@ def odd_model(default, rng):
     del f0["links"][1]["tip"]
     f0["links"].append(third)
     f0["name"] = "thumb"
-    f0.pop("sensors", None)
+    # A SENSORS frame carries at most four voltages per finger.
+    f0["sensors"] = [{"joint": 0, "count": 2}, {"joint": 1, "count": 1}, {"joint": 2, "count": 1}]
     f0.pop("tendon", None)
     f1["name"] = "index \"a\"&'b'"
     f1["links"][0]["name"] = "base link"

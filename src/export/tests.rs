@@ -270,7 +270,7 @@ fn check(model: &HandModel, samples: usize, seed: u64) -> (f64, f64) {
             assert_eq!(names[0], finger.name);
             assert_eq!(names[1], link.name);
             assert_eq!(names[2], parent);
-            assert_eq!(names[3..], [&jx.name, &jy.name, &jz.name].map(|s| s.clone()));
+            assert_eq!(names[3..], [jx.name.clone(), jy.name.clone(), jz.name.clone()]);
             parent = name;
         }
     }
@@ -414,7 +414,7 @@ fn names_that_collide_in_urdf_are_refused() {
 fn text_xml_cannot_carry_is_refused() {
     let mut model = HandModel::default_sdm();
     model.fingers[2].links[1].name = "dis\u{1}tal".into();
-    let e = urdf::urdf(&model.clone().validated().unwrap(), "h").unwrap_err();
+    let e = urdf::urdf(&model.validated().unwrap(), "h").unwrap_err();
     assert_eq!(e.field, "fingers[2].links[1].name");
     assert!(e.message.contains("U+0001"), "{e}");
     let e = urdf::urdf(&HandModel::default_sdm(), "h\u{FFFF}").unwrap_err();

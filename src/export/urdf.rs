@@ -220,7 +220,6 @@ pub fn urdf(model: &HandModel, name: &str) -> Result<String, UrdfError> {
     Ok(out)
 }
 
-#[allow(clippy::too_many_arguments)]
 fn write_joint(
     out: &mut String,
     name: &str,
