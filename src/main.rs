@@ -250,8 +250,9 @@ fn run(cli: Cli) -> Result<()> {
                 };
                 let text = handd::export::urdf(&model, &name)?;
                 match file {
-                    Some(p) if p != Path::new("-") => std::fs::write(&p, text)
-                        .with_context(|| format!("writing {}", p.display())),
+                    Some(p) if p != Path::new("-") => {
+                        std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))
+                    }
                     _ => {
                         use std::io::Write as _;
                         std::io::stdout()

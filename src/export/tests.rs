@@ -49,7 +49,10 @@ fn the_test_decomposition_is_intrinsic_xyz() {
         let back = xyz_rotation(angles);
         worst = worst.max(back.angle_to(&UnitQuaternion::from_scaled_axis(theta)));
     }
-    assert!(worst < 1e-12, "Rx·Ry·Rz of the angles is off exp(θ) by {worst:e} rad");
+    assert!(
+        worst < 1e-12,
+        "Rx·Ry·Rz of the angles is off exp(θ) by {worst:e} rad"
+    );
     // A pure rotation about one axis is that angle on its joint only.
     let a = intrinsic_xyz(&Vector3::new(0.0, 0.4, 0.0));
     assert!((a[0]).abs() < 1e-15 && (a[1] - 0.4).abs() < 1e-15 && a[2].abs() < 1e-15);
@@ -67,7 +70,10 @@ fn joint_positions_are_the_intrinsic_xyz_angles() {
         let got = urdf::joint_positions(&theta);
         let want = intrinsic_xyz(&theta);
         for i in 0..3 {
-            assert!((got[i] - want[i]).abs() < 1e-12, "θ {theta:?}: {got:?} vs {want:?}");
+            assert!(
+                (got[i] - want[i]).abs() < 1e-12,
+                "θ {theta:?}: {got:?} vs {want:?}"
+            );
         }
     }
     assert_eq!(urdf::joint_positions(&Vector3::zeros()), [0.0; 3]);
@@ -111,7 +117,10 @@ struct Parsed {
 
 fn numbers(s: &str) -> Vec<f64> {
     s.split_whitespace()
-        .map(|v| v.parse::<f64>().unwrap_or_else(|_| panic!("not a number: {v:?}")))
+        .map(|v| {
+            v.parse::<f64>()
+                .unwrap_or_else(|_| panic!("not a number: {v:?}"))
+        })
         .collect()
 }
 
@@ -161,7 +170,10 @@ fn parse(text: &str) -> Parsed {
                         boxes.push((vector(&attr(origin, "xyz")), vector(&size)));
                     }
                 }
-                assert!(p.links.insert(name.clone(), boxes).is_none(), "link {name} twice");
+                assert!(
+                    p.links.insert(name.clone(), boxes).is_none(),
+                    "link {name} twice"
+                );
             }
             (None, "joint") => {
                 let origin = child(node, "origin");
@@ -181,7 +193,10 @@ fn parse(text: &str) -> Parsed {
                 };
                 joint_names.push(j.name.clone());
                 let c = attr(child(node, "child"), "link");
-                assert!(p.joints.insert(c.clone(), j).is_none(), "{c} is the child of two joints");
+                assert!(
+                    p.joints.insert(c.clone(), j).is_none(),
+                    "{c} is the child of two joints"
+                );
             }
             (Some(NAMESPACE), "compliant_joint") => {
                 let k = numbers(child(node, "stiffness").text().unwrap_or(""));
@@ -270,7 +285,10 @@ fn check(model: &HandModel, samples: usize, seed: u64) -> (f64, f64) {
             assert_eq!(names[0], finger.name);
             assert_eq!(names[1], link.name);
             assert_eq!(names[2], parent);
-            assert_eq!(names[3..], [jx.name.clone(), jy.name.clone(), jz.name.clone()]);
+            assert_eq!(
+                names[3..],
+                [jx.name.clone(), jy.name.clone(), jz.name.clone()]
+            );
             parent = name;
         }
     }

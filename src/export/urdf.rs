@@ -185,7 +185,15 @@ pub fn urdf(model: &HandModel, name: &str) -> Result<String, UrdfError> {
                 } else {
                     ([0.0; 3], [0.0; 3])
                 };
-                write_joint(&mut out, &joint_name(f, l, *axis), &from, to, xyz, rot, *dir);
+                write_joint(
+                    &mut out,
+                    &joint_name(f, l, *axis),
+                    &from,
+                    to,
+                    xyz,
+                    rot,
+                    *dir,
+                );
                 if i < 2 {
                     let _ = writeln!(out, "  <link name=\"{}\"/>", escape(to));
                 }
@@ -315,10 +323,9 @@ fn check_names(model: &HandModel) -> Result<(), UrdfError> {
 /// XML 1.0 carries tab, newline, carriage return and everything from U+0020
 /// but U+FFFE and U+FFFF.
 fn check_text(s: &str, field: &str) -> Result<(), UrdfError> {
-    match s
-        .chars()
-        .find(|&c| (c < ' ' && !matches!(c, '\t' | '\n' | '\r')) || c == '\u{FFFE}' || c == '\u{FFFF}')
-    {
+    match s.chars().find(|&c| {
+        (c < ' ' && !matches!(c, '\t' | '\n' | '\r')) || c == '\u{FFFE}' || c == '\u{FFFF}'
+    }) {
         Some(c) => Err(UrdfError::new(
             field,
             format!("holds U+{:04X}, which XML cannot carry", c as u32),
