@@ -104,11 +104,14 @@ struct UrdfJoint {
     limit: (f64, f64),
 }
 
+/// A box as (origin xyz, size).
+type UrdfBox = (Vector3<f64>, Vector3<f64>);
+
 #[derive(Debug)]
 struct Parsed {
     robot: String,
-    /// Link name → (visual box, collision box) as (origin xyz, size).
-    links: HashMap<String, Vec<(Vector3<f64>, Vector3<f64>)>>,
+    /// Link name → its visual and collision boxes.
+    links: HashMap<String, Vec<UrdfBox>>,
     /// Child link → the joint that makes it.
     joints: HashMap<String, UrdfJoint>,
     /// Child link → stiffness entries, and (finger, link, parent, x, y, z).
