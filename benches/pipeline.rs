@@ -24,10 +24,10 @@ use handd::bus::CanFrame;
 use handd::estimation::calibration::{Calibration, FeatureSpec};
 use handd::estimation::force::estimate_force;
 use handd::estimation::kinematics::forward;
-use handd::estimation::model::HandModel;
-use handd::estimation::surface::{ContactDetector, TraceOptions};
 use handd::estimation::localize::live::{JointNoise, LiveLocalizer, LiveOptions};
 use handd::estimation::localize::synth::PadPress;
+use handd::estimation::model::HandModel;
+use handd::estimation::surface::{ContactDetector, TraceOptions};
 use handd::hand::device::Sample;
 use handd::hand::protocol::{ADC_SUPPLY_V, Message, counts_to_volts, decode};
 use handd::pipeline::{Pipeline, PipelineConfig};
@@ -142,7 +142,9 @@ fn bench(c: &mut Criterion) {
                 t: n as f64 * 1e-3,
                 counts,
             };
-            let e = pipeline.process(&sample, &hand, false).expect("a finger of the model");
+            let e = pipeline
+                .process(&sample, &hand, false)
+                .expect("a finger of the model");
             assert!(e.contact_point.is_none(), "contact in the no-contact bench");
         }
     }

@@ -84,7 +84,10 @@ impl Tally {
         let pct = |p: f64| self.errors[((n - 1) as f64 * p).round() as usize] * 1e3;
         let found = self.errors.iter().filter(|e| e.is_finite()).count();
         let coverage = if self.with_radius > 0 {
-            format!("{:5.1} %", 100.0 * self.covered as f64 / self.with_radius as f64)
+            format!(
+                "{:5.1} %",
+                100.0 * self.covered as f64 / self.with_radius as f64
+            )
         } else {
             "    —  ".into()
         };
@@ -101,7 +104,10 @@ impl Tally {
 fn main() {
     let mut args = std::env::args().skip(1);
     let cases: usize = args.next().and_then(|a| a.parse().ok()).unwrap_or(1000);
-    let seed: u64 = args.next().and_then(|a| a.parse().ok()).unwrap_or(20_261_217);
+    let seed: u64 = args
+        .next()
+        .and_then(|a| a.parse().ok())
+        .unwrap_or(20_261_217);
     let model = HandModel::default_sdm();
     let finger = &model.fingers[0];
     let pads: Vec<FaceRef> = (0..finger.links.len())
@@ -209,9 +215,14 @@ fn main() {
             );
             // The paper's method.
             let opts = LocalizeOptions::default();
-            for (k, (n, faces)) in [(2, None), (2, Some(&pads[..])), (3, None), (3, Some(&pads[..]))]
-                .into_iter()
-                .enumerate()
+            for (k, (n, faces)) in [
+                (2, None),
+                (2, Some(&pads[..])),
+                (3, None),
+                (3, Some(&pads[..])),
+            ]
+            .into_iter()
+            .enumerate()
             {
                 let start = Instant::now();
                 let loc = localize(finger, &paper_readings[..n], faces, &opts).expect("valid");

@@ -2647,7 +2647,11 @@ async fn replayed_source_takes_poses_and_truth() {
     assert_eq!(a.status, 200, "{}", a.body);
     tokio::time::sleep(Duration::from_millis(100)).await;
     let q = quality().await;
-    assert_eq!((&q["pose_extrapolated"], &q["pose_age_s"]), (&json!(false), &json!(0.0)), "{q}");
+    assert_eq!(
+        (&q["pose_extrapolated"], &q["pose_age_s"]),
+        (&json!(false), &json!(0.0)),
+        "{q}"
+    );
 
     // Jobs that drive the arm are refused without one.
     let a = d.post_json("/v1/jobs", &trace_job(30.0)).await;

@@ -36,8 +36,7 @@ fn check_accuracy(job: &Value, joint: usize) {
         let max = e["max_abs_error"].as_f64().unwrap().to_degrees();
         eprintln!(
             "tour: calibration joint {joint} axis {a}: mean {mean:.3}° max {max:.3}° (offset {} s, {})",
-            job["result"]["report"]["time_offset_s"],
-            job["result"]["report"]["sync_method"]
+            job["result"]["report"]["time_offset_s"], job["result"]["report"]["sync_method"]
         );
         assert!(
             mean <= PAPER_MEAN_DEG[a] && max <= MAX_ALLOWANCE * PAPER_MAX_DEG[a],

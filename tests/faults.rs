@@ -91,7 +91,9 @@ async fn injected_faults_are_reported_and_recovered() {
     .expect("the bus reported silent");
     until(&c, &d, Duration::from_secs(2), |h| {
         h["bus"]["silent"] == false
-            && h["bus"]["recoveries"].as_u64().is_some_and(|r| r > recoveries)
+            && h["bus"]["recoveries"]
+                .as_u64()
+                .is_some_and(|r| r > recoveries)
     })
     .await
     .expect("the bus recovered");

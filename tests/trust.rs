@@ -1,14 +1,14 @@
 //! Estimates and job results that say when they cannot be trusted, on the
 //! whole daemon with its simulated hand:
 //!
-//! - [`a_localize_job_without_a_consistent_contact_fails`]: a tip-first
+//! - `a_localize_job_without_a_consistent_contact_fails`: a tip-first
 //!   contact with a thin pin, localised on the pads, fails with
 //!   `no_consistent_contact` and every candidate's reasons.
-//! - [`a_silent_node_makes_its_estimates_stale`]: while a finger's node is
+//! - `a_silent_node_makes_its_estimates_stale`: while a finger's node is
 //!   silent, `/v1/estimates/latest` and the SSE stream say its estimates
 //!   are stale and how old their values are; the stream's `seq` stays
 //!   consecutive.
-//! - [`an_actuator_fault_is_the_hands_state_and_stops_motion_jobs`]: the
+//! - `an_actuator_fault_is_the_hands_state_and_stops_motion_jobs`: the
 //!   hand's actuator stops on a lost host heartbeat; `/v1/hand` says so at
 //!   once, the running grasp fails, motion jobs and enabling are refused
 //!   until `recover`.

@@ -88,6 +88,8 @@ pub const ROUTES: &[(&str, &str)] = &[
     ("post", "/v1/compute/localize"),
     ("post", "/v1/compute/trace"),
     ("post", "/v1/sim/faults"),
+    ("get", "/v1/sim/arm"),
+    ("post", "/v1/sim/arm"),
     ("get", "/"),
     ("get", "/dashboard/{file}"),
     ("get", "/metrics"),

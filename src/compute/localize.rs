@@ -174,9 +174,12 @@ mod tests {
             let mut errors = Vec::new();
             for _ in 0..60 {
                 let press = PadPress::new(finger, link, [(); 5].map(|_| rng.uniform()));
-                let base = UnitQuaternion::from_scaled_axis(Vector3::from_fn(|_, _| rng.range(-1.0, 1.0)));
+                let base =
+                    UnitQuaternion::from_scaled_axis(Vector3::from_fn(|_, _| rng.range(-1.0, 1.0)));
                 let c = Vector3::from_fn(|_, _| rng.range(-0.3, 0.3));
-                let readings = press.readings(finger, &c, &base, 5f64.to_radians(), 200).unwrap();
+                let readings = press
+                    .readings(finger, &c, &base, 5f64.to_radians(), 200)
+                    .unwrap();
                 let req = LocalizeRequest {
                     finger: 0,
                     readings: readings
@@ -201,14 +204,17 @@ mod tests {
                 };
                 let a = localize(&req, &model).unwrap();
                 assert_eq!(a.method, Method::Recursive);
-                let err = a
-                    .best
-                    .map_or(f64::INFINITY, |b| (Vector3::from(a.candidates[b].point) - c).norm());
+                let err = a.best.map_or(f64::INFINITY, |b| {
+                    (Vector3::from(a.candidates[b].point) - c).norm()
+                });
                 errors.push(err);
             }
             errors.sort_by(f64::total_cmp);
             let median = errors[errors.len() / 2];
-            assert!(median <= 1.5e-3, "link {link}: median {median} m, {errors:?}");
+            assert!(
+                median <= 1.5e-3,
+                "link {link}: median {median} m, {errors:?}"
+            );
         }
     }
 }

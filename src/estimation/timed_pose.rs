@@ -94,7 +94,8 @@ impl PoseHistory {
         }
         let newest = self.poses.back().map_or(t, |p| p.0);
         while self.poses.len() > MAX_POSES
-            || (self.poses.len() > 2 && self.poses.front().is_some_and(|p| p.0 < newest - HISTORY_S))
+            || (self.poses.len() > 2
+                && self.poses.front().is_some_and(|p| p.0 < newest - HISTORY_S))
         {
             self.poses.pop_front();
         }
@@ -175,7 +176,11 @@ mod tests {
     #[test]
     fn a_pose_time_gives_that_pose_exactly() {
         let mut h = PoseHistory::new();
-        let poses = [(10.0, pose(0.1, 0.2)), (10.01, pose(0.13, 0.25)), (10.02, pose(0.2, -0.1))];
+        let poses = [
+            (10.0, pose(0.1, 0.2)),
+            (10.01, pose(0.13, 0.25)),
+            (10.02, pose(0.2, -0.1)),
+        ];
         for (t, p) in poses {
             h.insert(t, p);
         }

@@ -256,7 +256,6 @@ struct NoiseMeter {
 const NOISE_WINDOW: usize = 2000;
 const NOISE_MIN_SAMPLES: usize = 50;
 
-
 impl NoiseMeter {
     fn new() -> NoiseMeter {
         NoiseMeter {
@@ -494,7 +493,9 @@ impl Pipeline {
             pose_extrapolated: pose.is_some_and(|p| p.extrapolated),
             ..Quality::default()
         };
-        let gap = pipe.last_sync.is_some_and(|s| sample.sync != s.wrapping_add(1));
+        let gap = pipe
+            .last_sync
+            .is_some_and(|s| sample.sync != s.wrapping_add(1));
         pipe.last_sync = Some(sample.sync);
         let mut joints = Vec::with_capacity(finger.links.len());
         for (j, idx) in pipe.sensors.iter().enumerate() {
@@ -802,5 +803,9 @@ fn rms_noise(noise: &[JointNoise]) -> f64 {
             .sum();
         (s + v, n + 3.0)
     });
-    if n > 0.0 { (sum / n).sqrt() } else { ANGLE_NOISE }
+    if n > 0.0 {
+        (sum / n).sqrt()
+    } else {
+        ANGLE_NOISE
+    }
 }

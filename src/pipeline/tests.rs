@@ -374,7 +374,12 @@ mod live {
         axes: [Vector3<f64>; 2],
     ) -> Estimate {
         let f = p.model().fingers[0].clone();
-        let rot = rocking_rotation(&base(), axes, 5f64.to_radians(), (f64::from(k) / 500.0).fract());
+        let rot = rocking_rotation(
+            &base(),
+            axes,
+            5f64.to_radians(),
+            (f64::from(k) / 500.0).fract(),
+        );
         let r = contact_reading(&f, 1, q, &OBJECT, &rot, &(rot * force_hand)).unwrap();
         p.process_deflections(0, k, &r.joints, &r.hand).unwrap()
     }
@@ -405,13 +410,27 @@ mod live {
             }
         }
         assert_eq!(cp.source, ContactSource::Live, "{cp:?}");
-        assert_eq!((cp.link.as_str(), cp.face.as_deref()), ("distal", Some("-z")));
-        assert!((Vector3::from(cp.point_world) - OBJECT).norm() < 1e-6, "{cp:?}");
+        assert_eq!(
+            (cp.link.as_str(), cp.face.as_deref()),
+            ("distal", Some("-z"))
+        );
+        assert!(
+            (Vector3::from(cp.point_world) - OBJECT).norm() < 1e-6,
+            "{cp:?}"
+        );
         assert!((Vector3::from(cp.point_link) - q).norm() < 1e-6, "{cp:?}");
-        assert!(cp.uncertainty_m.is_some_and(|u| u > 0.0 && u < 5e-3), "{cp:?}");
+        assert!(
+            cp.uncertainty_m.is_some_and(|u| u > 0.0 && u < 5e-3),
+            "{cp:?}"
+        );
         assert_eq!(cp.readings, contact_samples);
         assert_eq!(e.quality.single_contact_consistent, Some(true));
-        let rot = rocking_rotation(&base(), axes, 5f64.to_radians(), (1499.0 / 500.0f64).fract());
+        let rot = rocking_rotation(
+            &base(),
+            axes,
+            5f64.to_radians(),
+            (1499.0 / 500.0f64).fract(),
+        );
         let truth = rot * force;
         let f = Vector3::from(e.force.unwrap());
         assert!((f - truth).norm() < 1e-6 * truth.norm(), "{f} vs {truth}");
@@ -446,7 +465,10 @@ mod live {
         // The distal +y face's outward normal is y in every frame here.
         let n = Vector3::y();
         let force = (-n + Vector3::new(0.866, 0.0, -0.5) * 0.1).normalize() * 0.3;
-        let axes = [Vector3::new(0.866, 0.0, -0.5), Vector3::new(0.5, 0.0, 0.866)];
+        let axes = [
+            Vector3::new(0.866, 0.0, -0.5),
+            Vector3::new(0.5, 0.0, 0.866),
+        ];
         let mut last = None;
         for k in 0..1500u16 {
             last = Some(rocked(&mut p, k, &q, &force, axes));
@@ -454,8 +476,14 @@ mod live {
         let e = last.unwrap();
         let cp = e.contact_point.clone().unwrap();
         assert_eq!(cp.source, ContactSource::Live, "{e:?}");
-        assert_eq!((cp.link.as_str(), cp.face.as_deref()), ("distal", Some("+y")));
-        assert!((Vector3::from(cp.point_world) - OBJECT).norm() < 1e-6, "{cp:?}");
+        assert_eq!(
+            (cp.link.as_str(), cp.face.as_deref()),
+            ("distal", Some("+y"))
+        );
+        assert!(
+            (Vector3::from(cp.point_world) - OBJECT).norm() < 1e-6,
+            "{cp:?}"
+        );
     }
 }
 
@@ -553,7 +581,9 @@ mod timed_poses {
     #[test]
     fn without_a_pose_the_identity_is_used_and_the_age_is_null() {
         let (mut p, counts) = tip_pressing();
-        let e = p.process_at(&sample(0, 1.0, counts), |_| None, false).unwrap();
+        let e = p
+            .process_at(&sample(0, 1.0, counts), |_| None, false)
+            .unwrap();
         assert_eq!(e.hand_pose, Isometry3::identity());
         assert_eq!(e.quality.pose_age_s, None);
         assert!(!e.quality.pose_extrapolated);

@@ -276,10 +276,9 @@ mod tests {
             (1, Face::PosY, Vector3::new(0.03, 0.009, 0.002)),
         ] {
             let force = Vector3::new(0.05, -0.1, 0.2);
-            let theta = crate::estimation::force::equilibrium_deflections(
-                &f, &hand, link, &q, &force,
-            )
-            .unwrap();
+            let theta =
+                crate::estimation::force::equilibrium_deflections(&f, &hand, link, &q, &force)
+                    .unwrap();
             let fr = frame(&f, &hand, &theta, &origin);
             let pose = forward(&f, &hand, &theta).unwrap();
             let c = pose.to_world(link, &q) - origin;

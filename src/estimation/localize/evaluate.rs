@@ -11,8 +11,8 @@ use super::energy::{LineResidual, PointForce, minimise, point_force};
 use super::intersect::{
     Intersection, face_interval, intersect_many, intersect_two, point_violation,
 };
-use super::prepared::{FaceGeom, PrepareError, Prepared};
 use super::live::{DEFAULT_SURFACE_NOISE, JointNoise, point_uncertainty};
+use super::prepared::{FaceGeom, PrepareError, Prepared};
 use super::report::{Context, Reason, describe};
 use super::{
     Candidate, CandidateKind, Localization, LocalizeError, LocalizeOptions, MAX_TUPLES, Method,

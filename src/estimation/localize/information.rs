@@ -255,9 +255,8 @@ impl Information {
         }
         let face_sd = cov[0][0].sqrt();
         let li = lower_inverse(&cholesky(&cov, m)?, m);
-        let whiten = |r: usize, f: &dyn Fn(usize) -> f64| -> f64 {
-            (0..=r).map(|k| li[r][k] * f(k)).sum()
-        };
+        let whiten =
+            |r: usize, f: &dyn Fn(usize) -> f64| -> f64 { (0..=r).map(|k| li[r][k] * f(k)).sum() };
         for r in 0..m {
             let mut h = [0.0; P];
             let a = Vector3::from_fn(|x, _| whiten(r, &|k| rows.a[k][x]));

@@ -109,6 +109,10 @@ use crate::estimation::model::{FaceRef, Finger};
 
 pub use super::information::JointNoise;
 
+/// A world point (m) and its 1σ (m) at which a hypothesis's rows are
+/// whitened.
+pub(super) type WeightPoint = (Vector3<f64>, f64);
+
 /// 5 mm: a point less certain than this is not reported (the tip or a
 /// job's point stays). A tenth of the pads' length.
 pub const DEFAULT_MAX_UNCERTAINTY: f64 = 0.005;
@@ -323,7 +327,7 @@ struct Track {
     info: Information,
     /// Where the rows are whitened (relative): the last determined point,
     /// and its radius.
-    weight_at: Option<(Vector3<f64>, f64)>,
+    weight_at: Option<WeightPoint>,
     /// Forgetting-weighted Σ F and Σ u (unobservable axis, sign-aligned),
     /// link frame, and Σ 1, while determined.
     force_sum: Vector3<f64>,
@@ -448,7 +452,12 @@ impl LiveLocalizer {
     /// Takes one reading; `noise` has one entry per joint. A reading whose
     /// joint count does not match the finger, or that is not finite, is
     /// ignored.
-    pub fn update(&mut self, finger: &Finger, reading: &Reading, noise: &[JointNoise]) -> LiveStatus {
+    pub fn update(
+        &mut self,
+        finger: &Finger,
+        reading: &Reading,
+        noise: &[JointNoise],
+    ) -> LiveStatus {
         self.update_weighted(finger, reading, noise, None)
     }
 
@@ -460,7 +469,7 @@ impl LiveLocalizer {
         finger: &Finger,
         reading: &Reading,
         noise: &[JointNoise],
-        weights: Option<&[Option<(Vector3<f64>, f64)>]>,
+        weights: Option<&[Option<WeightPoint>]>,
     ) -> LiveStatus {
         let n = finger.links.len();
         if reading.joints.len() != n || noise.len() < n {
@@ -538,7 +547,7 @@ impl Track {
         theta: &[Vector3<f64>],
         opts: &LiveOptions,
         readings: usize,
-        fixed: Option<(Vector3<f64>, f64)>,
+        fixed: Option<WeightPoint>,
     ) {
         let link = self.geom.face.link;
         let lf = &frame.prepared.links[link];

@@ -51,7 +51,10 @@ fn face_point(finger: &Finger, face: FaceRef, u: f64, v: f64) -> (Vector3<f64>, 
 
 /// Two unit axes perpendicular to `n` (and to each other).
 fn rocking_axes(n: &Vector3<f64>) -> [Vector3<f64>; 2] {
-    let a = n.cross(&Vector3::y()).try_normalize(1e-6).unwrap_or_else(|| n.cross(&Vector3::x()).normalize());
+    let a = n
+        .cross(&Vector3::y())
+        .try_normalize(1e-6)
+        .unwrap_or_else(|| n.cross(&Vector3::x()).normalize());
     [a, n.cross(&a).normalize()]
 }
 
@@ -120,9 +123,7 @@ fn noise_free_readings_give_the_point_on_every_face() {
     // The true face is the best answer, except where another face explains
     // the readings as well (none of the pads).
     assert!(
-        other_best
-            .iter()
-            .all(|(f, _)| f.face != Face::NegZ),
+        other_best.iter().all(|(f, _)| f.face != Face::NegZ),
         "{other_best:?}"
     );
     assert!(other_best.len() <= 2, "{other_best:?}");
@@ -144,7 +145,12 @@ fn the_uncertainty_covers_the_error_under_white_noise() {
             face: Face::NegZ,
         };
         let (q, n) = face_point(&f, face, rng.uniform(), rng.uniform());
-        let base = base() * UnitQuaternion::from_scaled_axis(Vector3::new(rng.normal(0.5), rng.normal(0.5), rng.normal(0.5)));
+        let base = base()
+            * UnitQuaternion::from_scaled_axis(Vector3::new(
+                rng.normal(0.5),
+                rng.normal(0.5),
+                rng.normal(0.5),
+            ));
         let mut readings = rocking_readings(
             &f,
             face.link,
@@ -169,7 +175,9 @@ fn the_uncertainty_covers_the_error_under_white_noise() {
                 h.residual,
                 h.verdict,
                 err(h.point),
-                status.best.map(|b| (b.face, b.residual, (b.point - OBJECT).norm() * 1e3)),
+                status
+                    .best
+                    .map(|b| (b.face, b.residual, (b.point - OBJECT).norm() * 1e3)),
             );
         }
         let (Some(p), Some(r)) = (h.point, h.uncertainty) else {
@@ -244,7 +252,9 @@ fn the_uncertainty_covers_a_systematic_error() {
                 r * 1e3,
                 h.residual,
                 (h.point.unwrap() - OBJECT) * 1e3,
-                bias.iter().map(|b| b.map(f64::to_degrees)).collect::<Vec<_>>()
+                bias.iter()
+                    .map(|b| b.map(f64::to_degrees))
+                    .collect::<Vec<_>>()
             );
         }
     }
@@ -291,7 +301,9 @@ fn a_sliding_contact_is_tracked() {
             let slide = Vector3::new(0.005 * t, 0.0, 0.0);
             let rot = rocking_rotation(&base(), axes, ROCK, (t * 4.0).fract());
             let c = OBJECT + along * slide.x;
-            let mut r = vec![contact_reading(&f, 1, &(q0 + slide), &c, &rot, &(rot * press(&n, 0.2))).unwrap()];
+            let mut r = vec![
+                contact_reading(&f, 1, &(q0 + slide), &c, &rot, &(rot * press(&n, 0.2))).unwrap(),
+            ];
             with_noise(&mut r, &mut rng, ANGLE_NOISE);
             let st = loc.update(&f, &r[0], &noise);
             if k >= 1000 {
@@ -318,8 +330,18 @@ fn a_reset_forgets_the_previous_contact() {
     let noise = weights_only(&f);
     let contact = |face: FaceRef, u: f64, at: Vector3<f64>| {
         let (q, n) = face_point(&f, face, u, 0.5);
-        rocking_readings(&f, face.link, &q, &at, &base(), rocking_axes(&n), ROCK, &press(&n, 0.1), 100)
-            .unwrap()
+        rocking_readings(
+            &f,
+            face.link,
+            &q,
+            &at,
+            &base(),
+            rocking_axes(&n),
+            ROCK,
+            &press(&n, 0.1),
+            100,
+        )
+        .unwrap()
     };
     let distal = FaceRef {
         link: 1,
@@ -332,7 +354,10 @@ fn a_reset_forgets_the_previous_contact() {
     feed(&mut loc, &f, &first, &noise);
     loc.reset();
     assert_eq!(loc.readings(), 0);
-    assert!(loc.hypotheses().all(|h| h.point.is_none() && !h.determined()));
+    assert!(
+        loc.hypotheses()
+            .all(|h| h.point.is_none() && !h.determined())
+    );
     let st = feed(&mut loc, &f, &second, &noise);
     assert_eq!(st.readings, second.len());
     let best = st.best.unwrap();
@@ -463,8 +488,18 @@ fn the_friction_cone_by_hand() {
     assert!(!within_cone(&-f, None, &n, 10.0));
     // An unobservable axis in the face plane cannot change the normal part.
     let x = Vector3::x();
-    assert!(within_cone(&Vector3::new(0.0, 0.0, -1.0), Some(&x), &n, 0.1));
-    assert!(!within_cone(&Vector3::new(0.0, 0.0, 1.0), Some(&x), &n, 10.0));
+    assert!(within_cone(
+        &Vector3::new(0.0, 0.0, -1.0),
+        Some(&x),
+        &n,
+        0.1
+    ));
+    assert!(!within_cone(
+        &Vector3::new(0.0, 0.0, 1.0),
+        Some(&x),
+        &n,
+        10.0
+    ));
     // An axis at 45° to the face: adding −λ of it presses, with a ratio
     // that falls to 1 as λ grows, so μ = 1.2 admits it and μ ≤ 1 does not.
     let u = Vector3::new(1.0, 0.0, 1.0).normalize();

@@ -24,8 +24,7 @@ use super::constraints::ReadingFrame;
 use super::energy::point_force;
 use super::live::{Hypothesis, JointNoise, LiveLocalizer, LiveOptions};
 use super::{
-    Candidate, CandidateKind, Localization, LocalizeError, LocalizeOptions, Method, Reading,
-    Stage,
+    Candidate, CandidateKind, Localization, LocalizeError, LocalizeOptions, Method, Reading, Stage,
 };
 use crate::estimation::geometry::to_array;
 use crate::estimation::kinematics::forward;
@@ -59,7 +58,11 @@ pub(super) fn run(
     }
     let weights: Vec<Option<(Vector3<f64>, f64)>> = first
         .hypotheses()
-        .map(|h| h.point.zip(h.uncertainty).filter(|(_, u)| *u <= live.max_uncertainty))
+        .map(|h| {
+            h.point
+                .zip(h.uncertainty)
+                .filter(|(_, u)| *u <= live.max_uncertainty)
+        })
         .collect();
     let mut second = LiveLocalizer::new(finger, Some(faces), live)?;
     for r in readings {
@@ -103,7 +106,9 @@ fn candidate(
     opts: &LocalizeOptions,
 ) -> Candidate {
     let name = finger.face_name(h.face);
-    let point = h.point.unwrap_or_else(|| face_centre(finger, readings, h.face));
+    let point = h
+        .point
+        .unwrap_or_else(|| face_centre(finger, readings, h.face));
     let stage = if !h.determined() {
         Stage::Conditioning
     } else if h.verdict.outside.is_some() || h.verdict.off_plane.is_some() {
@@ -157,7 +162,11 @@ fn per_reading_fits(
             .and_then(|pose| ReadingFrame::new(finger, &pose, &r.joints, point))
             .and_then(|frame| point_force(&frame.prepared, face.link, &Vector3::zeros()));
         let (force, unobservable, residual) = match fit {
-            Some(f) => (to_array(&f.force), f.unobservable.map(|u| to_array(&u)), f.residual),
+            Some(f) => (
+                to_array(&f.force),
+                f.unobservable.map(|u| to_array(&u)),
+                f.residual,
+            ),
             None => {
                 let all: f64 = r.joints.iter().map(|j| j.norm_squared()).sum();
                 ([0.0; 3], None, all.sqrt())
