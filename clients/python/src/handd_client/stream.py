@@ -124,8 +124,10 @@ class Stream(_Base):
 
         self._recv_timeout = recv_timeout
         try:
+            # Entered as a context manager: the form every websockets
+            # version since 13 supports without a warning.
             self._ws = connect(url, additional_headers=_headers(token),
-                               open_timeout=open_timeout, max_size=MAX_FRAME)
+                               open_timeout=open_timeout, max_size=MAX_FRAME).__enter__()
         except InvalidStatus as e:
             raise _refused(e) from None
         try:
