@@ -7,7 +7,8 @@
 # api/hand.dbc, numpy.linalg.lstsq on the calibration fit, the mcap package
 # and python-can on recordings, urchin on the URDF export, schemathesis on openapi.yaml and the live
 # daemon; jsonschema, websockets, the AsyncAPI
-# parser and headless Chromium on the streams and their examples).
+# parser and headless Chromium on the streams and their examples; the Python
+# client package of clients/python against live daemons).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
@@ -55,6 +56,7 @@ scripts/schemathesis.sh "$py" "${HANDD_ST_EXAMPLES:-10}"
 scripts/asyncapi_check.sh "$py"   # api/asyncapi.yaml and api/schemas/ as documents
 scripts/stream_check.sh "$py"     # every stream message against api/schemas/, the estimate rate
 scripts/examples.sh "$py"         # api/examples/ (Python, curl, browser) against a live daemon
+scripts/python_client.sh "$py"    # clients/python: its tests and its example against live daemons
 
 # One closing line over every test binary (cargo prints one per binary).
 awk '/^test result:/ { for (i = 1; i <= NF; i++) { if ($i == "passed;") p += $(i-1); if ($i == "failed;") f += $(i-1) } }
