@@ -89,7 +89,7 @@ def main() -> int:
     ax.set_ylabel("mm (about world y)")
     ax.set_title("finger 0 traces the default scene's cylinder")
     ax.grid(True, lw=0.3)
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="center", bbox_to_anchor=(0.5, 0.3), fontsize=8)
     fig.tight_layout()
     fig.savefig(args.out)
     print(f"wrote {args.out}")
