@@ -305,8 +305,7 @@ fn same(live: &Served, e: &handd::pipeline::Estimate) -> bool {
         (Some(a), Some(b)) => close(a, b),
         _ => false,
     };
-    live.seq == e.seq
-        && live.sync == e.sync
+    live.sync == e.sync
         && live.joints.len() == e.joints.len()
         && live.joints.iter().zip(&e.joints).all(|(a, b)| close(a, b))
         && force_ok
@@ -466,7 +465,10 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
         assert_eq!(s, 200);
         polls += 1;
         for e in latest["estimates"].as_array().unwrap() {
-            if !e.is_null() {
+            // A stale estimate repeats the last sample's values (the bus
+            // fell silent for 50 ms of host time: the slow VM); only the
+            // estimates of samples are compared.
+            if !e.is_null() && e["quality"]["stale"] != true {
                 let e = served(e);
                 live.insert((e.finger, e.sync), e);
             }
@@ -646,17 +648,32 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
         .expect("candump wrote a log");
     let text = std::fs::read_to_string(&name).unwrap();
     let entries = parse_log(&text).expect("candump's log parses");
-    let mut first_sync: [Option<u16>; 4] = [None; 4];
+    // Each finger's first sample: from its earliest served estimate (seq
+    // counts the stale repeats too, so later ones may be ahead of SYNC by
+    // the repeats before them, never behind: no sample lost).
+    let mut earliest: [Option<&Served>; 4] = [None; 4];
     for e in live.values() {
-        let s = e.sync.wrapping_sub((e.seq - 1) as u16);
-        let f0 = first_sync[e.finger].get_or_insert(s);
-        // No sample lost: seq and SYNC advance together.
-        assert_eq!(
-            *f0, s,
-            "finger {}: seq {} at SYNC {}",
-            e.finger, e.seq, e.sync
-        );
+        let slot = &mut earliest[e.finger];
+        if slot.is_none_or(|x| e.seq < x.seq) {
+            *slot = Some(e);
+        }
     }
+    let first_sync: [Option<u16>; 4] =
+        earliest.map(|e| e.map(|e| e.sync.wrapping_sub((e.seq - 1) as u16)));
+    let mut repeats = [0u64; 4];
+    for e in live.values() {
+        let f0 = first_sync[e.finger].expect("a first sample");
+        let samples_before = u64::from(e.sync.wrapping_sub(f0));
+        assert!(
+            e.seq > samples_before,
+            "finger {}: seq {} at SYNC {} (first {f0}): a sample lost",
+            e.finger,
+            e.seq,
+            e.sync
+        );
+        repeats[e.finger] = repeats[e.finger].max(e.seq - 1 - samples_before);
+    }
+    eprintln!("vcan lane: stale repeats before the last served estimate per finger {repeats:?}");
     let make_pipeline = || {
         let model = HandModel::default_sdm();
         let mut pipeline = Pipeline::new(model, handd::daemon::live_pipeline_config()).unwrap();
@@ -689,29 +706,50 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
     want[1] -= 1;
     assert_eq!(samples, want);
     assert_eq!(gaps, 1);
+    let by_sync =
+        |replayed: &std::collections::HashMap<(usize, u64), handd::pipeline::Estimate>| {
+            replayed
+                .values()
+                .map(|e| ((e.finger, e.sync), e.clone()))
+                .collect::<HashMap<(usize, u16), handd::pipeline::Estimate>>()
+        };
+    // A replayed estimate's seq counts the samples before it: one less
+    // than its SYNC's distance from the first sample once one was lost.
+    let in_step = |r: &handd::pipeline::Estimate| {
+        first_sync[r.finger].is_some_and(|f0| r.seq - 1 == u64::from(r.sync.wrapping_sub(f0)))
+    };
+    let replayed = by_sync(&replayed);
     let mismatched = live
         .values()
-        .filter(|e| replayed.get(&(e.finger, e.seq)).is_none_or(|r| !same(e, r)))
+        .filter(|e| {
+            replayed
+                .get(&(e.finger, e.sync))
+                .is_none_or(|r| !same(e, r) || !in_step(r))
+        })
         .count();
     assert!(mismatched > 0, "a dropped frame went unnoticed");
 
     let (samples, gaps, replayed) = replay_estimates(entries, make_pipeline(), first_sync).await;
     assert_eq!(samples, [run_samples; 4], "the log holds every sample");
     assert_eq!(gaps, 0);
+    let replayed = by_sync(&replayed);
     let mut equal = 0usize;
     let mut shifted_equal = 0usize;
     for e in live.values() {
         let r = replayed
-            .get(&(e.finger, e.seq))
-            .unwrap_or_else(|| panic!("finger {} seq {} not in the replay", e.finger, e.seq));
+            .get(&(e.finger, e.sync))
+            .unwrap_or_else(|| panic!("finger {} SYNC {} not in the replay", e.finger, e.sync));
         assert!(same(e, r), "served {e:?}\nreplayed {r:?}");
+        assert!(in_step(r), "replayed {r:?}: a sample lost before it");
         equal += 1;
-        if replayed.get(&(e.finger, e.seq + 1)).is_some_and(|r| {
-            let mut shifted = e.clone();
-            shifted.seq += 1;
-            shifted.sync = shifted.sync.wrapping_add(1);
-            same(&shifted, r)
-        }) {
+        if replayed
+            .get(&(e.finger, e.sync.wrapping_add(1)))
+            .is_some_and(|r| {
+                let mut shifted = e.clone();
+                shifted.sync = shifted.sync.wrapping_add(1);
+                same(&shifted, r)
+            })
+        {
             shifted_equal += 1;
         }
     }
