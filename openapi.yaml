@@ -727,7 +727,9 @@ paths:
         50 ms), `bus_off` (the hand sends and hears nothing: an enabled
         actuator stops on the lapsed host heartbeat), `corrupt` (each step's
         frames corrupted with `probability`), `drop` (each sample lost with
-        `probability`). The answer gives the window in Unix time (the
+        `probability`), `stuck` (one sensor of a finger repeats its last
+        count; the daemon lists it in `quality.stuck_sensors` within 50 ms
+        of its joint moving). The answer gives the window in Unix time (the
         estimates' clock). 409 `sim_only` on a real or replayed bus.
       requestBody:
         required: true
@@ -750,8 +752,10 @@ paths:
                 properties:
                   kind:
                     type: string
-                    enum: [silent, bus_off, corrupt, drop]
+                    enum: [silent, bus_off, corrupt, drop, stuck]
                   finger:
+                    type: integer
+                  sensor:
                     type: integer
                   probability:
                     type: number
@@ -1608,6 +1612,25 @@ components:
               maximum: 10
         - type: object
           additionalProperties: false
+          required: [kind, finger, sensor, duration_s]
+          properties:
+            kind:
+              const: stuck
+            finger:
+              type: integer
+              minimum: 0
+              maximum: 3
+            sensor:
+              type: integer
+              minimum: 0
+              maximum: 3
+              description: The sensor's index in the finger's ADC counts (the model's sensor order).
+            duration_s:
+              type: number
+              exclusiveMinimum: 0
+              maximum: 10
+        - type: object
+          additionalProperties: false
           required: [kind, duration_s]
           properties:
             kind:
@@ -1805,10 +1828,19 @@ components:
             Torque per newton of tendon tension about each joint, in that
             joint's rest frame, m (N·m/N); one vector per joint.
           items: {$ref: '#/components/schemas/Vec3'}
+        lag_s:
+          type: number
+          minimum: 0
+          maximum: 10
+          default: 0.02
+          description: |
+            Time constant with which the free finger follows a change of
+            tension (the flexures' viscoelastic lag), s; 0 for a finger that
+            follows at once.
     ActuatorLimits:
       type: object
       additionalProperties: false
-      description: Limits of the single tendon actuator; when omitted, 0–0.03 m, 1.5 A, 20 N.
+      description: Limits of the single tendon actuator and its motor's tension per ampere; when omitted, 0–0.03 m, 1.5 A, 20 N, 20 N/A.
       required: [position_min, position_max, current_max, tension_max]
       properties:
         position_min:
@@ -1825,6 +1857,13 @@ components:
           type: number
           exclusiveMinimum: 0
           description: Largest tendon tension, N.
+        tension_per_amp:
+          type: number
+          exclusiveMinimum: 0
+          default: 20.0
+          description: |
+            Tendon tension per ampere of motor current, N/A: the host reads
+            the tension from the actuator's reported current with it.
 
     # ---- calibration ----
     CalibrationRequest:
@@ -2007,7 +2046,7 @@ components:
               type: array
               items: {type: string, enum: [x, y, z]}
               description: The axes whose span is too narrow for use.
-            message: {type: string, description: The spans reached and what follows, in words.}
+            message: {type: string, description: "The spans reached and what follows, in words."}
         calibration:
           $ref: '#/components/schemas/Calibration'
     AxisError:
@@ -2548,7 +2587,7 @@ components:
       type: object
       description: Bus-level counters since start-up.
       required: [frames, error_frames, undecodable, unknown_id, sync_gaps, silent,
-                 silent_events, recoveries, bus_off_events]
+                 silent_events, recoveries, bus_off_events, error, ended]
       properties:
         frames: {type: integer, minimum: 0, description: Frames received.}
         error_frames: {type: integer, minimum: 0, description: CAN error frames seen.}
@@ -2567,7 +2606,7 @@ components:
           description: The bus ended (a replayed log ran out).
     FingerStatus:
       type: object
-      required: [index, name, link_health, frames, gaps, stale, stale_events, calibrations, contact]
+      required: [index, name, link_health, frames, gaps, stale, stale_events, calibrations, contact, stuck_sensors]
       properties:
         index: {type: integer, minimum: 0, description: Index in the model's `fingers`.}
         name: {type: string}
@@ -2587,21 +2626,28 @@ components:
             type: [integer, 'null']
             minimum: 1
         contact: {type: boolean, description: Whether the newest estimate is in contact.}
+        stuck_sensors:
+          type: array
+          items: {type: integer, minimum: 0, maximum: 3}
+          uniqueItems: true
+          description: The newest estimate's stuck sensors (`quality.stuck_sensors`).
     ActuatorStatus:
       type: object
       required: [position, current, temperature, state, faults]
       properties:
-        position: {type: number, description: Tendon travel, m (0 = slack).}
-        current: {type: number, description: Motor current, A.}
-        temperature: {type: number, description: Motor temperature, °C.}
+        position: {type: number, description: 'Tendon travel, m (0 = slack).'}
+        current: {type: number, description: 'Motor current, A.'}
+        temperature: {type: number, description: 'Motor temperature, °C.'}
         state:
           type: string
           enum: [disabled, enabled, estopped, fault]
           description: The actuator's state as it reports it.
         faults:
           type: array
-          description: Active fault bits by name (e.g. `overcurrent`, `host_heartbeat_lost`, `estop`).
-          items: {type: string}
+          description: Active fault bits by name.
+          items:
+            type: string
+            enum: [overcurrent, overtemperature, position_limit, host_heartbeat_lost, estop]
     PoseBody:
       type: object
       additionalProperties: false
@@ -3079,7 +3125,7 @@ components:
         status:
           type: string
           enum: [recording, finished, failed]
-        started_at: {type: number, description: Unix time, s.}
+        started_at: {type: number, description: "Unix time, s."}
         stopped_at: {type: [number, 'null'], description: 'Unix time, s; `null` while recording.'}
         duration_s: {type: [number, 'null'], description: 'The requested length, s; `null`: until stopped.'}
         messages: {type: integer, minimum: 0, description: Frames (candump) or messages (MCAP) written so far.}
@@ -3218,7 +3264,7 @@ components:
           oneOf:
             - $ref: '#/components/schemas/ShapeFit'
             - type: 'null'
-        diameter: {type: number, description: Fitted diameter, m.}
+        diameter: {type: number, description: "Fitted diameter, m."}
         diameter_mm: {type: number, description: '`diameter` in mm.'}
         n_samples: {type: integer, minimum: 0, description: Samples recorded.}
         n_contacts: {type: integer, minimum: 0, description: Samples in contact.}
@@ -3269,7 +3315,7 @@ components:
           type: array
           description: Indices of the fingers in contact at the end of the closing.
           items: {type: integer, minimum: 0}
-        position: {type: number, description: Tendon travel commanded at the end of the closing, m.}
+        position: {type: number, description: "Tendon travel commanded at the end of the closing, m."}
         actuator:
           type: [object, 'null']
           description: 'The actuator''s last status: `position` (m), `current` (A), `temperature` (°C).'
@@ -3289,7 +3335,7 @@ components:
       properties:
         event:
           type: string
-          enum: [estimate, joints, raw, status, job, dropped]
+          enum: [estimate, joints, raw, status, job, sim_truth, dropped]
         id:
           type: string
           pattern: '^[0-9]+$'
@@ -3316,7 +3362,7 @@ components:
       properties:
         topic:
           type: string
-          enum: [estimate, joints, raw, status, job]
+          enum: [estimate, joints, raw, status, job, sim_truth]
         finger: {type: integer, minimum: 0}
         seq: {type: integer, minimum: 0}
         t: {type: number}
@@ -3336,7 +3382,7 @@ components:
                 required: [finger, sync, joints]
                 properties:
                   finger: {type: integer, minimum: 0}
-                  sync: {type: integer, minimum: 0}
+                  sync: {type: integer, minimum: 0, maximum: 65535}
                   joints:
                     type: array
                     items: {$ref: '#/components/schemas/RotationVector'}
@@ -3348,10 +3394,12 @@ components:
                 required: [finger, sync, counts, volts]
                 properties:
                   finger: {type: integer, minimum: 0}
-                  sync: {type: integer, minimum: 0}
+                  sync: {type: integer, minimum: 0, maximum: 65535}
                   counts:
                     type: array
                     items: {type: integer, minimum: 0, maximum: 65535}
+                    minItems: 4
+                    maxItems: 4
                   volts:
                     type: array
                     items: {type: number}
@@ -3384,7 +3432,7 @@ components:
         t: {type: number, description: 'Sample time on the hand''s clock, anchored to the host clock, s.'}
         seq: {type: integer, minimum: 0, description: Estimates of this finger since start; consecutive unless a sample was lost on the bus.}
         finger: {type: integer, minimum: 0}
-        sync: {type: integer, minimum: 0, description: The SYNC counter of the sample.}
+        sync: {type: integer, minimum: 0, maximum: 65535, description: 'The SYNC counter of the sample (16 bit, wraps).'}
         joints:
           type: array
           description: One rotation vector per joint (rad), in link order.
@@ -3436,6 +3484,7 @@ components:
         link: {type: string, description: The contacted link's name.}
         face:
           type: [string, 'null']
+          pattern: '^[+-][xyz]$'
           description: The contacted face (`+x` … `-z`), or `null` when unknown.
         source:
           type: string
@@ -3457,7 +3506,7 @@ components:
           description: Readings (samples) of this contact the live localiser has taken; a live point rests on them.
     EstimateQuality:
       type: object
-      required: [calibration_missing, stale, single_contact_consistent, out_of_range, pose_age_s, pose_extrapolated]
+      required: [calibration_missing, stale, single_contact_consistent, out_of_range, pose_age_s, pose_extrapolated, stuck_sensors]
       properties:
         calibration_missing: {type: boolean, description: A joint of the finger has no active calibration (its deflection reads zero).}
         stale: {type: boolean, description: 'The finger''s sensor node has gone silent (no frame for 20 ms): the estimate repeats the last sample''s values, `age_s` says how old they are.'}
@@ -3484,3 +3533,13 @@ components:
         pose_extrapolated:
           type: boolean
           description: The pose was extrapolated past the newest known one with the last two poses' velocity, for at most 50 ms (then held).
+        stuck_sensors:
+          type: array
+          items: {type: integer, minimum: 0, maximum: 3}
+          uniqueItems: true
+          description: |
+            Sensors (indices into the finger's four ADC counts, in the
+            model's sensor order) whose count has not moved for 50 ms while
+            another sensor of their joint kept moving. A joint with a stuck
+            sensor is treated as out of range (no force from it, no live
+            localisation) until the sensor moves again.

@@ -45,6 +45,7 @@ fn readings(finger: &Finger, n: usize) -> Vec<Reading> {
             Reading {
                 hand: Isometry3::from_parts(Translation3::from(shift), rot),
                 joints,
+                tendon: Vec::new(),
             }
         })
         .collect()

@@ -120,6 +120,7 @@ fn case(rng: &mut Rng, finger: &Finger, n: usize, noise: f64) -> (Vec<Reading>, 
             Reading {
                 hand: Isometry3::from_parts(Translation3::from(shift), rot),
                 joints,
+                tendon: Vec::new(),
             }
         })
         .collect();

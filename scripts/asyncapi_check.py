@@ -134,7 +134,7 @@ def estimate(finger=1):
         "unobservable": None, "age_s": 0.0004,
         "quality": {"calibration_missing": False, "stale": False,
                     "single_contact_consistent": True, "out_of_range": [False, False],
-                    "pose_age_s": 0.0, "pose_extrapolated": False},
+                    "pose_age_s": 0.0, "pose_extrapolated": False, "stuck_sensors": []},
     }
 
 

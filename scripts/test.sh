@@ -39,6 +39,9 @@ HANDD_CALIBRATION_FIT="$rel/examples/calibration_fit" "$py" scripts/calibration_
 echo "== soak: load, jobs and injected faults (${HANDD_SOAK_S:-60} s)"
 "$rel/handd-soak" --seconds "${HANDD_SOAK_S:-60}"
 
+echo "== saturation: the daemon beside one busy loop per core (${HANDD_SATURATION_S:-60} s)"
+scripts/saturation.sh "${HANDD_SATURATION_S:-60}"
+
 echo "== dashboard in headless Chromium (playwright-core)"
 scripts/dashboard.sh
 echo "== /foxglove against the Foxglove reference client (@foxglove/ws-protocol)"
@@ -54,6 +57,7 @@ echo "== schemathesis: openapi.yaml against a live daemon (all checks)"
 scripts/schemathesis.sh "$py" "${HANDD_ST_EXAMPLES:-10}"
 
 scripts/asyncapi_check.sh "$py"   # api/asyncapi.yaml and api/schemas/ as documents
+"$py" scripts/schema_sync.py --self-test --check   # openapi.yaml's copies of the payloads against api/schemas/payload/
 scripts/stream_check.sh "$py"     # every stream message against api/schemas/, the estimate rate
 scripts/examples.sh "$py"         # api/examples/ (Python, curl, browser) against a live daemon
 scripts/python_client.sh "$py"    # clients/python: its tests and its example against live daemons

@@ -145,3 +145,78 @@ async fn faults_need_the_simulated_hand() {
     assert_eq!(s, 409, "{v}");
     assert_eq!(v["error"]["code"], "sim_only");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_stuck_sensor_is_flagged_while_its_joint_moves_and_cleared_after() {
+    let dir = TempDir::new("stuck");
+    let d = Daemon::start(&dir.0, &[]);
+    let c = reqwest::Client::new();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    assert_eq!(hand(&c, &d).await["fingers"][1]["stuck_sensors"], json!([]));
+    // Sensor 0 of finger 1 (its base joint's first) repeats its count; the
+    // joint's other sensor moves with its noise (1 mV, 13 counts RMS).
+    let (s, v) = post(
+        &c,
+        &d.url("/v1/sim/faults"),
+        Some(json!({"kind": "stuck", "finger": 1, "sensor": 0, "duration_s": 0.6})),
+    )
+    .await;
+    assert_eq!(s, 202, "{v}");
+    assert_eq!(v["sensor"], 0, "{v}");
+    let flagged = until(&c, &d, Duration::from_secs(1), |h| {
+        h["fingers"][1]["stuck_sensors"] == json!([0])
+    })
+    .await
+    .expect("the stuck sensor is flagged");
+    // 50 ms to decide, plus a poll's and a loaded machine's worth.
+    assert!(flagged < Duration::from_millis(300), "after {flagged:?}");
+    let h = hand(&c, &d).await;
+    for f in [0, 2, 3] {
+        assert_eq!(
+            h["fingers"][f]["stuck_sensors"],
+            json!([]),
+            "finger {f}: {h}"
+        );
+    }
+    let (s, latest) = get(&c, &d.url("/v1/estimates/latest")).await;
+    assert_eq!(s, 200);
+    assert_eq!(
+        latest["estimates"][1]["quality"]["stuck_sensors"],
+        json!([0]),
+        "{}",
+        latest["estimates"][1]
+    );
+    let metrics = c
+        .get(d.url("/metrics"))
+        .send()
+        .await
+        .expect("metrics")
+        .text()
+        .await
+        .expect("text");
+    assert!(
+        metrics
+            .lines()
+            .any(|l| l.starts_with("handd_sensor_stuck{finger=\"1\"} 1")),
+        "{}",
+        metrics
+            .lines()
+            .filter(|l| l.contains("stuck"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
+    // The fault ends: the sensor moves again and is cleared.
+    until(&c, &d, Duration::from_secs(2), |h| {
+        h["fingers"][1]["stuck_sensors"] == json!([])
+    })
+    .await
+    .expect("cleared once the sensor moves");
+    for bad in [
+        json!({"kind": "stuck", "finger": 1, "sensor": 4, "duration_s": 0.1}),
+        json!({"kind": "stuck", "finger": 7, "sensor": 0, "duration_s": 0.1}),
+        json!({"kind": "stuck", "finger": 1, "duration_s": 0.1}),
+    ] {
+        let (s, v) = post(&c, &d.url("/v1/sim/faults"), Some(bad.clone())).await;
+        assert_eq!(s, 400, "{bad} → {v}");
+    }
+}

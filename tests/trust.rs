@@ -302,3 +302,68 @@ async fn an_actuator_fault_is_the_hands_state_and_stops_motion_jobs() {
     let (s, v) = post(&c, &d.url(&format!("/v1/jobs/{id}/cancel")), None).await;
     assert_eq!(s, 200, "{v}");
 }
+
+/// A scene with nothing to touch.
+fn empty_scene(dir: &Path) -> std::path::PathBuf {
+    let path = dir.join("empty.toml");
+    std::fs::write(
+        &path,
+        "seed = 1\n\n[mount]\nposition = [0.10, 0.0, 0.10]\n\
+         orientation = {x = 0, y = 0, z = 0, w = 1}\n",
+    )
+    .expect("scene written");
+    path
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_grasp_in_free_air_closes_to_its_limit_without_contact() {
+    let dir = TempDir::new("free-air-grasp");
+    calibrate_finger_0(&dir.0);
+    let scene = empty_scene(&dir.0);
+    let d = Daemon::start(&dir.0, &["--scene", scene.to_str().expect("a UTF-8 path")]);
+    let c = reqwest::Client::new();
+    let (s, hand) = post(&c, &d.url("/v1/hand/enable"), None).await;
+    assert_eq!(s, 200, "{hand}");
+    hand_until(&c, &d, Duration::from_secs(2), |h| h["state"] == "enabled").await;
+    // 1.5 mm of travel is 1.5 N of tension: the tendon alone flexes the
+    // base joint by 1.5 N · 8 mm / 0.05 N·m/rad = 0.24 rad, nine times the
+    // live threshold, within what the calibration was fitted on.
+    let (s, job) = post(
+        &c,
+        &d.url("/v1/jobs"),
+        Some(json!({"kind": "grasp", "speed": 0.005, "position_max": 0.0015, "hold_s": 1.0})),
+    )
+    .await;
+    assert_eq!(s, 202, "{job}");
+    let id = job["id"].as_i64().expect("an id");
+    // While it closes and holds: the finger flexes, and reads no contact.
+    let (mut flexion, mut contacts, mut polls) = (0.0f64, 0, 0);
+    let start = Instant::now();
+    let job = loop {
+        let (s, job) = get(&c, &d.url(&format!("/v1/jobs/{id}"))).await;
+        assert_eq!(s, 200, "{job}");
+        if !matches!(job["status"].as_str(), Some("queued" | "running")) {
+            break job;
+        }
+        assert!(start.elapsed() < Duration::from_secs(20), "{job}");
+        let e = latest(&c, &d, 0).await;
+        if e["quality"]["out_of_range"][0] == false {
+            flexion = flexion.max(e["joints"][0][1].as_f64().expect("a flexion"));
+            contacts += usize::from(e["contact"] != "none");
+            polls += 1;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert!(
+        flexion > 0.2,
+        "the tendon flexes the finger: {flexion} rad; {job}"
+    );
+    assert_eq!(contacts, 0, "{contacts} of {polls} estimates read contact");
+    assert_eq!(job["status"], "succeeded", "{job}");
+    assert_eq!(job["result"]["reason"], "position_limit", "{job}");
+    assert_eq!(job["result"]["contacts"], json!([]), "{job}");
+    eprintln!(
+        "free-air grasp: base flexion {flexion:.3} rad, no contact; {}",
+        job["result"]
+    );
+}

@@ -788,7 +788,12 @@ async fn replay_estimates(
     let mut samples = [0u64; 4];
     let hand_pose = nalgebra::Isometry3::identity();
     while let Ok(rx) = replay.recv().await {
-        let Some(s) = dev.on_frame(&rx.frame, rx.t) else {
+        let status = dev.actuator;
+        let sample = dev.on_frame(&rx.frame, rx.t);
+        if let Some(a) = dev.actuator.filter(|a| Some(*a) != status) {
+            pipeline.actuator_status(&a);
+        }
+        let Some(s) = sample else {
             continue;
         };
         let f = usize::from(s.finger);

@@ -71,6 +71,11 @@ impl From<StoreError> for ApiError {
                 ApiError::conflict("job_finished", e.to_string())
             }
             StoreError::Invalid { .. } => ApiError::invalid(e.to_string()),
+            StoreError::Task(_) => ApiError::new(
+                StatusCode::INTERNAL_SERVER_ERROR,
+                "internal",
+                "a storage task failed (a bug in handd; the daemon keeps running)",
+            ),
             other => {
                 tracing::error!(error = %other, "storage failed");
                 ApiError::new(
@@ -210,4 +215,16 @@ impl<T: DeserializeOwned, S: Send + Sync> FromRequestParts<S> for Query<T> {
             .map(|q| Query(q.0))
             .map_err(|e: QueryRejection| ApiError::invalid(e.body_text()))
     }
+}
+
+/// Runs `f` on the store on a blocking thread: SQLite blocks, and the async
+/// workers serve the streams and every other request meanwhile.
+pub(crate) async fn on_store<T, F>(s: &super::AppState, f: F) -> Result<T, ApiError>
+where
+    T: Send + 'static,
+    F: FnOnce(&crate::store::Store) -> Result<T, StoreError> + Send + 'static,
+{
+    crate::store::on_blocking_thread(&s.store, f)
+        .await
+        .map_err(ApiError::from)
 }

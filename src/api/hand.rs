@@ -6,7 +6,7 @@ use axum::extract::State;
 use axum::http::StatusCode;
 use serde_json::{Value, json};
 
-use super::error::JsonBody;
+use super::error::{JsonBody, on_store};
 use super::{ApiError, AppState, parse_value};
 use crate::daemon::link::{Command, LinkError};
 use crate::daemon::rig::Rig;
@@ -25,10 +25,10 @@ pub async fn health(State(s): State<AppState>) -> Json<Value> {
 }
 
 /// The body of `GET /v1/hand`.
-pub fn hand_json(s: &AppState) -> Result<Value, ApiError> {
+pub async fn hand_json(s: &AppState) -> Result<Value, ApiError> {
+    let active = on_store(s, |st| st.active_calibrations()).await?;
     let snap = s.link.snapshot();
     let model = s.model();
-    let active = s.store.active_calibrations()?;
     let latest = s.link.latest();
     let (pose_t, pose) = *s.link.live.pose.borrow();
     let fingers: Vec<Value> = model
@@ -45,10 +45,10 @@ pub fn hand_json(s: &AppState) -> Result<Value, ApiError> {
                         .map_or(Value::Null, |c| json!(c.id))
                 })
                 .collect();
-            let contact = latest
-                .get(i)
-                .and_then(Option::as_ref)
-                .is_some_and(|e| e.contact == crate::pipeline::ContactState::Contact);
+            let newest = latest.get(i).and_then(Option::as_ref);
+            let contact =
+                newest.is_some_and(|e| e.contact == crate::pipeline::ContactState::Contact);
+            let stuck = newest.map_or_else(Vec::new, |e| e.quality.stuck_sensors.clone());
             json!({
                 "index": i,
                 "name": f.name,
@@ -59,6 +59,7 @@ pub fn hand_json(s: &AppState) -> Result<Value, ApiError> {
                 "stale_events": n.stale_events,
                 "calibrations": cals,
                 "contact": contact,
+                "stuck_sensors": stuck,
             })
         })
         .collect();
@@ -113,7 +114,7 @@ pub fn hand_json(s: &AppState) -> Result<Value, ApiError> {
 }
 
 pub async fn get_hand(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
-    hand_json(&s).map(Json)
+    hand_json(&s).await.map(Json)
 }
 
 fn link_error(e: LinkError) -> ApiError {
@@ -144,7 +145,7 @@ async fn await_state(s: &AppState, state: &str, ms: u64) {
 pub async fn enable(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
     s.link.enable().await.map_err(link_error)?;
     await_state(&s, "enabled", 300).await;
-    hand_json(&s).map(Json)
+    hand_json(&s).await.map(Json)
 }
 
 pub async fn disable(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
@@ -154,7 +155,7 @@ pub async fn disable(State(s): State<AppState>) -> Result<Json<Value>, ApiError>
     }
     s.link.send(Command::Disable).await.map_err(link_error)?;
     await_state(&s, "disabled", 300).await;
-    hand_json(&s).map(Json)
+    hand_json(&s).await.map(Json)
 }
 
 pub async fn estop(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
@@ -180,7 +181,7 @@ pub async fn estop(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
         }
         tokio::time::sleep(std::time::Duration::from_millis(2)).await;
     }
-    hand_json(&s).map(Json)
+    hand_json(&s).await.map(Json)
 }
 
 pub async fn recover(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
@@ -195,7 +196,7 @@ pub async fn recover(State(s): State<AppState>) -> Result<Json<Value>, ApiError>
         }
         tokio::time::sleep(std::time::Duration::from_millis(5)).await;
     }
-    hand_json(&s).map(Json)
+    hand_json(&s).await.map(Json)
 }
 
 /// How far a timed pose's `t` may lie from the daemon's clock, s: beyond,
@@ -270,7 +271,8 @@ pub async fn put_model(
     let value = serde_json::to_value(&model).map_err(|e| ApiError::invalid(e.to_string()))?;
     crate::pipeline::Pipeline::new(model.clone(), crate::pipeline::PipelineConfig::default())
         .map_err(|e| ApiError::invalid(e.to_string()))?;
-    s.store.set_setting("model", &value)?;
+    let stored = value.clone();
+    on_store(&s, move |st| st.set_setting("model", &stored)).await?;
     *s.model
         .write()
         .unwrap_or_else(std::sync::PoisonError::into_inner) = model.clone();

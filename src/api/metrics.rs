@@ -26,6 +26,7 @@ use prometheus_client::registry::Registry;
 
 use super::{ApiError, AppState};
 use crate::daemon::link::Live;
+use crate::sim::node::SharedFirmware;
 use crate::store::JobStatus;
 use crate::streams::Hub;
 
@@ -127,13 +128,16 @@ pub struct Metrics {
 impl Metrics {
     /// The registry with every metric at zero; the bus, sensor and stream
     /// figures are read from `live` and `hub` at each scrape.
-    pub fn new(live: Arc<Live>, hub: Hub) -> Metrics {
+    pub fn new(live: Arc<Live>, hub: Hub, sim: Option<SharedFirmware>) -> Metrics {
         let mut registry = Registry::default();
         registry.register_collector(Box::new(LiveFigures {
             live,
             hub,
             started: Instant::now(),
         }));
+        if let Some(sim) = sim {
+            registry.register_collector(Box::new(SimFigures(sim)));
+        }
         let responses: [Counter; 5] = Default::default();
         registry.register_collector(Box::new(ByClass(responses.clone())));
         let jobs = Family::<Label, Gauge>::default();
@@ -324,6 +328,22 @@ impl Collector for ByClass {
     }
 }
 
+/// The simulated hand's own figures, read at each scrape.
+#[derive(Debug)]
+struct SimFigures(SharedFirmware);
+
+impl Collector for SimFigures {
+    fn encode(&self, mut enc: DescriptorEncoder) -> Result<(), std::fmt::Error> {
+        let failures = crate::sim::node::lock(&self.0).hand().solver_failures();
+        one(
+            &mut enc,
+            "handd_sim_solver_failures",
+            "Simulator steps whose contact could not be settled: the finger was released to rest (the simulated hand goes on).",
+            ConstCounter::new(failures),
+        )
+    }
+}
+
 /// The bus, sensor and stream figures, read at each scrape.
 #[derive(Debug)]
 struct LiveFigures {
@@ -446,6 +466,23 @@ impl Collector for LiveFigures {
                 .iter()
                 .map(|n| ConstGauge::new(i64::from(n.stale)))
                 .collect(),
+        )?;
+        let latest = self
+            .live
+            .latest
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .iter()
+            .map(|e| {
+                e.as_ref()
+                    .map_or(0, |e| e.quality.stuck_sensors.len() as i64)
+            })
+            .collect::<Vec<_>>();
+        per_finger(
+            e,
+            "handd_sensor_stuck",
+            "Sensors of a finger whose count is stuck while their joint moves (the newest estimate's).",
+            latest.into_iter().map(ConstGauge::new).collect(),
         )?;
         one(
             e,

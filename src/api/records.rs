@@ -7,16 +7,17 @@ use axum::response::{IntoResponse, Response};
 use serde::Deserialize;
 use serde_json::{Value, json};
 
-use super::error::{Id, JsonBody, Query};
+use super::error::{Id, JsonBody, Query, on_store};
 use super::{ApiError, AppState, parse_value};
 use crate::compute;
 use crate::daemon::link::{Command, unix_now};
-use crate::estimation::calibration::{Calibration, TruthSample};
+use crate::estimation::calibration::TruthSample;
 use crate::jobs::{Refusal, SubmitError};
-use crate::store::{CalibrationRecord, CalibrationSource, JobFilter, JobStatus, NewCalibration};
+use crate::pipeline::JointCalibration;
+use crate::store::{CalibrationSource, JobFilter, JobStatus, NewCalibration};
 
 pub async fn list_calibrations(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
-    let all = s.store.calibrations()?;
+    let all = on_store(&s, |st| st.calibrations()).await?;
     Ok(Json(json!({"calibrations": all})))
 }
 
@@ -24,9 +25,8 @@ pub async fn get_calibration(
     State(s): State<AppState>,
     Id(id): Id,
 ) -> Result<Json<Value>, ApiError> {
-    let c = s
-        .store
-        .calibration(id)?
+    let c = on_store(&s, move |st| st.calibration(id))
+        .await?
         .ok_or_else(|| ApiError::not_found("calibration", id))?;
     Ok(Json(serde_json::to_value(c).unwrap_or(Value::Null)))
 }
@@ -83,7 +83,7 @@ pub async fn create_calibration(
         )
     })??;
     let cal = &answer.calibration;
-    let rec = s.store.insert_calibration(&NewCalibration {
+    let new = NewCalibration {
         finger,
         joint,
         created_at: unix_now(),
@@ -94,17 +94,14 @@ pub async fn create_calibration(
         rest: cal.rest().to_vec(),
         report: serde_json::to_value(&answer).unwrap_or(Value::Null),
         fitted_range: cal.fitted_range().cloned(),
-    })?;
+    };
+    let rec = on_store(&s, move |st| st.insert_calibration(&new)).await?;
     let location = format!("/v1/calibrations/{}", rec.id);
     let mut r = (StatusCode::CREATED, Json(rec)).into_response();
     if let Ok(v) = HeaderValue::from_str(&location) {
         r.headers_mut().insert(header::LOCATION, v);
     }
     Ok(r)
-}
-
-fn to_calibration(c: &CalibrationRecord) -> Result<Calibration, String> {
-    c.calibration().map_err(|e| e.to_string())
 }
 
 pub async fn activate_calibration(
@@ -126,20 +123,21 @@ pub async fn activate_calibration(
             ),
         ));
     }
-    let cal = to_calibration(&c).map_err(|e| ApiError::conflict("conflict", e))?;
+    let cal = JointCalibration::try_from(&c)
+        .map_err(|e| ApiError::conflict("conflict", e.to_string()))?;
     let sensors = model.fingers[c.finger].sensor_count(c.joint);
-    if cal.rest().len() != sensors {
+    if cal.map.rest().len() != sensors {
         return Err(ApiError::conflict(
             "conflict",
             format!(
                 "calibration {id} takes {} voltages; finger {} joint {} has {sensors} sensors",
-                cal.rest().len(),
+                cal.map.rest().len(),
                 c.finger,
                 c.joint
             ),
         ));
     }
-    let rec = s.store.activate_calibration(id)?;
+    let rec = on_store(&s, move |st| st.activate_calibration(id)).await?;
     s.link
         .send(Command::Calibration {
             finger: c.finger,
@@ -154,21 +152,13 @@ pub async fn activate_calibration(
                 e.to_string(),
             )
         })?;
-    let _ = s
-        .link
-        .send(Command::Accuracy {
-            finger: c.finger,
-            joint: c.joint,
-            rms: crate::daemon::link::report_accuracy(&c.report),
-        })
-        .await;
     Ok(Json(serde_json::to_value(rec).unwrap_or(Value::Null)))
 }
 
 /// Re-sends the active calibrations to the link (after a model change).
 pub async fn reload_calibrations(s: &AppState) -> Result<(), ApiError> {
     let model = s.model();
-    for c in s.store.active_calibrations()? {
+    for c in on_store(s, |st| st.active_calibrations()).await? {
         let fits = model
             .fingers
             .get(c.finger)
@@ -176,21 +166,13 @@ pub async fn reload_calibrations(s: &AppState) -> Result<(), ApiError> {
         if !fits {
             continue;
         }
-        if let Ok(cal) = to_calibration(&c) {
+        if let Ok(cal) = JointCalibration::try_from(&c) {
             let _ = s
                 .link
                 .send(Command::Calibration {
                     finger: c.finger,
                     joint: c.joint,
                     calibration: Some(cal),
-                })
-                .await;
-            let _ = s
-                .link
-                .send(Command::Accuracy {
-                    finger: c.finger,
-                    joint: c.joint,
-                    rms: crate::daemon::link::report_accuracy(&c.report),
                 })
                 .await;
         }
@@ -255,20 +237,20 @@ pub async fn list_jobs(
     if q.limit.is_some_and(|l| !(1..=1000).contains(&l)) {
         return Err(ApiError::invalid("limit must be between 1 and 1000"));
     }
-    let jobs = s.store.jobs(&JobFilter {
+    let filter = JobFilter {
         status: q.status,
         kind: q.kind,
         limit: q.limit,
-    })?;
+    };
+    let jobs = on_store(&s, move |st| st.jobs(&filter)).await?;
     Ok(Json(json!({"jobs": jobs})))
 }
 
 pub async fn get_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
     // Reading a running job is also renewing its lease.
     s.jobs.renew(id);
-    let j = s
-        .store
-        .job(id)?
+    let j = on_store(&s, move |st| st.job(id))
+        .await?
         .ok_or_else(|| ApiError::not_found("job", id))?;
     Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)))
 }

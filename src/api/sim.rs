@@ -12,7 +12,10 @@
 //! - `corrupt`: each step's frames are corrupted with `probability` (one
 //!   byte flipped: counted as undecodable, or read as a wrong value where
 //!   no check can tell — the simulator's wire has no CRC);
-//! - `drop`: each finger's sample is lost with `probability`.
+//! - `drop`: each finger's sample is lost with `probability`;
+//! - `stuck`: one sensor of one finger repeats its last count (the daemon
+//!   lists it in `quality.stuck_sensors` once its joint's other sensor has
+//!   moved on for 50 ms).
 
 use axum::Json;
 use axum::extract::State;
@@ -31,10 +34,26 @@ pub const MAX_FAULT_S: f64 = 10.0;
 #[derive(Debug, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 enum FaultRequest {
-    Silent { finger: usize, duration_s: f64 },
-    BusOff { duration_s: f64 },
-    Corrupt { probability: f64, duration_s: f64 },
-    Drop { probability: f64, duration_s: f64 },
+    Silent {
+        finger: usize,
+        duration_s: f64,
+    },
+    BusOff {
+        duration_s: f64,
+    },
+    Corrupt {
+        probability: f64,
+        duration_s: f64,
+    },
+    Drop {
+        probability: f64,
+        duration_s: f64,
+    },
+    Stuck {
+        finger: usize,
+        sensor: usize,
+        duration_s: f64,
+    },
 }
 
 /// `POST /v1/sim/faults`.
@@ -53,14 +72,16 @@ pub async fn inject(
         FaultRequest::Silent { duration_s, .. }
         | FaultRequest::BusOff { duration_s }
         | FaultRequest::Corrupt { duration_s, .. }
-        | FaultRequest::Drop { duration_s, .. } => *duration_s,
+        | FaultRequest::Drop { duration_s, .. }
+        | FaultRequest::Stuck { duration_s, .. } => *duration_s,
     };
     if !(d.is_finite() && d > 0.0 && d <= MAX_FAULT_S) {
         return Err(ApiError::invalid(format!(
             "duration_s must be in (0, {MAX_FAULT_S}] s"
         )));
     }
-    let fingers = s.model().fingers.len();
+    let model = s.model();
+    let fingers = model.fingers.len();
     let (from, kind) = {
         let mut g = lock(&fw);
         let from = g.hand().time();
@@ -75,6 +96,21 @@ pub async fn inject(
                 }
                 faults.silent.push((finger, w));
                 json!({"kind": "silent", "finger": finger})
+            }
+            FaultRequest::Stuck { finger, sensor, .. } => {
+                let Some(f) = model.fingers.get(finger) else {
+                    return Err(ApiError::invalid(format!(
+                        "finger {finger} does not exist (the hand has {fingers})"
+                    )));
+                };
+                let sensors: usize = f.sensors.iter().map(|g| g.count).sum();
+                if sensor >= sensors {
+                    return Err(ApiError::invalid(format!(
+                        "sensor {sensor} does not exist (finger {finger} has {sensors})"
+                    )));
+                }
+                faults.stuck.push((finger, sensor, w));
+                json!({"kind": "stuck", "finger": finger, "sensor": sensor})
             }
             FaultRequest::BusOff { .. } => {
                 faults.bus_off.push(w);
@@ -97,6 +133,7 @@ pub async fn inject(
         // Old windows need not pile up.
         faults.silent.retain(|(_, w)| w.to > from - 60.0);
         faults.bus_off.retain(|w| w.to > from - 60.0);
+        faults.stuck.retain(|(_, _, w)| w.to > from - 60.0);
         (from, kind)
     };
     if matches!(kind["kind"].as_str(), Some("corrupt" | "drop")) {

@@ -70,6 +70,7 @@ pub fn localize(
             Ok(Reading {
                 hand: hand_isometry(&r.hand_pose, &format!("readings[{i}].hand_pose"))?,
                 joints: joint_vectors(&r.joints, finger, &format!("readings[{i}].joints"))?,
+                tendon: Vec::new(),
             })
         })
         .collect::<Result<Vec<_>, ComputeError>>()?;

@@ -17,7 +17,6 @@ use tokio::sync::{broadcast, mpsc, oneshot, watch};
 use tokio_util::sync::CancellationToken;
 
 use crate::bus::{Bus, BusError, CanFrame};
-use crate::estimation::calibration::Calibration;
 use crate::estimation::model::{ActuatorLimits, HandModel};
 use crate::estimation::timed_pose::PoseHistory;
 use crate::hand::device::DeviceState;
@@ -25,7 +24,7 @@ use crate::hand::protocol::{
     ActuatorCommand, ActuatorStatus, DeviceState as HandState, EstopSource, Message, Setpoint,
     encode,
 };
-use crate::pipeline::{Estimate, HeldContact, Pipeline, PipelineConfig};
+use crate::pipeline::{Estimate, HeldContact, JointCalibration, Pipeline, PipelineConfig};
 
 /// Host heartbeat period, s (the hand stops the motor after 60 ms without).
 pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(20);
@@ -60,10 +59,11 @@ pub enum Command {
     Recover,
     /// A tendon setpoint; clamped to the model's limits before it leaves.
     Setpoint(Setpoint, oneshot::Sender<Result<Setpoint, LinkError>>),
+    /// A joint's calibration and its measured error, or none.
     Calibration {
         finger: usize,
         joint: usize,
-        calibration: Option<Calibration>,
+        calibration: Option<JointCalibration>,
     },
     Rest {
         finger: usize,
@@ -74,25 +74,7 @@ pub enum Command {
         finger: usize,
         held: Option<HeldContact>,
     },
-    /// A joint's calibration error, rad per axis (see
-    /// [`Pipeline::set_accuracy`]).
-    Accuracy {
-        finger: usize,
-        joint: usize,
-        rms: Option<[f64; 3]>,
-    },
     Model(HandModel),
-}
-
-/// The per-axis RMS error of a calibration report (`per_axis[k].rms_error`,
-/// rad), if it has one.
-pub fn report_accuracy(report: &serde_json::Value) -> Option<[f64; 3]> {
-    let axes = report.get("per_axis")?.as_array()?;
-    let mut out = [0.0; 3];
-    for (k, slot) in out.iter_mut().enumerate() {
-        *slot = axes.get(k)?.get("rms_error")?.as_f64()?;
-    }
-    Some(out)
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -487,8 +469,14 @@ impl<B: Bus> Task<B> {
         if self.bus_error.take().is_some() {
             tracing::info!("bus recovered");
         }
+        let status = self.device.actuator;
         let sample = self.device.on_frame(frame, t);
         self.follow_actuator_fault();
+        // A new actuator report (each has its own counter): the tendon's
+        // tension, for the expected tendon-driven deflection.
+        if let Some(a) = self.device.actuator.filter(|a| Some(*a) != status) {
+            self.pipeline.actuator_status(&a);
+        }
         let Some(sample) = sample else {
             return;
         };
@@ -594,7 +582,10 @@ impl<B: Bus> Task<B> {
                 joint,
                 calibration,
             } => {
-                if let Err(e) = self.pipeline.set_calibration(finger, joint, calibration) {
+                if let Err(e) = self
+                    .pipeline
+                    .set_joint_calibration(finger, joint, calibration)
+                {
                     tracing::warn!(error = %e, "calibration not applied");
                 }
             }
@@ -608,11 +599,6 @@ impl<B: Bus> Task<B> {
                 }
             }
             Command::HoldContact { finger, held } => self.pipeline.hold_contact(finger, held),
-            Command::Accuracy { finger, joint, rms } => {
-                if let Err(e) = self.pipeline.set_accuracy(finger, joint, rms) {
-                    tracing::warn!(error = %e, "calibration accuracy not applied");
-                }
-            }
             Command::Model(model) => {
                 let config = *self.pipeline.config();
                 match Pipeline::new(model.clone(), config) {

@@ -31,14 +31,14 @@ use tokio_util::sync::CancellationToken;
 use crate::bus::{InProcessBus, Replay, ReplaySpeed};
 use crate::estimation::model::HandModel;
 use crate::jobs::{Jobs, Services};
-use crate::pipeline::PipelineConfig;
+use crate::pipeline::{JointCalibration, PipelineConfig};
 use crate::sim::firmware::Firmware;
 use crate::sim::hand::{SimConfig, SimHand};
 use crate::sim::node::{NodeTaps, SharedFirmware};
 use crate::sim::scene::Scene;
 use crate::store::Store;
 use config::{Config, Source};
-use link::{Command, LinkHandle, report_accuracy, unix_now};
+use link::{Command, LinkHandle, unix_now};
 use rig::{Rig, SimRig};
 
 /// The SQLite file in the data directory.
@@ -236,18 +236,12 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
     };
     // Restore the active calibrations and the newest tares.
     for c in store.active_calibrations()? {
-        match c.calibration() {
+        match JointCalibration::try_from(&c) {
             Ok(cal) => {
                 link.send(Command::Calibration {
                     finger: c.finger,
                     joint: c.joint,
                     calibration: Some(cal),
-                })
-                .await?;
-                link.send(Command::Accuracy {
-                    finger: c.finger,
-                    joint: c.joint,
-                    rms: report_accuracy(&c.report),
                 })
                 .await?;
             }
@@ -294,6 +288,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
     let metrics = Arc::new(crate::api::metrics::Metrics::new(
         link.live.clone(),
         hub.clone(),
+        sim.clone(),
     ));
     let limits = Arc::new(crate::api::limits::Limits::new(config.net, metrics.clone()));
     let state = Arc::new(State {
@@ -332,7 +327,7 @@ async fn publish_status(state: std::sync::Weak<State>) {
         if !s.hub.wanted(crate::streams::Topic::Status) {
             continue;
         }
-        match crate::api::hand::hand_json(&s) {
+        match crate::api::hand::hand_json(&s).await {
             Ok(v) => s.hub.publish_status(unix_now(), &v),
             Err(e) => tracing::warn!(error = %e.message, "status not published"),
         }

@@ -72,7 +72,10 @@ struct JointMap {
 }
 
 /// Estimates the contact force for a contact on link `contact_link` at the
-/// world point `contact`. `pose` must be the forward kinematics of `joints`.
+/// world point `contact`. `joints` are the deflections the contact causes
+/// (the measured ones, less any share of the tendon's); `pose` is the
+/// forward kinematics of the finger as measured (of `joints` when the
+/// tendon is slack).
 pub fn estimate_force(
     finger: &Finger,
     pose: &FingerPose,

@@ -5,9 +5,10 @@
 //! `fingers[].links[].{name, joint{position, orientation, stiffness}, box{min,
 //! max}, pad, tip}`. Added beside them: `fingers[].sensors` (which joint each
 //! group of hall sensors measures and how many), `fingers[].tendon`
-//! (moment arms) and the hand-level `actuator` limits.
+//! (moment arms and lag) and the hand-level `actuator` (limits, and the
+//! tension per ampere of motor current).
 //!
-//! Units: metres, N·m/rad, metres of tendon travel, amperes.
+//! Units: metres, N·m/rad, metres of tendon travel, amperes, N/A, seconds.
 //! Frames: `joint` is the rest pose of the joint in the parent frame (the hand
 //! frame for the first link, the previous link's frame after that); `box` and
 //! `tip` are in the link's own frame, whose origin is the joint pivot and whose
@@ -234,11 +235,32 @@ pub struct SensorGroup {
 }
 
 /// The tendon of a finger: torque per newton of tension about each joint,
-/// expressed in that joint's rest frame (metres, one vector per joint).
+/// expressed in that joint's rest frame (metres, one vector per joint), and
+/// how fast the finger follows it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Tendon {
     pub moment_arms: Vec<Vec3>,
+    /// Time constant with which the free finger follows a change of tension
+    /// (the flexures' viscoelastic lag), s; 0 for a finger that follows at
+    /// once. The expected tendon-driven deflection lags the tension by it.
+    #[serde(default = "default_tendon_lag")]
+    pub lag_s: f64,
+}
+
+/// 20 ms: the SDM flexures' viscoelastic time constant.
+pub const DEFAULT_TENDON_LAG_S: f64 = 0.02;
+
+fn default_tendon_lag() -> f64 {
+    DEFAULT_TENDON_LAG_S
+}
+
+/// 20 N/A: the tension the default actuator's motor puts on the tendon per
+/// ampere of current.
+pub const DEFAULT_TENSION_PER_AMP: f64 = 20.0;
+
+fn default_tension_per_amp() -> f64 {
+    DEFAULT_TENSION_PER_AMP
 }
 
 /// Limits of the single tendon actuator, enforced before any command leaves.
@@ -252,6 +274,22 @@ pub struct ActuatorLimits {
     pub current_max: f64,
     /// Largest tendon tension the hand may apply, newtons.
     pub tension_max: f64,
+    /// Tendon tension per ampere of motor current, N/A: how the host reads
+    /// the tension from the actuator's reported current.
+    #[serde(default = "default_tension_per_amp")]
+    pub tension_per_amp: f64,
+}
+
+impl ActuatorLimits {
+    /// The tendon tension the actuator's reported current means, N (never
+    /// negative, at most `tension_max`; 0 for a non-finite current).
+    pub fn tension_from_current(&self, current_a: f64) -> f64 {
+        if current_a.is_finite() {
+            (current_a * self.tension_per_amp).clamp(0.0, self.tension_max)
+        } else {
+            0.0
+        }
+    }
 }
 
 impl Default for ActuatorLimits {
@@ -261,6 +299,7 @@ impl Default for ActuatorLimits {
             position_max: 0.03,
             current_max: 1.5,
             tension_max: 20.0,
+            tension_per_amp: DEFAULT_TENSION_PER_AMP,
         }
     }
 }
@@ -427,6 +466,7 @@ pub fn default_finger(name: &str) -> Finger {
         // positive rotation about y (x toward −z): flexion toward the pad.
         tendon: Some(Tendon {
             moment_arms: vec![[0.0, 0.008, 0.0], [0.0, 0.006, 0.0]],
+            lag_s: DEFAULT_TENDON_LAG_S,
         }),
     }
 }
@@ -493,6 +533,12 @@ fn validate_finger(finger: &mut Finger, path: &str) -> Result<(), ModelError> {
         }
         for (i, m) in t.moment_arms.iter().enumerate() {
             finite3(m, &format!("{path}.tendon.moment_arms[{i}]"))?;
+        }
+        if !(t.lag_s.is_finite() && (0.0..=10.0).contains(&t.lag_s)) {
+            return Err(ModelError::new(
+                format!("{path}.tendon.lag_s"),
+                "must be between 0 and 10 s",
+            ));
         }
     }
     Ok(())
@@ -569,6 +615,7 @@ fn validate_actuator(a: &ActuatorLimits) -> Result<(), ModelError> {
         ("actuator.position_max", a.position_max),
         ("actuator.current_max", a.current_max),
         ("actuator.tension_max", a.tension_max),
+        ("actuator.tension_per_amp", a.tension_per_amp),
     ];
     for (name, v) in fields {
         if !v.is_finite() {
@@ -586,6 +633,12 @@ fn validate_actuator(a: &ActuatorLimits) -> Result<(), ModelError> {
     }
     if a.tension_max <= 0.0 {
         return Err(ModelError::new("actuator.tension_max", "must be positive"));
+    }
+    if a.tension_per_amp <= 0.0 {
+        return Err(ModelError::new(
+            "actuator.tension_per_amp",
+            "must be positive",
+        ));
     }
     Ok(())
 }

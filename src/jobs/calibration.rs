@@ -32,7 +32,7 @@ use crate::estimation::calibration::{
     TruthSample, VoltageSample,
 };
 use crate::estimation::model::HandModel;
-use crate::pipeline::sensor_indices;
+use crate::pipeline::{JointCalibration, sensor_indices};
 use crate::store::{CalibrationSource, NewCalibration};
 
 /// How long a hardware calibration job waits for its tracker data.
@@ -139,7 +139,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     }
     ctx.progress(0.95, "fitting");
     let known_offset = if p.joint > 0 {
-        base_joint_offset(ctx, p.finger)?
+        base_joint_offset(ctx, p.finger).await?
     } else {
         None
     };
@@ -180,14 +180,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
             .send(Command::Calibration {
                 finger: p.finger,
                 joint: p.joint,
-                calibration: Some(cal.clone()),
-            })
-            .await;
-        let _ = link
-            .send(Command::Accuracy {
-                finger: p.finger,
-                joint: p.joint,
-                rms: crate::daemon::link::report_accuracy(&report),
+                calibration: Some(JointCalibration::with_report(cal.clone(), &report)),
             })
             .await;
     }
@@ -215,7 +208,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
                         all.into_iter()
                             .find(|c| c.finger == p.finger && c.joint == p.joint)
                     })
-                    .and_then(|c| c.calibration().ok());
+                    .and_then(|c| JointCalibration::try_from(&c).ok());
                 let _ = link
                     .send(Command::Calibration {
                         finger: p.finger,
@@ -336,8 +329,8 @@ async fn next_report(
 
 /// The clock offset found by this run's newest calibration of the base
 /// joint of `finger`.
-fn base_joint_offset(ctx: &Ctx, finger: usize) -> Result<Option<f64>, Stop> {
-    let all = ctx.services.store.calibrations()?;
+async fn base_joint_offset(ctx: &Ctx, finger: usize) -> Result<Option<f64>, Stop> {
+    let all = ctx.on_store(|st| st.calibrations()).await?;
     Ok(all
         .iter()
         .rev()

@@ -5,10 +5,10 @@
 //! the tendon. Every setpoint is clamped to the model's actuator limits on
 //! its way to the bus, and values above them are refused here.
 //!
-//! The contact flag is the live pipeline's: a deflection the calibration
-//! reads beyond the detection thresholds. Tendon tension also flexes the
-//! joints, so a grasp in free air ends on "contact" once the tendon alone
-//! bends a finger past the thresholds.
+//! The contact flag is the live pipeline's: the deflection beyond what the
+//! tendon's tension alone gives (the finger's expected position) read past
+//! the detection thresholds, so a grasp in free air closes to its current or
+//! position limit and one on an object stops where a finger meets it.
 
 use std::time::Duration;
 

@@ -120,7 +120,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     let rig = ctx.sim()?;
     let finger = ctx.model.fingers[p.finger].clone();
     let n = finger.links.len();
-    let active = ctx.services.store.active_calibrations()?;
+    let active = ctx.on_store(|st| st.active_calibrations()).await?;
     let missing: Vec<usize> = (0..n)
         .filter(|&j| !active.iter().any(|c| c.finger == p.finger && c.joint == j))
         .collect();
@@ -400,6 +400,7 @@ async fn hold_and_read(
         Reading {
             hand,
             joints: sum.iter().map(|v| v / c).collect(),
+            tendon: Vec::new(),
         },
         outside,
     ))

@@ -163,7 +163,10 @@ impl From<crate::daemon::rig::MotionError> for Stop {
 
 impl From<StoreError> for Stop {
     fn from(e: StoreError) -> Stop {
-        Stop::failed("storage", e.to_string())
+        match e {
+            StoreError::Task(_) => Stop::failed("internal", e.to_string()),
+            e => Stop::failed("storage", e.to_string()),
+        }
     }
 }
 
@@ -625,6 +628,18 @@ pub struct Ctx {
 }
 
 impl Ctx {
+    /// Runs `f` on the store on a blocking thread (SQLite blocks; the async
+    /// workers serve the streams meanwhile).
+    pub async fn on_store<T, F>(&self, f: F) -> Result<T, Stop>
+    where
+        T: Send + 'static,
+        F: FnOnce(&Store) -> Result<T, StoreError> + Send + 'static,
+    {
+        crate::store::on_blocking_thread(&self.services.store, f)
+            .await
+            .map_err(Stop::from)
+    }
+
     /// The simulated arm, or a failure naming what real hardware needs.
     pub fn sim(&self) -> Result<Arc<SimRig>, Stop> {
         match &self.services.rig {

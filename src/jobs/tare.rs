@@ -150,7 +150,8 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         }
     }
     for t in &tares {
-        ctx.services.store.insert_tare(t)?;
+        let tare = t.clone();
+        ctx.on_store(move |st| st.insert_tare(&tare)).await?;
         let _ = ctx
             .services
             .link

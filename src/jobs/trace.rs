@@ -298,7 +298,7 @@ impl Frame {
 pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     let rig = ctx.sim()?;
     let finger = ctx.model.fingers[p.finger].clone();
-    let active = ctx.services.store.active_calibrations()?;
+    let active = ctx.on_store(|st| st.active_calibrations()).await?;
     if !active.iter().any(|c| c.finger == p.finger && c.joint == 0) {
         return Err(Stop::failed(
             "not_calibrated",

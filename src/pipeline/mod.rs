@@ -3,8 +3,9 @@
 //!
 //! ADC counts → volts → calibrated joint deflections (the active
 //! calibration of each joint, with the newest tare's rest voltages) →
-//! contact detection (the paper's running average and thresholds on the
-//! base joint) → contact point → force (paper §5). While a contact is held,
+//! the tendon's share taken out → contact detection (the paper's running
+//! average and thresholds on the base joint) → contact point → force
+//! (paper §5). While a contact is held,
 //! every sample (the hand pose at its time and the deflections) is a reading
 //! of the recursive localiser ([`crate::estimation::localize::live`]). The
 //! contact point is the one a localise job found, held in its link's frame
@@ -20,9 +21,30 @@
 //! error as the systematic part (the same through a contact); 0.3° for
 //! either while it is not known.
 //!
+//! The tendon flexes the joints too. The paper detects contact as a
+//! deflection from the finger's *expected* position; handd's expected
+//! position is the tendon's: each joint's `K⁻¹·T·m_j` (stiffness K, tension
+//! T, moment arm m_j), followed with the model's `tendon.lag_s` by the same
+//! implicit-Euler lag as the flexure (`θ_e ← (K⁻¹·T·m_j + β θ_e)/(1 + β)`,
+//! β = lag/Δt). T is read from the actuator's reported current
+//! (`actuator.tension_per_amp`, at most `tension_max`), reported at a tenth
+//! of the sample rate, and extrapolated between reports along its last
+//! slope for at most one report interval. Contact detection, the force and
+//! the live localiser see the contact's share of the deflection, `θ − θ_e`;
+//! the kinematics, and the estimate's `joints`, the measured θ.
+//!
 //! A joint whose sensor voltages lie outside what its calibration was
 //! fitted on is flagged in `quality.out_of_range`: its deflection is an
-//! extrapolation of the fit, so no force is computed from it.
+//! extrapolation of the fit, so no force is computed from it, and while the
+//! detection joint is out of range the contact state holds at what it was
+//! (an extrapolated deflection would decide anything).
+//!
+//! A stuck sensor (its count unchanged for [`STUCK_S`] while another sensor
+//! of its joint keeps moving: live sensor noise alone moves a count almost
+//! every sample) is listed in `quality.stuck_sensors`; its joint's deflection
+//! is wrong, so it is treated like a joint out of range (no force from it,
+//! no reading for the localiser, the contact state holds) until the sensor
+//! moves again.
 //!
 //! Synchronous and allocation-light: the task that owns the bus calls
 //! [`Pipeline::process`] for every sample and publishes the result. Time is
@@ -38,13 +60,40 @@ use crate::estimation::force::estimate_force;
 use crate::estimation::geometry::to_array;
 use crate::estimation::kinematics::forward;
 use crate::estimation::localize::live::{JointNoise, LiveLocalizer, LiveOptions, LiveStatus};
-use crate::estimation::localize::{ANGLE_NOISE, DEFAULT_ANGLE_TOLERANCE, Reading};
+use crate::estimation::localize::{ANGLE_NOISE, DEFAULT_ANGLE_TOLERANCE, Reading, contact_share};
 use crate::estimation::model::{Finger, HandModel};
 use crate::estimation::surface::{ContactDetector, OptionsError, TraceOptions};
 use crate::estimation::timed_pose::PoseAt;
 use crate::hand::device::Sample;
-use crate::hand::protocol::{ADC_SUPPLY_V, counts_to_volts};
+use crate::hand::protocol::{ADC_SUPPLY_V, ActuatorStatus, counts_to_volts};
 
+/// A joint's calibration as the pipeline uses it: the map from sensor
+/// voltages to the deflection, and the per-axis RMS error its report
+/// measured (rad), which the live localiser takes as the joint's noise.
+#[derive(Debug, Clone)]
+pub struct JointCalibration {
+    pub map: Calibration,
+    pub rms: Option<[f64; 3]>,
+}
+
+impl JointCalibration {
+    /// The map, with the error of its calibration report
+    /// (`per_axis[k].rms_error`, rad) where the report has one.
+    pub fn with_report(map: Calibration, report: &serde_json::Value) -> JointCalibration {
+        let rms = (|| {
+            let axes = report.get("per_axis")?.as_array()?;
+            let mut out = [0.0; 3];
+            for (k, slot) in out.iter_mut().enumerate() {
+                *slot = axes.get(k)?.get("rms_error")?.as_f64()?;
+            }
+            Some(out)
+        })();
+        JointCalibration { map, rms }
+    }
+}
+
+#[cfg(test)]
+mod tendon_tests;
 #[cfg(test)]
 mod tests;
 
@@ -156,6 +205,53 @@ pub struct Quality {
     /// The pose was extrapolated past the newest known one (at most
     /// [`crate::estimation::timed_pose::MAX_EXTRAPOLATION_S`], then held).
     pub pose_extrapolated: bool,
+    /// Sensors (indices into the sample's counts) whose count has not moved
+    /// for [`STUCK_S`] while another sensor of their joint kept moving.
+    pub stuck_sensors: Vec<usize>,
+}
+
+/// How long a sensor's count must stay unchanged, while another of its
+/// joint's moves on at least half of those samples, for it to count as
+/// stuck, s.
+pub const STUCK_S: f64 = 0.05;
+
+/// Per sensor of a finger: how long its count has not changed, and on how
+/// many of those samples another sensor of its joint changed.
+#[derive(Debug, Clone, Default)]
+struct StuckMeter {
+    last: Option<[u16; 4]>,
+    unchanged: [u32; 4],
+    others_moved: [u32; 4],
+}
+
+impl StuckMeter {
+    /// One sample's counts; `sensors` are the count indices of each joint.
+    /// Returns the stuck sensors after it, given the samples `window`.
+    fn push(&mut self, counts: &[u16; 4], sensors: &[Vec<usize>], window: u32) -> Vec<usize> {
+        let Some(last) = self.last.replace(*counts) else {
+            return Vec::new();
+        };
+        let moved: [bool; 4] = std::array::from_fn(|k| counts[k] != last[k]);
+        let mut stuck = Vec::new();
+        for joint in sensors {
+            for &k in joint {
+                if moved[k] {
+                    self.unchanged[k] = 0;
+                    self.others_moved[k] = 0;
+                    continue;
+                }
+                self.unchanged[k] = self.unchanged[k].saturating_add(1);
+                if joint.iter().any(|&o| o != k && moved[o]) {
+                    self.others_moved[k] = self.others_moved[k].saturating_add(1);
+                }
+                if self.unchanged[k] >= window && 2 * self.others_moved[k] >= self.unchanged[k] {
+                    stuck.push(k);
+                }
+            }
+        }
+        stuck.sort_unstable();
+        stuck
+    }
 }
 
 /// One estimate of one finger, at the sensor rate.
@@ -236,8 +332,26 @@ struct FingerPipe {
     last_sync: Option<u16>,
     /// `None` for a finger with more links than the localiser takes.
     live: Option<LiveLocalizer>,
+    /// The contact state of the previous sample (held while the detection
+    /// joint is out of its calibration's range).
+    contact: bool,
+    /// The tendon's deflection of each joint per newton of tension,
+    /// `K⁻¹ m_j`, rad/N (empty: no tendon).
+    tendon_per_newton: Vec<Vector3<f64>>,
+    /// The expected tendon-driven deflection of each joint, rad, and the
+    /// sample count it is as of.
+    expected: Vec<Vector3<f64>>,
+    expected_at: Option<i64>,
+    /// This sample's tendon share of each joint (the expected deflection,
+    /// zero for a joint without a calibration) and the contact's share of
+    /// the deflections: buffers kept so a sample allocates nothing for them.
+    tendon_now: Vec<Vector3<f64>>,
+    load: Vec<Vector3<f64>>,
+    /// Per joint, this sample: out of range or with a stuck sensor.
+    suspect: Vec<bool>,
     /// White noise of each joint's deflection, measured.
     white: Vec<NoiseMeter>,
+    stuck: StuckMeter,
     /// Each joint's calibration error (systematic), rad per axis.
     accuracy: Vec<Option<[f64; 3]>>,
 }
@@ -308,7 +422,8 @@ impl Clock {
         }
     }
 
-    fn time(&mut self, sync: u16, host: f64, rate: f64) -> f64 {
+    /// The sample's time, s, and its count on the unwrapped SYNC clock.
+    fn time(&mut self, sync: u16, host: f64, rate: f64) -> (f64, i64) {
         if host - self.last_host > REANCHOR_AFTER || host < self.last_host - REANCHOR_AFTER {
             *self = Clock::new(sync, host);
         }
@@ -321,7 +436,10 @@ impl Clock {
             self.last_sync = sync;
         }
         self.last_host = self.last_host.max(host);
-        self.anchor_t + (at - self.anchor_sync as i64) as f64 / rate
+        (
+            self.anchor_t + (at - self.anchor_sync as i64) as f64 / rate,
+            at,
+        )
     }
 }
 
@@ -334,6 +452,53 @@ pub struct Pipeline {
     /// The hand's sample clock, one for all fingers (the SYNC is the
     /// hand's), so that samples of one SYNC carry one time.
     clock: Option<Clock>,
+    tension: Tension,
+}
+
+/// The tendon tension as the actuator reports it: the last two reports,
+/// each with the sample count it came at.
+#[derive(Debug, Clone, Copy, Default)]
+struct Tension {
+    last: Option<(i64, f64)>,
+    before: Option<(i64, f64)>,
+}
+
+/// Reports further apart than this (samples) give no slope: one was lost.
+const TENSION_SLOPE_SPAN: i64 = 50;
+
+impl Tension {
+    fn report(&mut self, at: i64, tension: f64) {
+        match self.last {
+            // A second report within one sample replaces the first.
+            Some((t0, _)) if t0 == at => self.last = Some((at, tension)),
+            // The clock was re-anchored: no slope across it.
+            Some((t0, _)) if at < t0 => {
+                self.before = None;
+                self.last = Some((at, tension));
+            }
+            _ => {
+                self.before = self.last;
+                self.last = Some((at, tension));
+            }
+        }
+    }
+
+    /// The tension at sample count `at`: the last report, moved along the
+    /// last two reports' slope for at most their spacing, within
+    /// `[0, max]`.
+    fn at(&self, at: i64, max: f64) -> f64 {
+        let Some((t1, v1)) = self.last else {
+            return 0.0;
+        };
+        let slope = match self.before {
+            Some((t0, v0)) if t1 > t0 && t1 - t0 <= TENSION_SLOPE_SPAN => {
+                let span = t1 - t0;
+                (v1 - v0) / span as f64 * (at - t1).clamp(0, span) as f64
+            }
+            _ => 0.0,
+        };
+        (v1 + slope).clamp(0.0, max)
+    }
 }
 
 impl Pipeline {
@@ -349,7 +514,27 @@ impl Pipeline {
             config,
             fingers,
             clock: None,
+            tension: Tension::default(),
         })
+    }
+
+    /// An ACTUATOR_STATUS report: the tendon tension its current means
+    /// (the model's `actuator.tension_per_amp`, at most `tension_max`), as
+    /// of the newest sample.
+    pub fn actuator_status(&mut self, status: &ActuatorStatus) {
+        let tension = self.model.actuator.tension_from_current(status.current_a());
+        self.set_tension(tension);
+    }
+
+    /// The tendon tension as of the newest sample, N.
+    pub fn set_tension(&mut self, tension: f64) {
+        let at = self.clock.map_or(0, |c| c.unwrapped as i64);
+        let tension = if tension.is_finite() {
+            tension.max(0.0)
+        } else {
+            0.0
+        };
+        self.tension.report(at, tension);
     }
 
     pub fn model(&self) -> &HandModel {
@@ -358,6 +543,22 @@ impl Pipeline {
 
     pub fn config(&self) -> &PipelineConfig {
         &self.config
+    }
+
+    /// Uses a joint's calibration and its measured error together (`None`:
+    /// uncalibrated, no error known).
+    pub fn set_joint_calibration(
+        &mut self,
+        finger: usize,
+        joint: usize,
+        calibration: Option<JointCalibration>,
+    ) -> Result<(), PipelineError> {
+        let (map, rms) = match calibration {
+            Some(c) => (Some(c.map), c.rms),
+            None => (None, None),
+        };
+        self.set_calibration(finger, joint, map)?;
+        self.set_accuracy(finger, joint, rms)
     }
 
     /// Uses `calibration` for a joint (`None`: uncalibrated).
@@ -472,18 +673,22 @@ impl Pipeline {
         let finger = self.model.fingers.get(fi)?;
         let pipe = self.fingers.get_mut(fi)?;
         let rate = self.config.rate_hz;
-        let t = match &mut self.clock {
+        let (t, at) = match &mut self.clock {
             Some(c) => c.time(sample.sync, sample.t, rate),
             None => {
                 self.clock = Some(Clock::new(sample.sync, sample.t));
-                sample.t
+                (sample.t, i64::from(sample.sync))
             }
         };
+        let tension = self.tension.at(at, self.model.actuator.tension_max);
+        pipe.expect(finger, at, tension, rate);
         let volts: Vec<f64> = sample
             .counts
             .iter()
             .map(|&c| counts_to_volts(c, self.config.supply_v))
             .collect();
+        let window = (STUCK_S * rate).round().max(2.0) as u32;
+        let stuck_sensors = pipe.stuck.push(&sample.counts, &pipe.sensors, window);
         let pose = pose_at(t);
         let hand_pose = pose.map_or_else(Isometry3::identity, |p| p.pose);
         let mut quality = Quality {
@@ -491,6 +696,7 @@ impl Pipeline {
             out_of_range: vec![false; finger.links.len()],
             pose_age_s: pose.map(|p| p.age_s),
             pose_extrapolated: pose.is_some_and(|p| p.extrapolated),
+            stuck_sensors,
             ..Quality::default()
         };
         let gap = pipe
@@ -504,6 +710,11 @@ impl Pipeline {
             let theta = cal.and_then(|c| c.apply(&v).ok());
             if theta.is_none() {
                 quality.calibration_missing = true;
+                // A joint without a calibration reads zero, not the
+                // finger: no tendon share to take out of it.
+                if let Some(e) = pipe.tendon_now.get_mut(j) {
+                    *e = Vector3::zeros();
+                }
             }
             quality.out_of_range[j] =
                 theta.is_some() && cal.and_then(|c| c.in_range(&v)) == Some(false);
@@ -538,7 +749,7 @@ impl Pipeline {
     }
 
     /// [`Pipeline::process`] from calibrated deflections (tests of what
-    /// follows the calibration).
+    /// follows the calibration), with the sample count `sync`.
     #[cfg(test)]
     pub(crate) fn process_deflections(
         &mut self,
@@ -552,6 +763,13 @@ impl Pipeline {
         for (m, th) in pipe.white.iter_mut().zip(joints) {
             m.push(Some(*th));
         }
+        let rate = self.config.rate_hz;
+        let (_, at) = self
+            .clock
+            .get_or_insert_with(|| Clock::new(sync, 0.0))
+            .time(sync, 0.0, rate);
+        let tension = self.tension.at(at, self.model.actuator.tension_max);
+        pipe.expect(f, at, tension, rate);
         let head = Estimate {
             t: f64::from(sync) * 1e-3,
             seq: 0,
@@ -575,18 +793,37 @@ impl Pipeline {
 }
 
 /// Contact detection, the live localiser, the contact point and the force:
-/// `head` with the sample's time, voltages and quality filled in.
+/// `head` with the sample's time, voltages and quality filled in; `joints`
+/// as measured, `pipe.tendon_now` the expected tendon-driven share of them.
 fn conclude(
     finger: &Finger,
     pipe: &mut FingerPipe,
     joints: &[Vector3<f64>],
     mut estimate: Estimate,
 ) -> Estimate {
-    let contact = pipe
-        .detector
-        .push(joints)
-        .map(|o| o.contact)
-        .unwrap_or(false);
+    contact_share(joints, &pipe.tendon_now, &mut pipe.load);
+    // Joints whose deflection cannot be trusted: out of their calibration's
+    // range, or with a stuck sensor.
+    pipe.suspect.clear();
+    let stuck = &estimate.quality.stuck_sensors;
+    pipe.suspect.extend((0..joints.len()).map(|j| {
+        estimate.quality.out_of_range.get(j) == Some(&true)
+            || (!stuck.is_empty()
+                && pipe
+                    .sensors
+                    .get(j)
+                    .is_some_and(|idx| idx.iter().any(|k| stuck.contains(k))))
+    }));
+    let watched = pipe.detector.options().joint;
+    let contact = if pipe.suspect.get(watched) == Some(&true) {
+        pipe.contact
+    } else {
+        pipe.detector
+            .push(&pipe.load)
+            .map(|o| o.contact)
+            .unwrap_or(false)
+    };
+    pipe.contact = contact;
     if !contact {
         pipe.held = None;
         if let Some(live) = &mut pipe.live {
@@ -607,14 +844,13 @@ fn conclude(
         let noise = pipe.noise();
         // A reading with a joint missing or outside its calibration's range
         // would put a wrong constraint into the localiser.
-        let live = if estimate.quality.calibration_missing
-            || estimate.quality.out_of_range.iter().any(|&o| o)
-        {
+        let live = if estimate.quality.calibration_missing || pipe.suspect.iter().any(|&o| o) {
             None
         } else {
             let reading = Reading {
                 hand: estimate.hand_pose,
                 joints: joints.to_vec(),
+                tendon: pipe.tendon_now.clone(),
             };
             pipe.live
                 .as_mut()
@@ -626,7 +862,15 @@ fn conclude(
             noise: &noise,
         };
         let hand = estimate.hand_pose;
-        contact_and_force(finger, &hand, joints, &known, &mut estimate);
+        contact_and_force(
+            finger,
+            &hand,
+            joints,
+            &pipe.load,
+            &pipe.suspect,
+            &known,
+            &mut estimate,
+        );
     }
     estimate
 }
@@ -674,13 +918,75 @@ fn finger_pipe(i: usize, f: &Finger, config: &PipelineConfig) -> Result<FingerPi
         held: None,
         seq: 0,
         live: LiveLocalizer::new(f, None, live).ok(),
+        contact: false,
+        stuck: StuckMeter::default(),
+        tendon_per_newton: tendon_per_newton(f),
+        expected: Vec::new(),
+        expected_at: None,
+        tendon_now: Vec::with_capacity(n),
+        load: Vec::with_capacity(n),
+        suspect: Vec::with_capacity(n),
         white: vec![NoiseMeter::new(); n],
         accuracy: vec![None; n],
         last_sync: None,
     })
 }
 
+/// `K_j⁻¹ m_j` per joint, rad/N (empty without a tendon, or with a joint
+/// whose stiffness cannot be inverted).
+fn tendon_per_newton(f: &Finger) -> Vec<Vector3<f64>> {
+    let Some(t) = &f.tendon else {
+        return Vec::new();
+    };
+    f.links
+        .iter()
+        .zip(&t.moment_arms)
+        .map(|(l, m)| {
+            l.joint
+                .stiffness_matrix()
+                .try_inverse()
+                .map(|k| k * Vector3::from(*m))
+        })
+        .collect::<Option<Vec<_>>>()
+        .unwrap_or_default()
+}
+
 impl FingerPipe {
+    /// Advances the expected tendon-driven deflection (`expected`; empty
+    /// without a tendon) to sample count `at` under `tension` (N), with the
+    /// finger's `tendon.lag_s` at `rate` samples per second, and starts this
+    /// sample's tendon share (`tendon_now`) from it. A sample of a count not
+    /// after the last one leaves it; a gap of n samples is one implicit-Euler
+    /// step of n periods.
+    fn expect(&mut self, finger: &Finger, at: i64, tension: f64, rate: f64) {
+        if !self.tendon_per_newton.is_empty() {
+            let lag_samples = finger.tendon.as_ref().map_or(0.0, |t| t.lag_s) * rate;
+            let target = self.tendon_per_newton.iter().map(|c| c * tension);
+            let step = self
+                .expected_at
+                .filter(|_| !self.expected.is_empty())
+                .map(|last| at - last);
+            match step {
+                Some(0) => {}
+                Some(n) if n > 0 => {
+                    let beta = lag_samples.max(0.0) / n as f64;
+                    for (e, g) in self.expected.iter_mut().zip(target) {
+                        *e = (g + *e * beta) / (1.0 + beta);
+                    }
+                    self.expected_at = Some(at);
+                }
+                // The first sample, or the clock was re-anchored: the
+                // finger taken to be at rest under the tension it reports.
+                _ => {
+                    self.expected = target.collect();
+                    self.expected_at = Some(at);
+                }
+            }
+        }
+        self.tendon_now.clear();
+        self.tendon_now.extend_from_slice(&self.expected);
+    }
+
     /// The noise model of every joint: measured white noise (0.3° until
     /// measured) and the calibration's error (0.3° when unknown).
     fn noise(&self) -> Vec<JointNoise> {
@@ -723,10 +1029,15 @@ const RESIDUAL_SIGMAS: f64 = DEFAULT_ANGLE_TOLERANCE / ANGLE_NOISE;
 /// The contact point (held, else live, else the tip), the force at it and
 /// the single-contact verdict, unless a joint the force needs is out of its
 /// calibration's range (then neither).
+///
+/// `joints` are the measured deflections (the kinematics), `load` the
+/// contact's share of them (the force).
 fn contact_and_force(
     finger: &Finger,
     hand: &Isometry3<f64>,
     joints: &[Vector3<f64>],
+    load: &[Vector3<f64>],
+    suspect: &[bool],
     known: &Known,
     out: &mut Estimate,
 ) {
@@ -775,10 +1086,10 @@ fn contact_and_force(
     // The force at a point on `link` rests on the deflections of joints
     // 0..=link; an extrapolated one would give any number, and so would
     // any verdict on it.
-    if out.quality.out_of_range.iter().take(link + 1).any(|&o| o) {
+    if suspect.iter().take(link + 1).any(|&o| o) {
         return;
     }
-    let fit = estimate_force(finger, &pose, joints, link, &world).ok();
+    let fit = estimate_force(finger, &pose, load, link, &world).ok();
     if let Some(f) = &fit {
         out.force = Some(to_array(&f.force));
         out.force_magnitude = Some(f.force.norm());

@@ -594,3 +594,58 @@ mod timed_poses {
         assert_eq!(e.quality.pose_age_s, Some(0.0));
     }
 }
+
+/// A calibration and its measured error are set and cleared together: the
+/// live localiser's systematic noise of the joint is the report's error while
+/// the calibration is in use, and the default once it is gone.
+#[test]
+fn a_joint_calibration_sets_and_clears_its_error_with_its_map() {
+    let mut p = Pipeline::new(HandModel::default_sdm(), PipelineConfig::default()).unwrap();
+    let map = calibration_hitting([0.0, 0.1, 0.0], [2.0, 1.65], [1.65, 1.65]);
+    let rms = [0.001, 0.002, 0.003];
+    let report = serde_json::json!({"per_axis": [
+        {"rms_error": rms[0]}, {"rms_error": rms[1]}, {"rms_error": rms[2]}]});
+    p.set_joint_calibration(0, 1, Some(JointCalibration::with_report(map, &report)))
+        .unwrap();
+    assert!(p.is_calibrated(0, 1));
+    assert_eq!(p.noise(0).unwrap()[1].systematic, rms);
+    assert_eq!(p.noise(0).unwrap()[0].systematic, [ANGLE_NOISE; 3]);
+    p.set_joint_calibration(0, 1, None).unwrap();
+    assert!(!p.is_calibrated(0, 1));
+    assert_eq!(p.noise(0).unwrap()[1].systematic, [ANGLE_NOISE; 3]);
+    // A joint the model lacks is refused, whatever it carries.
+    assert!(p.set_joint_calibration(0, 9, None).is_err());
+}
+
+#[test]
+fn a_sensor_that_stops_while_its_joint_partner_moves_is_stuck_until_it_moves() {
+    let mut m = StuckMeter::default();
+    let sensors = vec![vec![0, 1], vec![2, 3]];
+    let window = 50;
+    // Sensor 0 frozen, sensor 1 moving; the distal joint still (both of
+    // its sensors frozen: nothing can be told of them).
+    let mut first = None;
+    for k in 0..120u16 {
+        let counts = [30000, 30000 + (k % 7) * 3, 31000, 31000];
+        let stuck = m.push(&counts, &sensors, window);
+        if !stuck.is_empty() && first.is_none() {
+            first = Some((k, stuck.clone()));
+        }
+        if k > 60 {
+            assert_eq!(stuck, vec![0], "sample {k}");
+        }
+    }
+    // The first sample is the reference; 50 unchanged samples after it.
+    assert_eq!(first, Some((50, vec![0])));
+    // It moves: cleared at once.
+    assert!(
+        m.push(&[30010, 30005, 31000, 31000], &sensors, window)
+            .is_empty()
+    );
+    // Its partner moving on only a third of the samples is not enough.
+    let mut m = StuckMeter::default();
+    for k in 0..200u16 {
+        let counts = [30000, 30000 + (k / 3) % 2, 31000, 31000];
+        assert!(m.push(&counts, &sensors, window).is_empty(), "sample {k}");
+    }
+}

@@ -29,6 +29,7 @@ use crate::bus::candump::format_line;
 use crate::daemon::link::BusFrame;
 use crate::pipeline::Estimate;
 use crate::store::JobRecord;
+use crate::streams::schemas::{Payload, bundled};
 
 /// A `std::io` stream that knows how long the file it writes is; the
 /// length is shared, so it can be read while another writer owns the stream.
@@ -145,10 +146,11 @@ impl<W: Write> CandumpWriter<W> {
     }
 }
 
-/// The schemas of the channels, JSON Schema (draft 2020-12).
-pub const ESTIMATE_SCHEMA: &str = include_str!("schemas/estimate.json");
-pub const JOINTS_SCHEMA: &str = include_str!("schemas/joints.json");
-pub const JOB_SCHEMA: &str = include_str!("schemas/job.json");
+/// The schema of a channel: the stream payload's JSON Schema (draft
+/// 2020-12) as one document.
+fn schema_text(p: Payload) -> Vec<u8> {
+    bundled(p).to_string().into_bytes()
+}
 
 /// The `/finger{i}/joints` message.
 #[derive(Debug, Serialize)]
@@ -205,11 +207,10 @@ impl<W: Write + Seek> McapWriter<W> {
         let out = Counting::new(out);
         let len = out.shared_len();
         let mut mcap = options.create(out)?;
-        let estimate_schema =
-            mcap.add_schema("handd.Estimate", "jsonschema", ESTIMATE_SCHEMA.as_bytes())?;
-        let joints_schema =
-            mcap.add_schema("handd.Joints", "jsonschema", JOINTS_SCHEMA.as_bytes())?;
-        let job_schema = mcap.add_schema("handd.Job", "jsonschema", JOB_SCHEMA.as_bytes())?;
+        let mut add = |p: Payload| mcap.add_schema(p.schema_name(), "jsonschema", &schema_text(p));
+        let estimate_schema = add(Payload::Estimate)?;
+        let joints_schema = add(Payload::Joints)?;
+        let job_schema = add(Payload::Job)?;
         let job = mcap.add_channel(job_schema, "/job", "json", &BTreeMap::new())?;
         mcap.write_metadata(&mcap::records::Metadata {
             name: "handd".into(),
@@ -467,10 +468,25 @@ mod tests {
         );
     }
 
+    /// Each channel's schema is its stream payload's, self-contained (no
+    /// `$ref` a reader of the file alone could not follow).
     #[test]
-    fn the_channel_schemas_are_json_schemas() {
-        for s in [ESTIMATE_SCHEMA, JOINTS_SCHEMA, JOB_SCHEMA] {
-            let v: serde_json::Value = serde_json::from_str(s).unwrap();
+    fn the_channel_schemas_are_the_payload_schemas_bundled() {
+        let w = McapWriter::new(Cursor::new(Vec::new()), 1, BTreeMap::new()).unwrap();
+        let bytes = w.finish().unwrap().0.into_inner();
+        let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
+        let mut names: Vec<&str> = summary.schemas.values().map(|s| s.name.as_str()).collect();
+        names.sort();
+        assert_eq!(names, ["handd.Estimate", "handd.Job", "handd.Joints"]);
+        for s in summary.schemas.values() {
+            let p = Payload::ALL
+                .into_iter()
+                .find(|p| p.schema_name() == s.name)
+                .unwrap();
+            let text = std::str::from_utf8(&s.data).unwrap();
+            assert!(!text.contains("$ref"), "{}", s.name);
+            let v: serde_json::Value = serde_json::from_str(text).unwrap();
+            assert_eq!(v, bundled(p));
             assert_eq!(v["type"], "object");
             assert!(v["required"].as_array().is_some_and(|r| !r.is_empty()));
         }

@@ -12,8 +12,9 @@
 //! The tendon actuator: a position- or current-controlled motor winding
 //! the tendon. Tendon travel follows the position setpoint at up to
 //! 50 mm/s; tension is 1000 N/m of travel (clamped to the model's
-//! `tension_max`) in position mode, or 20 N/A of current in current mode;
-//! current is tension / 20 N/A; the winding warms by I²·R with a 30 s
+//! `tension_max`) in position mode, or the model's `tension_per_amp` of
+//! current in current mode; current is tension / `tension_per_amp`; the
+//! winding warms by I²·R with a 30 s
 //! thermal time constant. Setpoints are clamped to the model's actuator
 //! limits before they act. Safety: the motor runs only in the enabled
 //! state; an ESTOP frame stops it at once (state estopped); no host
@@ -39,8 +40,6 @@ use crate::hand::protocol::{
 pub const HEARTBEAT_TIMEOUT: f64 = 0.060;
 /// Tendon stiffness in position mode, N/m.
 const TENDON_STIFFNESS: f64 = 1000.0;
-/// Tension per ampere of motor current, N/A.
-const TENSION_PER_AMP: f64 = 20.0;
 /// Largest tendon speed, m/s.
 const MAX_SPEED: f64 = 0.05;
 
@@ -270,12 +269,12 @@ impl Firmware {
                 let step = (target - a.position).clamp(-MAX_SPEED * dt, MAX_SPEED * dt);
                 a.position += step;
                 a.tension = (TENDON_STIFFNESS * a.position).clamp(0.0, limits.tension_max);
-                a.current = a.tension / TENSION_PER_AMP;
+                a.current = a.tension / limits.tension_per_amp;
             }
             Setpoint::CurrentMa(ma) => {
                 let current = (f64::from(ma) * 1e-3).clamp(0.0, limits.current_max);
                 a.current = current;
-                a.tension = (current * TENSION_PER_AMP).min(limits.tension_max);
+                a.tension = (current * limits.tension_per_amp).min(limits.tension_max);
             }
         }
         // 2 Ω winding, 5 K/W to ambient, 30 s thermal time constant.

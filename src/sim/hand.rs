@@ -249,7 +249,10 @@ impl SimHand {
     }
 
     /// Lenient mode (the daemon's simulated hand): a contact the solver
-    /// cannot settle releases the finger instead of failing the step.
+    /// cannot settle releases the finger to rest instead of failing the
+    /// step (and, where even the rest pose cannot be settled, steps it once
+    /// free of the objects), so the hand never stops; each is counted in
+    /// [`SimHand::solver_failures`].
     pub fn set_lenient(&mut self, lenient: bool) {
         self.lenient = lenient;
     }
@@ -310,7 +313,18 @@ impl SimHand {
                     self.fingers[fi] = FingerState::at_rest(finger);
                     match self.fingers[fi].step(finger, &loads) {
                         Ok(r) => r,
-                        Err(_) => return Err(e),
+                        // Not even from rest (the finger's rest pose is
+                        // inside the object): one step without the
+                        // objects, so that the hand goes on; the next step
+                        // seats the finger again.
+                        Err(_) => {
+                            let free = Loads {
+                                objects: &[],
+                                ..loads
+                            };
+                            self.fingers[fi] = FingerState::at_rest(finger);
+                            self.fingers[fi].step(finger, &free).map_err(|_| e)?
+                        }
                     }
                 }
                 Err(e) => return Err(e),
@@ -432,4 +446,58 @@ pub fn nearest_face(finger: &Finger, link: usize, p: &Vector3<f64>) -> Face {
         }
     }
     best.1
+}
+
+#[cfg(test)]
+mod lenient_tests {
+    use nalgebra::Translation3;
+
+    use super::*;
+    use crate::estimation::geometry::Quat;
+    use crate::sim::objects::{Cuboid, Object};
+
+    /// The hand jumped (in 1 ms) into a block that swallows its fingers
+    /// whole: no equilibrium out of it exists near the finger.
+    fn swallowed(lenient: bool) -> (SimHand, Result<(), SimError>) {
+        let scene = Scene {
+            objects: vec![Object::Cuboid(Cuboid {
+                name: None,
+                friction: None,
+                center: [0.4, 0.0, 0.1],
+                size: [0.2, 0.2, 0.2],
+                orientation: Quat::IDENTITY,
+            })],
+            ..Scene::default_scene()
+        };
+        let mut hand = SimHand::new(HandModel::default_sdm(), scene, SimConfig::default());
+        hand.set_lenient(lenient);
+        let start = hand.hand_pose();
+        let inside = Isometry3::from_parts(Translation3::new(0.3, 0.0, 0.1), start.rotation);
+        hand.set_trajectory(Trajectory::hold(start).then(inside, 0.001));
+        let mut r = Ok(());
+        for _ in 0..200 {
+            if let Err(e) = hand.step() {
+                r = Err(e);
+                break;
+            }
+        }
+        (hand, r)
+    }
+
+    #[test]
+    fn a_contact_the_solver_cannot_settle_fails_the_step_unless_lenient() {
+        let (_, strict) = swallowed(false);
+        assert!(
+            strict.is_err(),
+            "the strict simulator reports the failed solve"
+        );
+        let (hand, lenient) = swallowed(true);
+        assert!(lenient.is_ok(), "{lenient:?}");
+        assert!(hand.solver_failures() > 0);
+        assert!(
+            (hand.time() - 0.2).abs() < 1e-9,
+            "the hand went on: {}",
+            hand.time()
+        );
+    }
 }

@@ -12,7 +12,10 @@
 //! reads the clock. Numbers are stored as REAL (full f64 precision); vectors,
 //! matrices and free-form JSON as TEXT. Non-finite numbers are refused, not
 //! stored as null. The API is synchronous and short; async callers use
-//! `spawn_blocking`. It must not panic: every failure is a [`StoreError`].
+//! [`on_blocking_thread`] (the HTTP handlers through `api::error::on_store`,
+//! jobs through `jobs::Ctx::on_store`; a job's progress and state updates and the
+//! recorder's bookkeeping still call it directly). It must not panic: every
+//! failure is a [`StoreError`].
 
 mod recordings;
 mod schema;
@@ -20,13 +23,14 @@ mod schema;
 mod tests;
 
 use std::path::{Path, PathBuf};
-use std::sync::{Mutex, MutexGuard, PoisonError};
+use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 
 use rusqlite::{Connection, OptionalExtension, params};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use crate::estimation::calibration::{Calibration, CalibrationError, FeatureSet, FittedRange};
+use crate::pipeline::JointCalibration;
 
 pub use recordings::{RecordingEnd, RecordingKind, RecordingRecord, RecordingStatus};
 use schema::{CALIBRATION_COLUMNS, JOB_COLUMNS, TARE_COLUMNS};
@@ -78,6 +82,23 @@ pub enum StoreError {
     Sqlite(#[from] rusqlite::Error),
     #[error("JSON error: {0}")]
     Json(#[from] serde_json::Error),
+    /// A call run by [`on_blocking_thread`] did not return (a bug).
+    #[error("a storage task failed: {0}")]
+    Task(String),
+}
+
+/// Runs `f` on `store` on a blocking thread, for async callers: SQLite
+/// blocks, and the async workers serve the streams and every other request
+/// meanwhile.
+pub async fn on_blocking_thread<T, F>(store: &Arc<Store>, f: F) -> Result<T, StoreError>
+where
+    T: Send + 'static,
+    F: FnOnce(&Store) -> Result<T, StoreError> + Send + 'static,
+{
+    let store = store.clone();
+    tokio::task::spawn_blocking(move || f(&store))
+        .await
+        .map_err(|e| StoreError::Task(e.to_string()))?
 }
 
 /// A calibration to store (see `estimation::calibration::Calibration` for
@@ -131,6 +152,7 @@ pub struct CalibrationRecord {
 impl CalibrationRecord {
     /// The calibration the pipeline applies (with its fitted range, when
     /// known).
+    /// The map of the stored calibration.
     pub fn calibration(&self) -> Result<Calibration, CalibrationError> {
         let f = FeatureSet::from_names(&self.features)?;
         let c = Calibration::new(f, &self.matrix, self.rest.clone())?;
@@ -138,6 +160,16 @@ impl CalibrationRecord {
             Some(r) => c.with_range(r.clone()),
             None => Ok(c),
         }
+    }
+}
+
+/// A stored calibration as the pipeline uses it: its map and the error its
+/// report measured. The one way from a stored record to the live one.
+impl TryFrom<&CalibrationRecord> for JointCalibration {
+    type Error = CalibrationError;
+
+    fn try_from(c: &CalibrationRecord) -> Result<JointCalibration, CalibrationError> {
+        Ok(JointCalibration::with_report(c.calibration()?, &c.report))
     }
 }
 

@@ -607,3 +607,33 @@ fn a_stored_fitted_range_comes_back_and_applies() {
     });
     assert!(fail(s.insert_calibration(&c)).contains("fitted_range"));
 }
+
+/// A stored record becomes the pipeline's calibration in one step: the map
+/// and the per-axis error of its report travel together.
+#[test]
+fn a_stored_calibration_brings_its_measured_error_to_the_pipeline() {
+    let s = store();
+    let mut c = new_calibration(0, 0);
+    c.report =
+        json!({"per_axis": [{"rms_error": 0.004}, {"rms_error": 0.0125}, {"rms_error": 0.25}]});
+    let rec = s.insert_calibration(&c).unwrap();
+    let live = JointCalibration::try_from(&rec).unwrap();
+    assert_eq!(live.rms, Some([0.004, 0.0125, 0.25]));
+    // rest + 0.05 V on sensor 0, 0 on sensor 1: the first matrix column × 0.05.
+    assert_eq!(
+        live.map.apply(&[1.7, 1.650_000_000_000_000_1]).unwrap(),
+        rec.calibration()
+            .unwrap()
+            .apply(&[1.7, 1.650_000_000_000_000_1])
+            .unwrap()
+    );
+    // A report without per-axis errors (an upload's, an older job's): no
+    // error known, the map still applies.
+    let rec = s.insert_calibration(&new_calibration(0, 1)).unwrap();
+    assert_eq!(JointCalibration::try_from(&rec).unwrap().rms, None);
+    // Two axes only: not a per-axis error.
+    let mut c = new_calibration(1, 0);
+    c.report = json!({"per_axis": [{"rms_error": 0.004}, {"rms_error": 0.01}]});
+    let rec = s.insert_calibration(&c).unwrap();
+    assert_eq!(JointCalibration::try_from(&rec).unwrap().rms, None);
+}

@@ -36,6 +36,7 @@ use serde::Deserialize;
 use serde_json::{Value, json};
 
 use super::Topic;
+use super::schemas::{Payload, bundled};
 
 /// The subprotocols accepted, in order of preference.
 pub const SUBPROTOCOLS: [&str; 2] = ["foxglove.sdk.v1", "foxglove.websocket.v1"];
@@ -497,59 +498,18 @@ fn nullable(v: Value) -> Value {
     json!({"anyOf": [v, {"type": "null"}]})
 }
 
-/// The JSON Schema of a feed's payload.
+/// The JSON Schema of a feed's payload: the stream payload's own schema
+/// (bundled into one document) for every feed that carries a stream
+/// payload; the derived `/finger{i}/contact` message and Foxglove's
+/// `FrameTransforms` have theirs here.
 pub fn schema(feed: Feed) -> Value {
     let schema = "https://json-schema.org/draft/2020-12/schema";
     match feed {
-        Feed::Estimate => json!({
-            "$schema": schema,
-            "title": "handd.Estimate",
-            "description": "One estimate of one finger at the sensor rate (SI units, world frame)",
-            "type": "object",
-            "required": ["t", "seq", "finger", "sync", "joints", "volts", "contact",
-                         "contact_point", "force", "force_magnitude", "quality", "age_s"],
-            "properties": {
-                "t": {"type": "number", "description": "sample time, Unix s"},
-                "seq": {"type": "integer", "minimum": 0},
-                "finger": {"type": "integer", "minimum": 0},
-                "sync": {"type": "integer", "minimum": 0, "maximum": 65535},
-                "joints": {"type": "array", "items": vec3(),
-                           "description": "deflection of each joint, rotation vectors, rad"},
-                "volts": {"type": "array", "items": {"type": "number"}},
-                "contact": {"enum": ["none", "contact"]},
-                "contact_point": nullable(contact_point_schema()),
-                "force": nullable(vec3()),
-                "force_magnitude": {"type": ["number", "null"], "minimum": 0},
-                "unobservable": nullable(vec3()),
-                "age_s": {"type": "number", "minimum": 0,
-                          "description": "age of the estimate's data, s (grows while its node is silent, quality.stale)"},
-                "quality": {
-                    "type": "object",
-                    "properties": {
-                        "calibration_missing": {"type": "boolean"},
-                        "stale": {"type": "boolean"},
-                        "single_contact_consistent": {"type": ["boolean", "null"]},
-                        "out_of_range": {"type": "array", "items": {"type": "boolean"},
-                                         "description": "per joint: outside the calibration's fitted range"},
-                        "pose_age_s": {"type": ["number", "null"], "minimum": 0,
-                                       "description": "how far in time the hand pose is from a known one, s"},
-                        "pose_extrapolated": {"type": "boolean"},
-                    },
-                },
-            },
-        }),
-        Feed::Joints => json!({
-            "$schema": schema,
-            "title": "handd.Joints",
-            "description": "Joint deflections of one finger, rotation vectors in each joint's rest frame, rad",
-            "type": "object",
-            "required": ["finger", "sync", "joints"],
-            "properties": {
-                "finger": {"type": "integer", "minimum": 0},
-                "sync": {"type": "integer", "minimum": 0, "maximum": 65535},
-                "joints": {"type": "array", "items": vec3()},
-            },
-        }),
+        Feed::Estimate => bundled(Payload::Estimate),
+        Feed::Joints => bundled(Payload::Joints),
+        Feed::Status => bundled(Payload::Status),
+        Feed::Job => bundled(Payload::Job),
+        Feed::SimTruth => bundled(Payload::SimTruth),
         Feed::Contact => json!({
             "$schema": schema,
             "title": "handd.Contact",
@@ -568,86 +528,7 @@ pub fn schema(feed: Feed) -> Value {
             },
         }),
         Feed::Transforms => frame_transforms_schema(),
-        Feed::SimTruth => json!({
-            "$schema": schema,
-            "title": "handd.SimTruth",
-            "description": "What the simulator knew of one finger's sample (simulated hand only; no estimate reads it)",
-            "type": "object",
-            "required": ["t", "sync", "finger", "hand_pose", "joints", "contacts"],
-            "properties": {
-                "t": {"type": "number", "description": "the sample's estimate's time, Unix s"},
-                "sync": {"type": "integer", "minimum": 0, "maximum": 65535},
-                "finger": {"type": "integer", "minimum": 0},
-                "hand_pose": {"type": "object"},
-                "joints": {"type": "array", "items": vec3(),
-                           "description": "true deflection of each joint, rotation vectors, rad"},
-                "contacts": {"type": "array", "items": {
-                    "type": "object",
-                    "required": ["link", "face", "point", "force"],
-                    "properties": {
-                        "link": {"type": "string"},
-                        "face": {"type": "string"},
-                        "point": vec3(),
-                        "force": vec3(),
-                    },
-                }},
-            },
-        }),
-        Feed::Status => json!({
-            "$schema": schema,
-            "title": "handd.Status",
-            "description": "The hand's state, as GET /v1/hand answers it (10 Hz)",
-            "type": "object",
-            "required": ["state", "enabled", "bus", "fingers"],
-            "properties": {
-                "state": {"type": "string"},
-                "fault": {},
-                "enabled": {"type": "boolean"},
-                "source": {"type": "string"},
-                "bus": {"type": "object"},
-                "fingers": {"type": "array", "items": {"type": "object"}},
-                "actuator": {"type": ["object", "null"]},
-                "hand_pose": {"type": "object"},
-                "sample_rate_hz": {"type": "number"},
-            },
-        }),
-        Feed::Job => json!({
-            "$schema": schema,
-            "title": "handd.Job",
-            "description": "A job record, as GET /v1/jobs/{id} answers it, on every change",
-            "type": "object",
-            "required": ["id", "kind", "status", "progress"],
-            "properties": {
-                "id": {"type": "integer"},
-                "kind": {"type": "string"},
-                "status": {"enum": ["queued", "running", "succeeded", "failed", "cancelled"]},
-                "params": {},
-                "progress": {"type": "number", "minimum": 0, "maximum": 1},
-                "message": {"type": ["string", "null"]},
-                "result": {},
-                "error": {},
-                "created_at": {"type": "number"},
-                "started_at": {"type": ["number", "null"]},
-                "finished_at": {"type": ["number", "null"]},
-            },
-        }),
     }
-}
-
-fn contact_point_schema() -> Value {
-    json!({
-        "type": "object",
-        "properties": {
-            "link": {"type": "string"},
-            "face": {"type": ["string", "null"]},
-            "source": {"enum": ["tip", "live", "job"]},
-            "point_link": vec3(),
-            "point_world": vec3(),
-            "uncertainty_m": {"type": ["number", "null"], "minimum": 0,
-                              "description": "1-sigma radius of the point, m"},
-            "readings": {"type": "integer", "minimum": 0},
-        },
-    })
 }
 
 /// `foxglove.FrameTransforms` in JSON Schema, the shape Foxglove's 3D panel

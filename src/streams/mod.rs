@@ -20,8 +20,10 @@
 //! | [`subscription`] | one client's topic filter, decimation and drop accounting |
 //! | [`transforms`] | the `foxglove.FrameTransforms` payload of an estimate |
 //! | [`foxglove`] | the Foxglove WebSocket protocol (`GET /foxglove`) |
+//! | [`schemas`] | the payloads' JSON Schemas, one document each, from `api/schemas/` |
 
 pub mod foxglove;
+pub mod schemas;
 pub mod subscription;
 pub mod transforms;
 

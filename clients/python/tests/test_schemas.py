@@ -57,10 +57,8 @@ def test_calibration_result_agrees_keeping_the_report_as_a_dict():
                       opaque=("CalibrationResult.report",)) == []
 
 
-def test_hand_names_and_types_agree_with_openapi():
-    # openapi.yaml's BusHealth does not require `error` and `ended`, the
-    # stream schema (held exactly above) does; names, types and nulls agree.
-    assert mismatches(m.Hand, "openapi.yaml#/components/schemas/Hand", required=False) == []
+def test_hand_agrees_with_openapi():
+    assert mismatches(m.Hand, "openapi.yaml#/components/schemas/Hand") == []
 
 
 def test_every_server_message_has_a_class():
@@ -129,7 +127,8 @@ ESTIMATE: dict[str, Any] = {
                       "uncertainty_m": 0.0012, "readings": 340},
     "force": [-0.02, 0.003, 0.026], "force_magnitude": 0.0329, "unobservable": None,
     "quality": {"calibration_missing": False, "stale": False, "single_contact_consistent": True,
-                "out_of_range": [False, False], "pose_age_s": 0, "pose_extrapolated": False},
+                "out_of_range": [False, False], "pose_age_s": 0, "pose_extrapolated": False,
+                "stuck_sensors": []},
     "age_s": 0.0008,
 }
 

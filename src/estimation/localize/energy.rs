@@ -466,7 +466,7 @@ mod tests {
                 Vector3::new(rnd(), rnd(), rnd()) * 0.4,
                 Vector3::new(rnd(), rnd(), rnd()) * 0.05,
             ];
-            let reading = Reading { hand, joints };
+            let reading = Reading::new(hand, joints);
             let origin = Vector3::new(rnd(), rnd(), rnd());
             let prep = Prepared::new(&f, &reading, &[], &origin).unwrap();
             let pose = forward(&f, &reading.hand, &reading.joints).unwrap();
@@ -504,6 +504,7 @@ mod tests {
                 Vector3::new(0.03, -0.2, 0.05),
                 Vector3::new(-0.01, 0.02, 0.004),
             ],
+            tendon: Vec::new(),
         };
         let origin = Vector3::new(0.1, 0.0, 0.2);
         let prep = Prepared::new(&f, &reading, &[], &origin).unwrap();

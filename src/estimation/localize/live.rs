@@ -479,7 +479,8 @@ impl LiveLocalizer {
             return self.status();
         };
         let origin = *self.origin.get_or_insert_with(|| pose.pivot(n - 1));
-        let Some(frame) = ReadingFrame::new(finger, &pose, &reading.joints, &origin) else {
+        let load = reading.load();
+        let Some(frame) = ReadingFrame::new(finger, &pose, &load, &origin) else {
             return self.status();
         };
         self.readings += 1;
@@ -489,7 +490,7 @@ impl LiveLocalizer {
             let fixed = weights
                 .and_then(|w| w.get(i).copied().flatten())
                 .map(|(x, sd)| (x - origin, sd));
-            t.update(&frame, noise, &reading.joints, &opts, readings, fixed);
+            t.update(&frame, noise, &load, &opts, readings, fixed);
             t.report.point = t.report.point.map(|p| p + origin);
         }
         self.status()
@@ -727,14 +728,15 @@ pub fn point_uncertainty(
     let mut info = Information::new(n);
     for (r, f) in readings.iter().zip(faces) {
         let pose = forward(finger, &r.hand, &r.joints).ok()?;
-        let frame = ReadingFrame::new(finger, &pose, &r.joints, &origin)?;
+        let load = r.load();
+        let frame = ReadingFrame::new(finger, &pose, &load, &origin)?;
         let rows = rows(&frame, &FaceGeom::new(finger, *f));
         let w = Weighting {
             surface: surface_noise,
             at_sd: 0.0,
             varying_share: DEFAULT_VARYING_SHARE,
         };
-        info.add(&rows, &Vector3::zeros(), noise, &r.joints[f.link + 1..], &w)?;
+        info.add(&rows, &Vector3::zeros(), noise, &load[f.link + 1..], &w)?;
     }
     info.solve().map(|s| s.radius)
 }

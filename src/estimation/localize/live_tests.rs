@@ -455,6 +455,7 @@ fn two_contacts_are_inconsistent_with_every_face() {
         readings.push(Reading {
             hand: nalgebra::Isometry3::from_parts(nalgebra::Translation3::from(shift), rot),
             joints,
+            tendon: Vec::new(),
         });
     }
     // The single-contact case of the same motion is consistent.

@@ -82,8 +82,47 @@ use super::{force::estimate_force, kinematics::FingerPose};
 pub struct Reading {
     /// `world_T_hand`.
     pub hand: Isometry3<f64>,
-    /// One rotation vector per link, rad, in each joint's rest frame.
+    /// One rotation vector per link, rad, in each joint's rest frame: the
+    /// finger as measured.
     pub joints: Vec<Vector3<f64>>,
+    /// The share of `joints` the tendon's tension causes (one per link, or
+    /// empty for none): the contact's share is the difference.
+    pub tendon: Vec<Vector3<f64>>,
+}
+
+impl Reading {
+    /// A reading with the tendon slack.
+    pub fn new(hand: Isometry3<f64>, joints: Vec<Vector3<f64>>) -> Reading {
+        Reading {
+            hand,
+            joints,
+            tendon: Vec::new(),
+        }
+    }
+
+    /// The deflections the contact causes: `joints` less `tendon` (see
+    /// [`contact_share`]).
+    pub fn load(&self) -> Vec<Vector3<f64>> {
+        let mut out = Vec::with_capacity(self.joints.len());
+        contact_share(&self.joints, &self.tendon, &mut out);
+        out
+    }
+}
+
+/// The contact's share of measured deflections into `out` (cleared first):
+/// `joints` less the tendon's share `tendon`, or all of `joints` when
+/// `tendon` is empty or of another length.
+pub fn contact_share(
+    joints: &[Vector3<f64>],
+    tendon: &[Vector3<f64>],
+    out: &mut Vec<Vector3<f64>>,
+) {
+    out.clear();
+    if tendon.len() == joints.len() {
+        out.extend(joints.iter().zip(tendon).map(|(j, t)| j - t));
+    } else {
+        out.extend_from_slice(joints);
+    }
 }
 
 /// The assumed noise of one joint-angle component: the paper's calibration

@@ -144,7 +144,7 @@ impl Prepared {
     ) -> Result<Prepared, PrepareError> {
         let pose = forward(finger, &reading.hand, &reading.joints)
             .map_err(|_| PrepareError::Kinematics)?;
-        Prepared::from_pose(finger, &pose, &reading.joints, faces, origin)
+        Prepared::from_pose(finger, &pose, &reading.load(), faces, origin)
     }
 
     /// As [`Prepared::new`], from the reading's forward kinematics.

@@ -39,6 +39,7 @@ pub fn contact_reading(
     Ok(Reading {
         hand: Isometry3::from_parts(Translation3::from(shift), *rotation),
         joints,
+        tendon: Vec::new(),
     })
 }
 

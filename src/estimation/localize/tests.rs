@@ -35,6 +35,7 @@ fn readings(
             Reading {
                 hand: Isometry3::from_parts(Translation3::from(object - c), t.rot),
                 joints,
+                tendon: Vec::new(),
             }
         })
         .collect()

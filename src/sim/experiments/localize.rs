@@ -265,10 +265,12 @@ impl Driver<'_> {
         out.measured.push(Reading {
             hand,
             joints: sum.iter().map(|v| v / n).collect(),
+            tendon: Vec::new(),
         });
         out.truth.push(Reading {
             hand,
             joints: sum_true.iter().map(|v| v / n).collect(),
+            tendon: Vec::new(),
         });
         out.true_points.push(Vector3::from(contact.point));
         Ok(())

@@ -98,6 +98,7 @@ class FingerStatus:
     stale_events: int
     calibrations: list[int | None]
     contact: bool
+    stuck_sensors: list[int]
     extra: dict[str, Any] = _extra()
 
 
@@ -154,6 +155,7 @@ class Quality:
     out_of_range: list[bool]
     pose_age_s: float | None
     pose_extrapolated: bool
+    stuck_sensors: list[int]
     extra: dict[str, Any] = _extra()
 
 
