@@ -352,12 +352,29 @@ pub fn live_pipeline_config() -> PipelineConfig {
     }
 }
 
+/// Connections the kernel may hold completed but not yet accepted. Tokio's
+/// default (1024) overflows when many clients connect at once, and a client
+/// whose handshake is dropped waits a whole SYN retransmit (1 s) before it is
+/// heard; the kernel caps this at `net.core.somaxconn`.
+const LISTEN_BACKLOG: u32 = 4096;
+
+/// A listening socket on `addr` with [`LISTEN_BACKLOG`].
+fn listen(addr: SocketAddr) -> std::io::Result<tokio::net::TcpListener> {
+    let socket = match addr {
+        SocketAddr::V4(_) => tokio::net::TcpSocket::new_v4()?,
+        SocketAddr::V6(_) => tokio::net::TcpSocket::new_v6()?,
+    };
+    // As `TcpListener::bind` does: a restarted daemon can bind at once
+    // while the old connections are in TIME_WAIT.
+    socket.set_reuseaddr(true)?;
+    socket.bind(addr)?;
+    socket.listen(LISTEN_BACKLOG)
+}
+
 /// Binds, serves until SIGINT/SIGTERM, then stops the parts in order.
 pub async fn serve(state: Arc<State>) -> Result<()> {
     let addr: SocketAddr = state.config.listen;
-    let listener = tokio::net::TcpListener::bind(addr)
-        .await
-        .with_context(|| format!("listening on {addr}"))?;
+    let listener = listen(addr).with_context(|| format!("listening on {addr}"))?;
     let local = listener.local_addr()?;
     tracing::info!(%local, source = state.config.source.name(), "handd listening");
     // The line tests and scripts wait for.
