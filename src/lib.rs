@@ -23,6 +23,10 @@
 //! - [`sim`] — the physically based simulated hand.
 //! - [`pipeline`] — samples to estimates at the sensor rate: calibrated
 //!   deflections, contact, contact point, force.
+//! - [`session`] — the events the live estimates are computed from (samples,
+//!   actuator reports, poses, calibrations, tares, the model) and the state
+//!   they change, pure; a session recording stores them and `handd replay`
+//!   recomputes its estimates exactly.
 //! - [`jobs`] — calibration, tare, trace, localize and grasp as persisted,
 //!   cancellable state machines.
 //! - [`api`] — the v1 HTTP API (axum), described by `openapi.yaml`.
@@ -59,6 +63,7 @@ pub mod jobs;
 pub mod pipeline;
 #[cfg(feature = "daemon")]
 pub mod recording;
+pub mod session;
 pub mod sim;
 #[cfg(feature = "daemon")]
 pub mod store;

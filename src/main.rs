@@ -131,6 +131,23 @@ enum Command {
         #[arg(long, env = "HANDD_MODEL")]
         model: Option<PathBuf>,
     },
+    /// Recompute every estimate of a session recording (an MCAP file from
+    /// `POST /v1/recordings {"kind":"mcap"}`) offline, as fast as the
+    /// machine allows, and say whether they equal the recorded ones.
+    Replay {
+        file: PathBuf,
+        /// Write the recomputed estimates here, one JSON estimate payload a
+        /// line (the stream's `data`); `-` for standard output.
+        #[arg(long, value_name = "OUT.jsonl")]
+        out: Option<PathBuf>,
+        /// Fail (exit status 1) unless every recomputed estimate equals the
+        /// recorded one byte for byte.
+        #[arg(long)]
+        check: bool,
+        /// Print the summary as JSON on standard error.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(Debug, Subcommand)]
@@ -263,6 +280,12 @@ fn run(cli: Cli) -> Result<()> {
                 }
             }
         },
+        Some(Command::Replay {
+            file,
+            out,
+            check,
+            json,
+        }) => replay(&file, out.as_deref(), check, json),
         Some(Command::Compute { kind, file, model }) => {
             let model = match model {
                 Some(p) => load_model(&p)?,
@@ -274,6 +297,79 @@ fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
     }
+}
+
+/// `handd replay`: the session's estimates recomputed into `out`, a
+/// progress bar on a terminal, a summary at the end.
+fn replay(file: &Path, out: Option<&Path>, check: bool, json: bool) -> Result<()> {
+    use std::io::{IsTerminal, Write};
+    let bytes = std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
+    let mut sink: Box<dyn Write> = match out {
+        None => Box::new(std::io::sink()),
+        Some(p) if p == Path::new("-") => {
+            Box::new(std::io::BufWriter::new(std::io::stdout().lock()))
+        }
+        Some(p) => Box::new(std::io::BufWriter::with_capacity(
+            1 << 16,
+            std::fs::File::create(p).with_context(|| format!("creating {}", p.display()))?,
+        )),
+    };
+    let bar = std::io::stderr().is_terminal();
+    let started = std::time::Instant::now();
+    let summary = handd::session::replay::replay(
+        &bytes,
+        |_, line| {
+            sink.write_all(line)?;
+            sink.write_all(b"\n")
+        },
+        |done, total| {
+            if bar && total > 0 {
+                let f = done as f64 / total as f64;
+                let n = (f * 40.0).round() as usize;
+                eprint!(
+                    "\r[{}{}] {:5.1} %",
+                    "#".repeat(n),
+                    " ".repeat(40 - n.min(40)),
+                    f * 100.0
+                );
+            }
+        },
+    )
+    .with_context(|| format!("replaying {}", file.display()))?;
+    sink.flush().context("writing the estimates")?;
+    drop(sink);
+    if bar {
+        eprintln!();
+    }
+    let elapsed = started.elapsed().as_secs_f64();
+    if json {
+        let mut v = serde_json::to_value(&summary)?;
+        v["elapsed_s"] = elapsed.into();
+        eprintln!("{v}");
+    } else {
+        eprintln!(
+            "{} events, {} estimates recomputed in {elapsed:.2} s ({:.0}x the session's {:.1} s); \
+             recorded {}: {} identical, {} differ, {} without a recorded twin",
+            summary.events,
+            summary.estimates,
+            summary.span_s / elapsed.max(1e-9),
+            summary.span_s,
+            summary.recorded,
+            summary.identical,
+            summary.differing,
+            summary.unmatched,
+        );
+        if let Some(d) = &summary.first_difference {
+            eprintln!(
+                "first difference: finger {} seq {}\n  recorded: {}\n  replayed: {}",
+                d.finger, d.seq, d.recorded, d.replayed
+            );
+        }
+    }
+    if check && !summary.exact() {
+        bail!("the recomputed estimates differ from the recorded ones");
+    }
+    Ok(())
 }
 
 fn answer(kind: ComputeKind, body: &str, model: &HandModel) -> Result<serde_json::Value> {

@@ -236,12 +236,7 @@ pub async fn put_pose(
             )));
         }
     };
-    s.link
-        .live
-        .poses
-        .lock()
-        .unwrap_or_else(std::sync::PoisonError::into_inner)
-        .insert(t, iso);
+    s.link.push_pose(t, iso);
     s.link.live.pose.send_if_modified(|cur| {
         let newer = t >= cur.0;
         if newer {

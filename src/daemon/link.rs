@@ -18,13 +18,13 @@ use tokio_util::sync::CancellationToken;
 
 use crate::bus::{Bus, BusError, CanFrame};
 use crate::estimation::model::{ActuatorLimits, HandModel};
-use crate::estimation::timed_pose::PoseHistory;
 use crate::hand::device::DeviceState;
 use crate::hand::protocol::{
     ActuatorCommand, ActuatorStatus, DeviceState as HandState, EstopSource, Message, Setpoint,
     encode,
 };
-use crate::pipeline::{Estimate, HeldContact, JointCalibration, Pipeline, PipelineConfig};
+use crate::pipeline::{Estimate, HeldContact, JointCalibration, PipelineConfig};
+use crate::session::{ApplyError, Core, Event};
 
 /// Host heartbeat period, s (the hand stops the motor after 60 ms without).
 pub const HEARTBEAT_PERIOD: Duration = Duration::from_millis(20);
@@ -39,6 +39,11 @@ const MAX_STALE_PER_POLL: usize = 50;
 pub const ESTIMATE_QUEUE: usize = 16384;
 /// Frames buffered for slow frame taps before they lag (≈ 3 s of the bus).
 pub const FRAME_QUEUE: usize = 16384;
+/// Session events buffered for a slow session recording before it lags
+/// (a frame and a sample per finger per millisecond: ≈ 4 s of 4 fingers).
+pub const SESSION_QUEUE: usize = 32768;
+/// Client poses waiting for the next sample; beyond, the oldest go.
+const POSE_INBOX: usize = 1024;
 
 /// A frame on the bus as the link saw it, for taps (recordings).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -75,6 +80,17 @@ pub enum Command {
         held: Option<HeldContact>,
     },
     Model(HandModel),
+    /// A session begins: the state now, and every event and estimate from
+    /// now on.
+    Session(oneshot::Sender<SessionTap>),
+}
+
+/// What a session recording gets from the link, all as of one instant.
+#[derive(Debug)]
+pub struct SessionTap {
+    pub start: Box<Core>,
+    pub events: broadcast::Receiver<Arc<Event>>,
+    pub estimates: broadcast::Receiver<Arc<Estimate>>,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -137,8 +153,9 @@ pub struct Live {
     /// stream's `publish pose`) into [`Live::poses`], rather than from the
     /// simulator with each tick.
     pub client_poses: bool,
-    /// The clients' timed poses: each sample takes the pose at its time.
-    pub poses: std::sync::Mutex<PoseHistory>,
+    /// The clients' timed poses not yet taken by the link (each sample
+    /// takes the pose at its time from the history the link keeps).
+    pub poses: std::sync::Mutex<std::collections::VecDeque<(f64, Isometry3<f64>)>>,
     running: AtomicBool,
     /// The task's clock: Unix time at `epoch`, then monotonic.
     epoch: tokio::time::Instant,
@@ -188,6 +205,27 @@ impl LinkHandle {
             .clone()
     }
 
+    /// Hands a client's hand pose at time `t` to the link; the next sample
+    /// takes it into account.
+    pub fn push_pose(&self, t: f64, pose: Isometry3<f64>) {
+        let mut inbox = self
+            .live
+            .poses
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        if inbox.len() >= POSE_INBOX {
+            inbox.pop_front();
+        }
+        inbox.push_back((t, pose));
+    }
+
+    /// Begins a session: the link's state now and its events from now on.
+    pub async fn session(&self) -> Result<SessionTap, LinkError> {
+        let (tx, rx) = oneshot::channel();
+        self.send(Command::Session(tx)).await?;
+        rx.await.map_err(|_| LinkError::Gone)
+    }
+
     pub fn latest(&self) -> Vec<Option<Arc<Estimate>>> {
         self.live
             .latest
@@ -211,7 +249,8 @@ pub fn spawn<B: Bus + 'static>(
     client_poses: bool,
     shutdown: CancellationToken,
 ) -> Result<(LinkHandle, tokio::task::JoinHandle<()>), crate::pipeline::PipelineError> {
-    let pipeline = Pipeline::new(model.clone(), config)?;
+    let arm_pose = pose.borrow().1;
+    let core = Core::new(model.clone(), config, client_poses, arm_pose)?;
     let n = model.fingers.len();
     let (tx, rx) = mpsc::channel(1024);
     let (estimates, _) = broadcast::channel(ESTIMATE_QUEUE);
@@ -235,7 +274,7 @@ pub fn spawn<B: Bus + 'static>(
         read_only,
         pose,
         client_poses,
-        poses: std::sync::Mutex::new(PoseHistory::new()),
+        poses: std::sync::Mutex::new(std::collections::VecDeque::new()),
         running: AtomicBool::new(true),
         epoch,
         unix0,
@@ -252,7 +291,8 @@ pub fn spawn<B: Bus + 'static>(
         live,
         estimates,
         frames,
-        pipeline,
+        sessions: broadcast::channel(SESSION_QUEUE).0,
+        core,
         device: DeviceState::new(n),
         limits: model.actuator,
         host: HostActuator {
@@ -308,7 +348,9 @@ struct Task<B> {
     live: Arc<Live>,
     estimates: broadcast::Sender<Arc<Estimate>>,
     frames: broadcast::Sender<BusFrame>,
-    pipeline: Pipeline,
+    /// Every event applied to the core; fed only while a session records.
+    sessions: broadcast::Sender<Arc<Event>>,
+    core: Core,
     device: DeviceState,
     limits: ActuatorLimits,
     host: HostActuator,
@@ -426,7 +468,7 @@ impl<B: Bus> Task<B> {
     /// stale, with its age and the next `seq`, so that the latest estimate
     /// and every stream say so at any decimation.
     fn resend_stale(&mut self, now: f64) {
-        let period = 1.0 / self.pipeline.config().rate_hz;
+        let period = 1.0 / self.core.pipeline().config().rate_hz;
         for fi in 0..self.device.nodes.len() {
             if !self.device.nodes[fi].stale {
                 self.stale_due[fi] = None;
@@ -438,28 +480,15 @@ impl<B: Bus> Task<B> {
             }
             let mut due_at = *due;
             let mut made = Vec::new();
-            {
-                let mut latest = self
-                    .live
-                    .latest
-                    .write()
-                    .unwrap_or_else(std::sync::PoisonError::into_inner);
-                let Some(slot) = latest.get_mut(fi) else {
-                    continue;
+            while due_at <= now {
+                let Some(e) = self.apply(Event::Stale { finger: fi, t: now }) else {
+                    break;
                 };
-                while due_at <= now {
-                    let Some(last) = slot.as_ref() else { break };
-                    let e = Arc::new(self.pipeline.stale(last, now));
-                    *slot = Some(e.clone());
-                    made.push(e);
-                    due_at += period;
-                }
+                made.push(e);
+                due_at += period;
             }
             self.stale_due[fi] = Some(due_at);
-            for e in made {
-                self.live.counters.estimates.fetch_add(1, Ordering::Relaxed);
-                let _ = self.estimates.send(e);
-            }
+            self.publish(&made);
         }
     }
 
@@ -475,40 +504,84 @@ impl<B: Bus> Task<B> {
         // A new actuator report (each has its own counter): the tendon's
         // tension, for the expected tendon-driven deflection.
         if let Some(a) = self.device.actuator.filter(|a| Some(*a) != status) {
-            self.pipeline.actuator_status(&a);
+            self.apply(Event::Actuator {
+                current_a: a.current_a(),
+            });
         }
         let Some(sample) = sample else {
             return;
         };
         let fi = usize::from(sample.finger);
         let stale = self.device.nodes.get(fi).is_some_and(|n| n.stale);
-        let e = if self.live.client_poses {
-            let poses = self
+        self.take_poses();
+        if let Some(e) = self.apply(Event::sample(&sample, stale)) {
+            self.publish(std::slice::from_ref(&e));
+        }
+    }
+
+    /// Brings the hand pose up to date before a sample: the clients' new
+    /// timed poses into the history, or the arm's newest pose.
+    fn take_poses(&mut self) {
+        if self.live.client_poses {
+            let new: Vec<_> = self
                 .live
                 .poses
                 .lock()
-                .unwrap_or_else(std::sync::PoisonError::into_inner);
-            self.pipeline.process_at(&sample, |t| poses.at(t), stale)
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .drain(..)
+                .collect();
+            for (t, pose) in new {
+                self.apply(Event::Pose { t, pose });
+            }
         } else {
-            let hand = self.live.pose.borrow().1;
-            self.pipeline.process(&sample, &hand, stale)
-        };
-        let Some(e) = e else {
-            return;
-        };
-        let e = Arc::new(e);
-        if let Some(slot) = self
-            .live
-            .latest
-            .write()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .get_mut(fi)
-        {
-            *slot = Some(e.clone());
+            let pose = self.live.pose.borrow().1;
+            if pose != *self.core.arm_pose() {
+                self.apply(Event::ArmPose { pose });
+            }
         }
-        self.live.counters.estimates.fetch_add(1, Ordering::Relaxed);
-        // No subscriber is fine.
-        let _ = self.estimates.send(e);
+    }
+
+    /// Applies an event to the core, first handing it to a recording
+    /// session if one listens; answers the estimate it made.
+    fn apply(&mut self, event: Event) -> Option<Arc<Estimate>> {
+        self.try_apply(event).unwrap_or_else(|e| {
+            tracing::warn!(error = %e, "not applied to the pipeline");
+            None
+        })
+    }
+
+    fn try_apply(&mut self, event: Event) -> Result<Option<Arc<Estimate>>, ApplyError> {
+        if self.sessions.receiver_count() > 0 {
+            let event = Arc::new(event);
+            let _ = self.sessions.send(event.clone());
+            self.core.apply(&event)
+        } else {
+            self.core.apply(&event)
+        }
+    }
+
+    /// New estimates: the latest of their fingers, counted, and to every
+    /// subscriber (none is fine).
+    fn publish(&self, made: &[Arc<Estimate>]) {
+        if made.is_empty() {
+            return;
+        }
+        {
+            let mut latest = self
+                .live
+                .latest
+                .write()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            for e in made {
+                if let Some(slot) = latest.get_mut(e.finger) {
+                    *slot = Some(e.clone());
+                }
+            }
+        }
+        for e in made {
+            self.live.counters.estimates.fetch_add(1, Ordering::Relaxed);
+            let _ = self.estimates.send(e.clone());
+        }
     }
 }
 
@@ -582,30 +655,35 @@ impl<B: Bus> Task<B> {
                 joint,
                 calibration,
             } => {
-                if let Err(e) = self
-                    .pipeline
-                    .set_joint_calibration(finger, joint, calibration)
-                {
-                    tracing::warn!(error = %e, "calibration not applied");
-                }
+                self.apply(Event::Calibration {
+                    finger,
+                    joint,
+                    calibration,
+                });
             }
             Command::Rest {
                 finger,
                 joint,
                 rest,
             } => {
-                if let Err(e) = self.pipeline.set_rest(finger, joint, rest) {
-                    tracing::warn!(error = %e, "tare not applied");
-                }
+                self.apply(Event::Rest {
+                    finger,
+                    joint,
+                    rest,
+                });
             }
-            Command::HoldContact { finger, held } => self.pipeline.hold_contact(finger, held),
+            Command::HoldContact { finger, held } => {
+                self.apply(Event::Hold { finger, held });
+            }
             Command::Model(model) => {
-                let config = *self.pipeline.config();
-                match Pipeline::new(model.clone(), config) {
-                    Ok(p) => {
-                        self.limits = model.actuator;
-                        self.pipeline = p;
-                        let n = model.fingers.len();
+                let n = model.fingers.len();
+                let limits = model.actuator;
+                let event = Event::Model {
+                    model: Box::new(model),
+                };
+                match self.try_apply(event) {
+                    Ok(_) => {
+                        self.limits = limits;
                         self.device = DeviceState::new(n);
                         *self
                             .live
@@ -615,6 +693,14 @@ impl<B: Bus> Task<B> {
                     }
                     Err(e) => tracing::error!(error = %e, "model not applied"),
                 }
+            }
+            Command::Session(reply) => {
+                let tap = SessionTap {
+                    start: Box::new(self.core.clone()),
+                    events: self.sessions.subscribe(),
+                    estimates: self.estimates.subscribe(),
+                };
+                let _ = reply.send(tap);
             }
         }
         self.publish_snapshot();
@@ -661,8 +747,12 @@ impl<B: Bus> Task<B> {
         }
     }
 
-    /// Hands a frame to the frame taps; costs nothing without one.
+    /// Hands a frame to the frame taps and a recording session; costs
+    /// nothing without one.
     fn tap(&self, frame: &CanFrame, t: f64, sent: bool) {
+        if self.sessions.receiver_count() > 0 {
+            let _ = self.sessions.send(Arc::new(Event::frame(frame, t, sent)));
+        }
         if self.frames.receiver_count() > 0 {
             let _ = self.frames.send(BusFrame {
                 t,

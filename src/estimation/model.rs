@@ -156,7 +156,7 @@ impl Face {
 
 /// A face of one link of a finger, addressed on the wire as
 /// `"<link name>:<face>"`, e.g. `"distal:-z"`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub struct FaceRef {
     pub link: usize,
     pub face: Face,

@@ -51,7 +51,7 @@ impl PoseAt {
 }
 
 /// Timed poses of the last [`HISTORY_S`], in time order.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 pub struct PoseHistory {
     poses: VecDeque<(f64, Isometry3<f64>)>,
 }

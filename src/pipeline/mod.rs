@@ -70,7 +70,7 @@ use crate::hand::protocol::{ADC_SUPPLY_V, ActuatorStatus, counts_to_volts};
 /// A joint's calibration as the pipeline uses it: the map from sensor
 /// voltages to the deflection, and the per-axis RMS error its report
 /// measured (rad), which the live localiser takes as the joint's noise.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct JointCalibration {
     pub map: Calibration,
     pub rms: Option<[f64; 3]>,
@@ -102,7 +102,7 @@ mod tests;
 const REANCHOR_AFTER: f64 = 30.0;
 
 /// Tunables of the pipeline.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PipelineConfig {
     /// Contact detection on the base joint (window, thresholds).
     pub detection: TraceOptions,
@@ -136,7 +136,7 @@ impl Default for PipelineConfig {
 
 /// A contact point known on a link (from a localise job), in the link's
 /// frame, m.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HeldContact {
     pub link: usize,
     pub point_link: Vector3<f64>,
@@ -146,7 +146,7 @@ pub struct HeldContact {
 }
 
 /// Where the estimate's contact point comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactSource {
     /// The finger's tip (the tracing assumption).
@@ -157,7 +157,7 @@ pub enum ContactSource {
     Job,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct ContactPoint {
     /// Link name.
     pub link: String,
@@ -173,14 +173,14 @@ pub struct ContactPoint {
     pub readings: usize,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactState {
     None,
     Contact,
 }
 
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, serde::Deserialize)]
 pub struct Quality {
     /// Some joint has no active calibration (its deflection is reported as
     /// zero).
@@ -217,7 +217,7 @@ pub const STUCK_S: f64 = 0.05;
 
 /// Per sensor of a finger: how long its count has not changed, and on how
 /// many of those samples another sensor of its joint changed.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
 struct StuckMeter {
     last: Option<[u16; 4]>,
     unchanged: [u32; 4],
@@ -255,7 +255,7 @@ impl StuckMeter {
 }
 
 /// One estimate of one finger, at the sensor rate.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 pub struct Estimate {
     /// Sample time on the hand's clock, anchored to the host clock, s.
     pub t: f64,
@@ -317,7 +317,7 @@ pub enum PipelineError {
     NoSuchJoint { finger: usize, joint: usize },
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct FingerPipe {
     /// Indices into the 4 counts of each joint's sensors.
     sensors: Vec<Vec<usize>>,
@@ -359,7 +359,7 @@ struct FingerPipe {
 /// A running estimate of white noise per axis from second differences of
 /// consecutive samples: `σ² ≈ E[(θ_k − 2θ_{k−1} + θ_{k−2})²] / 6`,
 /// exponentially averaged over about `NOISE_WINDOW` samples.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 struct NoiseMeter {
     last: [Option<Vector3<f64>>; 2],
     var: Vector3<f64>,
@@ -402,7 +402,7 @@ impl NoiseMeter {
     }
 }
 
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 struct Clock {
     anchor_t: f64,
     anchor_sync: u64,
@@ -444,7 +444,7 @@ impl Clock {
 }
 
 /// The per-finger state of the live estimates.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Pipeline {
     model: HandModel,
     config: PipelineConfig,
@@ -457,7 +457,7 @@ pub struct Pipeline {
 
 /// The tendon tension as the actuator reports it: the last two reports,
 /// each with the sample count it came at.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, serde::Serialize, serde::Deserialize)]
 struct Tension {
     last: Option<(i64, f64)>,
     before: Option<(i64, f64)>,
@@ -522,7 +522,13 @@ impl Pipeline {
     /// (the model's `actuator.tension_per_amp`, at most `tension_max`), as
     /// of the newest sample.
     pub fn actuator_status(&mut self, status: &ActuatorStatus) {
-        let tension = self.model.actuator.tension_from_current(status.current_a());
+        self.actuator_current(status.current_a());
+    }
+
+    /// The motor current of an ACTUATOR_STATUS report, A (what
+    /// [`Pipeline::actuator_status`] takes from it).
+    pub fn actuator_current(&mut self, amps: f64) {
+        let tension = self.model.actuator.tension_from_current(amps);
         self.set_tension(tension);
     }
 

@@ -38,6 +38,7 @@ use crate::daemon::config::Source;
 use crate::daemon::link::{BusFrame, LinkHandle, unix_now};
 use crate::jobs::{JobEvent, Jobs};
 use crate::pipeline::Estimate;
+use crate::session::Event;
 use crate::store::{
     JobRecord, RecordingEnd, RecordingKind, RecordingRecord, RecordingStatus, Store, StoreError,
 };
@@ -228,7 +229,6 @@ impl Recordings {
                 return Err(RecordingError::File { path, message });
             }
         };
-        let taps = Taps::subscribe(kind, &inner.sources);
         let counters = Arc::new(Counters::default());
         let (items_tx, items_rx) = mpsc::channel(QUEUE);
         let (result_tx, result_rx) = oneshot::channel();
@@ -278,7 +278,10 @@ impl Recordings {
         let me = self.clone();
         inner.tracker.spawn(async move {
             let id = run.id;
-            let reason = run.tap(taps).await;
+            let reason = match Taps::subscribe(kind, &me.inner.sources).await {
+                Some(taps) => run.tap(taps).await,
+                None => Reason::SourceClosed,
+            };
             let end = finish(run, reason, result_rx).await;
             let rec = match me.inner.store.finish_recording(id, &end) {
                 Ok(r) => Some(r),
@@ -381,6 +384,8 @@ impl Recordings {
 enum Item {
     Frame(BusFrame),
     Estimate(Arc<Estimate>),
+    /// A session event (the first is the state the session began in).
+    Event(Arc<Event>),
     /// A job record and when it was seen (Unix s).
     Job(f64, Box<JobRecord>),
 }
@@ -390,7 +395,7 @@ impl Item {
     fn messages(&self) -> u64 {
         match self {
             Item::Estimate(_) => 2,
-            Item::Frame(_) | Item::Job(..) => 1,
+            Item::Frame(_) | Item::Event(_) | Item::Job(..) => 1,
         }
     }
 }
@@ -399,6 +404,9 @@ impl Item {
 enum Taps {
     Frames(broadcast::Receiver<BusFrame>),
     Estimates {
+        /// The state the session began in, until it is queued.
+        start: Option<Arc<Event>>,
+        events: broadcast::Receiver<Arc<Event>>,
         estimates: broadcast::Receiver<Arc<Estimate>>,
         jobs: Option<broadcast::Receiver<JobEvent>>,
     },
@@ -425,21 +433,37 @@ fn lagged<T>(
 }
 
 impl Taps {
-    fn subscribe(kind: RecordingKind, s: &Sources) -> Taps {
-        match kind {
+    /// The broadcasts of `kind`; for a session, the link's state and its
+    /// events and estimates from one instant on. `None`: the link is gone.
+    async fn subscribe(kind: RecordingKind, s: &Sources) -> Option<Taps> {
+        Some(match kind {
             RecordingKind::Candump => Taps::Frames(s.link.frames.subscribe()),
-            RecordingKind::Mcap => Taps::Estimates {
-                estimates: s.link.estimates.subscribe(),
-                jobs: Some(s.jobs.events()),
-            },
-        }
+            RecordingKind::Mcap => {
+                let jobs = Some(s.jobs.events());
+                let tap = s.link.session().await.ok()?;
+                Taps::Estimates {
+                    start: Some(Arc::new(Event::Start { core: tap.start })),
+                    events: tap.events,
+                    estimates: tap.estimates,
+                    jobs,
+                }
+            }
+        })
     }
 
     /// The next item; cancel-safe (broadcast receives are).
     async fn next(&mut self) -> Next {
         match self {
             Taps::Frames(rx) => lagged(rx.recv().await, 1, Item::Frame),
-            Taps::Estimates { estimates, jobs } => {
+            Taps::Estimates {
+                start,
+                events,
+                estimates,
+                jobs,
+            } => {
+                if let Some(s) = start.take() {
+                    return Next::Item(Item::Event(s));
+                }
                 let job = async {
                     match jobs {
                         Some(rx) => rx.recv().await,
@@ -447,6 +471,7 @@ impl Taps {
                     }
                 };
                 tokio::select! {
+                    r = events.recv() => lagged(r, 1, Item::Event),
                     r = estimates.recv() => lagged(r, 2, Item::Estimate),
                     r = job => match r {
                         // The job runner is gone; the estimates go on.
@@ -605,6 +630,7 @@ impl Sink {
                 w.estimate(e).map(|()| 2).map_err(|e| e.to_string())
             }
             (Sink::Mcap(w), Item::Job(t, j)) => w.job(*t, j).map(|()| 1).map_err(|e| e.to_string()),
+            (Sink::Mcap(w), Item::Event(e)) => w.event(e).map(|()| 1).map_err(|e| e.to_string()),
             _ => Ok(0),
         }
     }

@@ -28,6 +28,7 @@ use serde::Serialize;
 use crate::bus::candump::format_line;
 use crate::daemon::link::BusFrame;
 use crate::pipeline::Estimate;
+use crate::session::Event;
 use crate::store::JobRecord;
 use crate::streams::schemas::{Payload, bundled};
 
@@ -167,6 +168,8 @@ pub enum McapWriteError {
     Mcap(#[from] mcap::McapError),
     #[error("JSON: {0}")]
     Json(#[from] serde_json::Error),
+    #[error("CBOR: {0}")]
+    Cbor(String),
 }
 
 /// The channel ids of one finger: estimate, joints.
@@ -180,6 +183,10 @@ pub struct McapWriter<W: Write + Seek> {
     fingers: Vec<Option<FingerChannels>>,
     job: u16,
     job_seq: u32,
+    /// The session's events: their channel, count and the newest time.
+    session: u16,
+    session_seq: u32,
+    session_t: u64,
     buf: Vec<u8>,
     len: Arc<AtomicU64>,
 }
@@ -212,6 +219,16 @@ impl<W: Write + Seek> McapWriter<W> {
         let joints_schema = add(Payload::Joints)?;
         let job_schema = add(Payload::Job)?;
         let job = mcap.add_channel(job_schema, "/job", "json", &BTreeMap::new())?;
+        // CBOR describes itself: the channel has no schema.
+        let session = mcap.add_channel(
+            0,
+            crate::session::replay::TOPIC,
+            crate::session::replay::ENCODING,
+            &BTreeMap::from([(
+                "handd_schema".to_string(),
+                crate::session::replay::SCHEMA.to_string(),
+            )]),
+        )?;
         mcap.write_metadata(&mcap::records::Metadata {
             name: "handd".into(),
             metadata,
@@ -223,6 +240,9 @@ impl<W: Write + Seek> McapWriter<W> {
             fingers: Vec::new(),
             job,
             job_seq: 0,
+            session,
+            session_seq: 0,
+            session_t: 0,
             buf: Vec::with_capacity(1024),
             len,
         };
@@ -293,6 +313,24 @@ impl<W: Write + Seek> McapWriter<W> {
     pub fn job(&mut self, t: f64, job: &JobRecord) -> Result<(), McapWriteError> {
         self.job_seq = self.job_seq.wrapping_add(1);
         self.message(self.job, self.job_seq, nanos(t), job)
+    }
+
+    /// Writes a session event (stamped with its own time, or the newest
+    /// time seen before it).
+    pub fn event(&mut self, event: &Event) -> Result<(), McapWriteError> {
+        if let Some(t) = event.time() {
+            self.session_t = nanos(t);
+        }
+        crate::session::replay::encode(event, &mut self.buf).map_err(McapWriteError::Cbor)?;
+        self.session_seq = self.session_seq.wrapping_add(1);
+        let header = mcap::records::MessageHeader {
+            channel_id: self.session,
+            sequence: self.session_seq,
+            log_time: self.session_t,
+            publish_time: self.session_t,
+        };
+        self.mcap.write_to_known_channel(&header, &self.buf)?;
+        Ok(())
     }
 
     /// The file's length so far.

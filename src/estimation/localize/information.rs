@@ -34,7 +34,7 @@ use super::constraints::{MAX_LINKS, MAX_ROWS, Rows};
 /// The noise of one joint's deflection, 1σ per axis of its rotation vector,
 /// rad: `white` is independent from reading to reading, `systematic` is the
 /// same in every reading of a contact (a calibration error).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct JointNoise {
     pub white: [f64; 3],
     pub systematic: [f64; 3],
@@ -77,7 +77,7 @@ type Square = [[f64; P]; P];
 const DISTAL_FLOOR: f64 = 1e-18;
 
 /// The accumulated information of one face hypothesis.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(super) struct Information {
     /// Unknowns in use: 3 + 3 · links.
     p: usize,

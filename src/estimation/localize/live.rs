@@ -141,7 +141,7 @@ pub const DEFAULT_MAX_FRICTION: f64 = 1.0;
 pub const DEFAULT_VARYING_SHARE: f64 = 0.25;
 
 /// Tunables of the recursive localiser.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LiveOptions {
     /// λ in (0, 1]: the weight of the past after each reading (1: no
     /// forgetting).
@@ -218,7 +218,7 @@ impl LiveOptions {
 }
 
 /// What failed for a hypothesis (SI units).
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Verdict {
     /// Not determined: the radius (m) if the point is solvable at all.
     pub undetermined: Option<Option<f64>>,
@@ -245,7 +245,7 @@ impl Verdict {
 
 /// The force fit at a point in one reading (what
 /// [`crate::estimation::force::estimate_force`] gives).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ForceFit {
     /// World, N.
     pub force: Vector3<f64>,
@@ -266,7 +266,7 @@ impl From<PointForce> for ForceFit {
 }
 
 /// One face hypothesis after the latest reading.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Hypothesis {
     pub face: FaceRef,
     /// The least-squares point, world, m (`None` while not solvable).
@@ -293,7 +293,7 @@ impl Hypothesis {
 }
 
 /// The reported point.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LiveFix {
     pub face: FaceRef,
     /// World, m.
@@ -304,7 +304,7 @@ pub struct LiveFix {
 }
 
 /// The state after a reading.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LiveStatus {
     /// Readings since the last reset.
     pub readings: usize,
@@ -315,7 +315,7 @@ pub struct LiveStatus {
     pub consistent: usize,
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct Track {
     geom: FaceGeom,
     /// Links of the finger.
@@ -337,7 +337,7 @@ struct Track {
 }
 
 /// The recursive localiser of one finger (one contact at a time).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct LiveLocalizer {
     tracks: Vec<Track>,
     /// The links' pad faces (preferred among consistent hypotheses).

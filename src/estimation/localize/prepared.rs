@@ -15,7 +15,7 @@ use crate::estimation::kinematics::{FingerPose, forward};
 use crate::estimation::model::{FaceRef, Finger};
 
 /// The fixed description of one face of the face list, in its link frame.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, serde::Serialize, serde::Deserialize)]
 pub(super) struct FaceGeom {
     pub face: FaceRef,
     /// Index of the axis the face is normal to.

@@ -93,7 +93,7 @@ pub struct DetectorOutput<'a> {
 
 /// Streaming contact detector: feed it one sample of joint deflections at a
 /// time, at the sensor rate.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct ContactDetector {
     n_joints: usize,
     opts: TraceOptions,
