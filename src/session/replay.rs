@@ -122,10 +122,12 @@ pub fn replay(
         else {
             continue;
         };
-        let seq = serde_json::from_slice::<serde_json::Value>(&m.data)
-            .ok()
-            .and_then(|v| v.get("seq").and_then(serde_json::Value::as_u64));
-        if let Some(seq) = seq {
+        // Only the key is read (the rest is skipped, not built).
+        #[derive(serde::Deserialize)]
+        struct Key {
+            seq: u64,
+        }
+        if let Ok(Key { seq }) = serde_json::from_slice::<Key>(&m.data) {
             summary.recorded += 1;
             recorded
                 .entry((finger, seq))
