@@ -3,12 +3,15 @@
 implementation independent of the daemon's writer).
 
 Opens the file as a seeking reader does (summary, chunk indexes), then
-checks: the channels (/finger{i}/estimate, /finger{i}/joints, /job), their
-encodings (JSON messages, `jsonschema` schemas), that sampled messages
+checks: the channels (/finger{i}/estimate, /finger{i}/joints, /job,
+/session), their encodings (JSON messages with `jsonschema` schemas; the
+session's events in CBOR, decoded here with cbor2), that sampled messages
 validate against their channel's schema (jsonschema_rs, installed with
 schemathesis), the message counts (the summary's statistics against a full
 read, and about RATE per second per finger channel), consecutive `seq` per
-finger, and log_time = the estimate's `t`.
+finger, and log_time = the estimate's `t`. The session begins with its
+start state and holds about RATE samples per second per finger, each with
+its raw SENSORS frame.
 
 Usage: mcap_check.py FILE [--fingers 4] [--seconds S] [--rate 1000]
        [--tolerance 0.05] [--min-job-messages N]
@@ -20,8 +23,12 @@ import json
 import sys
 from collections import defaultdict
 
+import cbor2
 import jsonschema_rs
 from mcap.reader import make_reader
+
+SESSION = "/session"
+SENSORS_BASE = 0x100
 
 
 def main() -> int:
@@ -49,10 +56,16 @@ def main() -> int:
         topics = {c.topic: c for c in channels.values()}
         want = {f"/finger{i}/{k}" for i in range(a.fingers) for k in ("estimate", "joints")}
         want.add("/job")
+        want.add(SESSION)
         if set(topics) != want:
             problems.append(f"channels {sorted(topics)}, want {sorted(want)}")
         validators = {}
         for c in channels.values():
+            if c.topic == SESSION:
+                if c.message_encoding != "cbor" or c.schema_id != 0:
+                    problems.append(f"{SESSION}: encoding {c.message_encoding!r}, "
+                                    f"schema {c.schema_id}; want cbor without a schema")
+                continue
             s = summary.schemas.get(c.schema_id)
             if c.message_encoding != "json":
                 problems.append(f"{c.topic}: message encoding {c.message_encoding!r}")
@@ -66,10 +79,34 @@ def main() -> int:
         gaps = defaultdict(int)
         times = defaultdict(list)
         invalid = 0
+        events = defaultdict(int)
+        samples = defaultdict(int)
+        sensor_frames = defaultdict(int)
+        first_event = None
         for schema, channel, message in reader.iter_messages():
             counted[channel.id] += 1
             topic = channel.topic
             n = counted[channel.id]
+            if topic == SESSION:
+                # One entry: the event's kind, holding its fields.
+                outer = cbor2.loads(message.data)
+                if not isinstance(outer, dict) or len(outer) != 1:
+                    problems.append(f"{SESSION}: an event that is not a one-entry map")
+                    continue
+                (kind, e), = outer.items()
+                first_event = first_event or kind
+                events[kind] += 1
+                if kind == "sample":
+                    samples[e["finger"]] += 1
+                    if len(e["counts"]) != 4:
+                        problems.append(f"{SESSION}: a sample with {len(e['counts'])} counts")
+                elif kind == "frame" and not e["sent"]:
+                    if SENSORS_BASE <= e["id"] < SENSORS_BASE + a.fingers:
+                        sensor_frames[e["id"] - SENSORS_BASE] += 1
+                elif kind == "start":
+                    if "pipeline" not in e.get("core", {}):
+                        problems.append(f"{SESSION}: a start event without the pipeline")
+                continue
             body = json.loads(message.data)
             if n % 100 == 1 and channel.id in validators:
                 errors = list(validators[channel.id].iter_errors(body))
@@ -114,9 +151,20 @@ def main() -> int:
         problems.append(f"/job: {jobs} messages, want at least {a.min_job_messages}")
     for topic, gap in gaps.items():
         problems.append(f"{topic}: {gap} gaps in seq")
+    if first_event != "start":
+        problems.append(f"{SESSION}: the first event is {first_event!r}, want 'start'")
+    for i in range(a.fingers):
+        if samples[i] == 0 or samples[i] != sensor_frames[i]:
+            problems.append(f"{SESSION}: finger {i}: {samples[i]} samples, "
+                            f"{sensor_frames[i]} SENSORS frames")
+        if a.seconds is not None:
+            expected = a.rate * a.seconds
+            if abs(samples[i] - expected) > expected * a.tolerance:
+                problems.append(f"{SESSION}: finger {i}: {samples[i]} samples, want ≈ {expected:.0f}")
 
     print(f"{a.file}: {stats.message_count} messages, {len(channels)} channels, "
           f"{len(summary.chunk_indexes)} chunks")
+    print(f"  {SESSION} events: {dict(sorted(events.items()))}")
     for topic in sorted(topics):
         cid = topics[topic].id
         n = counted.get(cid, 0)
@@ -127,7 +175,7 @@ def main() -> int:
             line += f" in {span:.3f} s = {rate:.1f}/s"
             if abs(rate - a.rate) > a.rate * a.tolerance:
                 problems.append(f"{topic}: {rate:.1f} messages/s, want ≈ {a.rate}")
-        if a.seconds is not None and topic != "/job":
+        if a.seconds is not None and topic not in ("/job", SESSION):
             expected = a.rate * a.seconds
             if abs(n - expected) > expected * a.tolerance:
                 problems.append(f"{topic}: {n} messages, want ≈ {expected:.0f}")

@@ -47,7 +47,8 @@ struct DaemonArgs {
         conflicts_with = "replay"
     )]
     can: Option<String>,
-    /// Replay a candump log (`candump -l`) as the bus, read-only.
+    /// Replay a candump log (`candump -l`) as the bus, or serve a session
+    /// recording (MCAP) with its own model, calibrations and tares; read-only.
     #[arg(long, env = "HANDD_REPLAY", value_name = "FILE")]
     replay: Option<PathBuf>,
     /// Replay as fast as possible instead of at the recorded speed.

@@ -269,6 +269,40 @@ async fn sessions_of_a_trace_and_a_localize_job_replay_to_their_estimates() {
     assert!(!summary.exact(), "{summary:?}");
     assert!(summary.differing >= 100, "{summary:?}");
 
+    // Served as a read-only daemon, the session ends on the recorded last
+    // estimates.
+    let served = TempDir::new("sessions-served");
+    let file = served.0.join("trace.mcap");
+    std::fs::write(&file, &trace).expect("written");
+    let d = Daemon::start(
+        &served.0,
+        &["--replay", file.to_str().expect("UTF-8"), "--replay-fast"],
+    );
+    let until = Instant::now() + Duration::from_secs(60);
+    loop {
+        let (s, h) = get(&c, &d.url("/v1/hand")).await;
+        assert_eq!(s, 200);
+        if h["bus"]["ended"] == true {
+            break;
+        }
+        assert!(Instant::now() < until, "the served session did not end: {h}");
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let (_, latest) = get(&c, &d.url("/v1/estimates/latest")).await;
+    let want = recorded(&trace);
+    for finger in 0..4u64 {
+        let last = want
+            .iter()
+            .filter(|((f, _), _)| *f == finger)
+            .max_by_key(|((_, seq), _)| *seq)
+            .map(|(_, bytes)| serde_json::from_slice::<Value>(bytes).unwrap())
+            .expect("recorded estimates");
+        assert_eq!(latest["estimates"][finger as usize], last, "finger {finger}");
+    }
+    let (s, v) = post(&c, &d.url("/v1/hand/enable"), None).await;
+    assert_eq!(s, 409, "a served session is read-only: {v}");
+    drop(d);
+
     // A localize job on the pin.
     let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/pin.toml");
     let d = Daemon::start(&dir.0, &["--scene", scene]);

@@ -249,8 +249,34 @@ pub fn spawn<B: Bus + 'static>(
     client_poses: bool,
     shutdown: CancellationToken,
 ) -> Result<(LinkHandle, tokio::task::JoinHandle<()>), crate::pipeline::PipelineError> {
+    spawn_inner(
+        bus,
+        model,
+        config,
+        read_only,
+        pose,
+        client_poses,
+        shutdown,
+        None,
+    )
+}
+
+#[allow(clippy::too_many_arguments)]
+fn spawn_inner<B: Bus + 'static>(
+    bus: B,
+    model: HandModel,
+    config: PipelineConfig,
+    read_only: bool,
+    pose: watch::Sender<(f64, Isometry3<f64>)>,
+    client_poses: bool,
+    shutdown: CancellationToken,
+    session: Option<(Core, SessionFeed)>,
+) -> Result<(LinkHandle, tokio::task::JoinHandle<()>), crate::pipeline::PipelineError> {
     let arm_pose = pose.borrow().1;
-    let core = Core::new(model.clone(), config, client_poses, arm_pose)?;
+    let (core, feed) = match session {
+        Some((core, feed)) => (core, Some(feed)),
+        None => (Core::new(model.clone(), config, client_poses, arm_pose)?, None),
+    };
     let n = model.fingers.len();
     let (tx, rx) = mpsc::channel(1024);
     let (estimates, _) = broadcast::channel(ESTIMATE_QUEUE);
@@ -293,6 +319,7 @@ pub fn spawn<B: Bus + 'static>(
         frames,
         sessions: broadcast::channel(SESSION_QUEUE).0,
         core,
+        feed,
         device: DeviceState::new(n),
         limits: model.actuator,
         host: HostActuator {
@@ -311,6 +338,79 @@ pub fn spawn<B: Bus + 'static>(
     };
     let join = spawn_dedicated("handd-bus", task.run(shutdown));
     Ok((handle, join))
+}
+
+/// A recorded session played back into the link: its events in order, at
+/// their recorded pace (relative to the first timed one) or as fast as the
+/// link takes them.
+#[derive(Debug)]
+pub struct SessionFeed {
+    events: std::iter::Peekable<std::vec::IntoIter<Event>>,
+    speed: crate::bus::ReplaySpeed,
+    /// The first timed event's time and when it was played.
+    origin: Option<(f64, tokio::time::Instant)>,
+}
+
+impl SessionFeed {
+    /// `events` after the start state (which seeds the link's core).
+    pub fn new(events: Vec<Event>, speed: crate::bus::ReplaySpeed) -> SessionFeed {
+        SessionFeed {
+            events: events.into_iter().peekable(),
+            speed,
+            origin: None,
+        }
+    }
+
+    /// The next event once it is due; `None` at the end. Cancel-safe: an
+    /// event leaves the feed only once it is due.
+    async fn next(&mut self) -> Option<Event> {
+        let t = self.events.peek()?.time();
+        if let (Some(t), crate::bus::ReplaySpeed::Recorded) = (t, self.speed) {
+            let (t0, at0) = *self
+                .origin
+                .get_or_insert((t, tokio::time::Instant::now()));
+            let wait = Duration::try_from_secs_f64(t - t0).unwrap_or(Duration::ZERO);
+            tokio::time::sleep_until(at0 + wait).await;
+        }
+        self.events.next()
+    }
+}
+
+/// A bus with nothing on it: the link of a replayed session reads its
+/// feed instead.
+#[derive(Debug)]
+pub struct NoBus;
+
+impl Bus for NoBus {
+    async fn send(&mut self, _frame: CanFrame) -> Result<(), BusError> {
+        Err(BusError::ReadOnly)
+    }
+
+    async fn recv(&mut self) -> Result<crate::bus::Received, BusError> {
+        std::future::pending().await
+    }
+}
+
+/// Starts the link of a replayed session: read-only, its core the
+/// session's start state, its events from `feed`.
+pub fn spawn_session(
+    start: Core,
+    feed: SessionFeed,
+    pose: watch::Sender<(f64, Isometry3<f64>)>,
+    shutdown: CancellationToken,
+) -> Result<(LinkHandle, tokio::task::JoinHandle<()>), crate::pipeline::PipelineError> {
+    let model = start.pipeline().model().clone();
+    let config = *start.pipeline().config();
+    spawn_inner(
+        NoBus,
+        model,
+        config,
+        true,
+        pose,
+        true,
+        shutdown,
+        Some((start, feed)),
+    )
 }
 
 /// Runs `fut` on its own OS thread with its own single-threaded runtime:
@@ -351,6 +451,8 @@ struct Task<B> {
     /// Every event applied to the core; fed only while a session records.
     sessions: broadcast::Sender<Arc<Event>>,
     core: Core,
+    /// A replayed session's events (the bus is then empty).
+    feed: Option<SessionFeed>,
     device: DeviceState,
     limits: ActuatorLimits,
     host: HostActuator,
@@ -406,6 +508,14 @@ impl<B: Bus> Task<B> {
                         self.publish_snapshot();
                     }
                 },
+                ev = next_event(&mut self.feed), if !self.ended => match ev {
+                    Some(ev) => self.session_event(ev, self.now(unix0)),
+                    None => {
+                        tracing::info!("the replayed session ended");
+                        self.ended = true;
+                        self.publish_snapshot();
+                    }
+                },
                 () = sleep_until(retry_at) => {
                     retry_at = None;
                 }
@@ -425,7 +535,10 @@ impl<B: Bus> Task<B> {
                     if !self.ended {
                         let now = self.now(unix0);
                         self.device.poll(now);
-                        self.resend_stale(now);
+                        // A replayed session has its stale repeats.
+                        if self.feed.is_none() {
+                            self.resend_stale(now);
+                        }
                     }
                     self.publish_snapshot();
                 }
@@ -516,6 +629,41 @@ impl<B: Bus> Task<B> {
         self.take_poses();
         if let Some(e) = self.apply(Event::sample(&sample, stale)) {
             self.publish(std::slice::from_ref(&e));
+        }
+    }
+
+    /// One event of a replayed session: its frames reach the device state
+    /// (stamped `now`, so that its health is judged as live), the rest the
+    /// core, as recorded.
+    fn session_event(&mut self, ev: Event, now: f64) {
+        match &ev {
+            Event::Frame {
+                id,
+                extended,
+                error,
+                data,
+                sent: false,
+                ..
+            } => {
+                let frame = if *error {
+                    CanFrame::error(*id, data)
+                } else if *extended {
+                    CanFrame::new_extended(*id, data)
+                } else {
+                    CanFrame::new(*id, data)
+                };
+                if let Ok(frame) = frame {
+                    self.live.counters.frames.fetch_add(1, Ordering::Relaxed);
+                    self.tap(&frame, now, false);
+                    let _ = self.device.on_frame(&frame, now);
+                }
+            }
+            Event::Frame { .. } | Event::Start { .. } => {}
+            _ => {
+                if let Some(e) = self.apply(ev) {
+                    self.publish(std::slice::from_ref(&e));
+                }
+            }
         }
     }
 
@@ -790,6 +938,13 @@ pub fn clamp(sp: Setpoint, limits: &ActuatorLimits) -> Setpoint {
             let hi = (limits.current_max * 1e3).floor();
             Setpoint::CurrentMa(f64::from(ma).clamp(0.0, hi.max(0.0)) as i32)
         }
+    }
+}
+
+async fn next_event(feed: &mut Option<SessionFeed>) -> Option<Event> {
+    match feed {
+        Some(f) => f.next().await,
+        None => std::future::pending().await,
     }
 }
 

@@ -90,6 +90,16 @@ fn load_model_file(path: &std::path::Path) -> Result<HandModel> {
     m.with_context(|| path.display().to_string())
 }
 
+/// Whether a replayed file is a session (MCAP) rather than a candump log.
+fn session_file(path: &std::path::Path) -> Result<bool> {
+    use std::io::Read;
+    let mut head = [0u8; 8];
+    let mut f =
+        std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let n = f.read(&mut head).with_context(|| format!("reading {}", path.display()))?;
+    Ok(crate::session::replay::is_mcap(&head[..n]))
+}
+
 /// Starts every part; the API is not yet listening.
 pub async fn start(config: Config) -> Result<Arc<State>> {
     let shutdown = CancellationToken::new();
@@ -105,7 +115,8 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
             "jobs interrupted by the last stop were marked failed"
         );
     }
-    let model = match &config.model {
+    let mut session = false;
+    let mut model = match &config.model {
         Some(p) => {
             let m = load_model_file(p)?;
             store.set_setting("model", &serde_json::to_value(&m)?)?;
@@ -212,6 +223,27 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
             )?;
             (link, Rig::External, None, None)
         }
+        Source::Replay { file, fast } if session_file(file)? => {
+            let bytes =
+                std::fs::read(file).with_context(|| format!("reading {}", file.display()))?;
+            let mut events = crate::session::replay::events(&bytes)
+                .with_context(|| format!("replaying {}", file.display()))?;
+            let crate::session::Event::Start { core } = events.remove(0) else {
+                anyhow::bail!("{}: the session does not begin with its state", file.display());
+            };
+            // The session's own model, calibrations and tares, not the
+            // database's.
+            model = core.pipeline().model().clone();
+            session = true;
+            let speed = if *fast {
+                ReplaySpeed::AsFastAsPossible
+            } else {
+                ReplaySpeed::Recorded
+            };
+            let feed = link::SessionFeed::new(events, speed);
+            let (link, _) = link::spawn_session(*core, feed, pose_tx, shutdown.clone())?;
+            (link, Rig::External, None, None)
+        }
         Source::Replay { file, fast } => {
             let text = std::fs::read_to_string(file)
                 .with_context(|| format!("reading {}", file.display()))?;
@@ -234,8 +266,19 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
             (link, Rig::External, None, None)
         }
     };
-    // Restore the active calibrations and the newest tares.
-    for c in store.active_calibrations()? {
+    // Restore the active calibrations and the newest tares (a replayed
+    // session has its own).
+    let stored = if session {
+        Vec::new()
+    } else {
+        store.active_calibrations()?
+    };
+    let tares = if session {
+        Vec::new()
+    } else {
+        store.latest_tares()?
+    };
+    for c in stored {
         match JointCalibration::try_from(&c) {
             Ok(cal) => {
                 link.send(Command::Calibration {
@@ -250,7 +293,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
             }
         }
     }
-    for t in store.latest_tares()? {
+    for t in tares {
         link.send(Command::Rest {
             finger: t.finger,
             joint: t.joint,

@@ -51,7 +51,7 @@ pub struct Core {
 
 /// One change of the [`Core`], or a frame seen on the bus.
 #[derive(Debug, Clone, Serialize, Deserialize)]
-#[serde(tag = "event", rename_all = "snake_case")]
+#[serde(rename_all = "snake_case")]
 pub enum Event {
     /// The state when the session began.
     Start { core: Box<Core> },

@@ -50,6 +50,39 @@ pub fn decode(data: &[u8]) -> Result<Event, String> {
     ciborium::from_reader(data).map_err(|e| e.to_string())
 }
 
+/// The events of the session in `file`, in order, the first its start
+/// state (for serving a session as a read-only daemon).
+pub fn events(file: &[u8]) -> Result<Vec<Event>, ReplayError> {
+    let mut out = Vec::new();
+    for m in mcap::MessageStream::new(file)? {
+        let m = m?;
+        if m.channel.topic != TOPIC {
+            continue;
+        }
+        let index = out.len() as u64;
+        out.push(decode(&m.data).map_err(|message| ReplayError::Decode { index, message })?);
+    }
+    if out.is_empty() {
+        return Err(ReplayError::NoSession);
+    }
+    if !matches!(out[0], Event::Start { .. }) {
+        return Err(ReplayError::NoStart);
+    }
+    Ok(out)
+}
+
+/// Whether `bytes` begin as an MCAP file does.
+pub fn is_mcap(bytes: &[u8]) -> bool {
+    bytes.starts_with(b"\x89MCAP0\r\n")
+}
+
+/// Whether an encoded event is a raw frame: a CBOR map of one entry
+/// (`0xa1`) keyed by the 5-byte text `frame` (`0x65`), as the variant's
+/// external tag is encoded.
+pub(super) fn is_frame(data: &[u8]) -> bool {
+    data.starts_with(b"\xa1\x65frame")
+}
+
 /// What a replay did, and how its estimates compare with the recorded ones.
 #[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
 pub struct Summary {
@@ -100,55 +133,67 @@ pub fn replay(
     mut out: impl FnMut(&Estimate, &[u8]) -> std::io::Result<()>,
     mut progress: impl FnMut(u64, u64),
 ) -> Result<Summary, ReplayError> {
-    let total = mcap::Summary::read(file)?
-        .and_then(|s| {
-            let stats = s.stats?;
-            let id = s.channels.values().find(|c| c.topic == TOPIC)?.id;
-            stats.channel_message_counts.get(&id).copied()
-        })
-        .unwrap_or(0);
-    // First the recorded estimates (the writer interleaves them with the
-    // events in no particular order), then the events.
-    let mut recorded: HashMap<(usize, u64), VecDeque<Vec<u8>>> = HashMap::new();
+    // One pass over the file: the recorded estimates (the writer
+    // interleaves them with the events in no particular order) and the
+    // events, both borrowed from the file where its chunks allow; then the
+    // events are applied.
+    // Keyed by finger and the message's sequence, which the writer sets to
+    // the estimate's `seq` (mod 2³²); the bytes decide.
+    // A key seen twice (seq wrapped, or the model changed and seq began
+    // again) keeps its later twins in order beside the map.
+    let mut recorded: HashMap<(usize, u32), std::borrow::Cow<'_, [u8]>> =
+        HashMap::with_capacity(file.len() / 1024);
+    let mut twins: HashMap<(usize, u32), VecDeque<std::borrow::Cow<'_, [u8]>>> = HashMap::new();
+    let mut session = Vec::new();
     let mut summary = Summary::default();
-    for m in mcap::MessageStream::new(file)? {
+    // The raw stream lends the messages from the file (the linked one
+    // copies each); channels are classified once.
+    let mut stream = mcap::read::RawMessageStream::new(file)?;
+    let mut kinds: HashMap<u16, Option<usize>> = HashMap::new();
+    const SESSION: usize = usize::MAX;
+    while let Some(m) = stream.next() {
         let m = m?;
-        let Some(finger) = m
-            .channel
-            .topic
-            .strip_prefix("/finger")
-            .and_then(|r| r.strip_suffix("/estimate"))
-            .and_then(|i| i.parse::<usize>().ok())
-        else {
-            continue;
-        };
-        // Only the key is read (the rest is skipped, not built).
-        #[derive(serde::Deserialize)]
-        struct Key {
-            seq: u64,
-        }
-        if let Ok(Key { seq }) = serde_json::from_slice::<Key>(&m.data) {
-            summary.recorded += 1;
-            recorded
-                .entry((finger, seq))
-                .or_default()
-                .push_back(m.data.into_owned());
+        let id = m.header.channel_id;
+        let kind = *kinds.entry(id).or_insert_with(|| {
+            let channel = stream.get_channel(id)?;
+            if channel.topic == TOPIC {
+                return Some(SESSION);
+            }
+            channel
+                .topic
+                .strip_prefix("/finger")
+                .and_then(|r| r.strip_suffix("/estimate"))
+                .and_then(|i| i.parse::<usize>().ok())
+        });
+        match kind {
+            Some(SESSION) => session.push(m.data),
+            Some(finger) => {
+                summary.recorded += 1;
+                let key = (finger, m.header.sequence);
+                if recorded.contains_key(&key) {
+                    twins.entry(key).or_default().push_back(m.data);
+                } else {
+                    recorded.insert(key, m.data);
+                }
+            }
+            None => {}
         }
     }
+    let total = session.len() as u64;
     let mut core: Option<Core> = None;
     let mut span: Option<(f64, f64)> = None;
     let mut made: Vec<Arc<Estimate>> = Vec::new();
-    let mut seen_session = false;
+    let seen_session = !session.is_empty();
     let mut json = Vec::with_capacity(2048);
-    for m in mcap::MessageStream::new(file)? {
-        let m = m?;
-        if m.channel.topic != TOPIC {
+    for data in &session {
+        let index = summary.events;
+        summary.events += 1;
+        // Raw frames are for the record: the samples and reports they gave
+        // are events of their own. Not decoding them halves the work.
+        if is_frame(data) {
             continue;
         }
-        seen_session = true;
-        let index = summary.events;
-        let event = decode(&m.data).map_err(|message| ReplayError::Decode { index, message })?;
-        summary.events += 1;
+        let event = decode(data).map_err(|message| ReplayError::Decode { index, message })?;
         if summary.events % 4096 == 0 {
             progress(summary.events, total);
         }
@@ -177,11 +222,19 @@ pub fn replay(
             json.clear();
             serde_json::to_writer(&mut json, &*e)?;
             summary.estimates += 1;
-            match recorded
-                .get_mut(&(e.finger, e.seq))
-                .and_then(VecDeque::pop_front)
-            {
-                Some(r) if r == json => summary.identical += 1,
+            let key = (e.finger, e.seq as u32);
+            let twin = match recorded.remove(&key) {
+                Some(r) => {
+                    // The next twin of the key takes its place.
+                    if let Some(next) = twins.get_mut(&key).and_then(VecDeque::pop_front) {
+                        recorded.insert(key, next);
+                    }
+                    Some(r)
+                }
+                None => None,
+            };
+            match twin {
+                Some(r) if *r == json[..] => summary.identical += 1,
                 Some(r) => {
                     summary.differing += 1;
                     summary.first_difference.get_or_insert_with(|| Difference {
@@ -202,7 +255,7 @@ pub fn replay(
     if core.is_none() {
         return Err(ReplayError::NoStart);
     }
-    progress(summary.events, total.max(summary.events));
+    progress(summary.events, total);
     summary.span_s = span.map_or(0.0, |(a, b)| b - a);
     Ok(summary)
 }

@@ -233,6 +233,24 @@ fn a_pose_one_sample_late_changes_the_estimates() {
 }
 
 #[test]
+fn frames_are_told_from_their_encoding() {
+    let frame = crate::bus::CanFrame::new(0x100, &[1, 2, 3, 4, 5, 6, 7, 8]).unwrap();
+    let mut bytes = Vec::new();
+    encode(&Event::frame(&frame, 1.5, false), &mut bytes).unwrap();
+    assert!(super::replay::is_frame(&bytes));
+    for e in [
+        Event::Actuator { current_a: 1.0 },
+        Event::Stale { finger: 0, t: 1.0 },
+        Event::ArmPose {
+            pose: Isometry3::identity(),
+        },
+    ] {
+        encode(&e, &mut bytes).unwrap();
+        assert!(!super::replay::is_frame(&bytes), "{e:?}");
+    }
+}
+
+#[test]
 fn the_encoding_keeps_every_float() {
     for x in [
         f64::INFINITY,
