@@ -954,12 +954,18 @@ paths:
         - `candump`: every frame on the bus, received and sent, in
           `candump -l` format (`(1436509052.249713) can0 044#2A366C2BBA`);
           replay it with `handd --replay FILE`.
-        - `mcap`: MCAP (JSON messages, a `jsonschema` schema per channel) with
-          channels `/finger{i}/estimate` (the estimate as
-          `GET /v1/estimates/latest` gives it), `/finger{i}/joints`
-          (`{"finger","sync","joints"}`, rad) and `/job` (a job record on
-          every change); log time = the estimate's `t`. Foxglove and the
-          `mcap` Python package read it.
+        - `mcap`: a whole session as MCAP: channels `/finger{i}/estimate`
+          (the estimate as `GET /v1/estimates/latest` gives it),
+          `/finger{i}/joints` (`{"finger","sync","joints"}`, rad) and `/job`
+          (a job record on every change), JSON messages with a `jsonschema`
+          schema each, log time = the estimate's `t`; and `/session` (CBOR):
+          the state the estimates began in (model, calibrations, tares,
+          settings, the pipeline's running state), then every raw CAN frame
+          with its receive time, every decoded sample, actuator report, hand
+          pose, calibration, tare and model change, in the order applied.
+          `handd replay FILE` recomputes the estimates from it exactly;
+          `handd --replay FILE` serves it. Foxglove and the `mcap` Python
+          package read it.
 
         At most 4 recordings run at once (409 `too_many_recordings`). The
         recorder never slows the bus: what it cannot keep up with is counted
@@ -3102,7 +3108,7 @@ components:
     RecordingKind:
       type: string
       enum: [candump, mcap]
-      description: '`candump`: the bus as a `candump -l` log; `mcap`: the estimates, joints and job events as MCAP.'
+      description: '`candump`: the bus as a `candump -l` log; `mcap`: a session as MCAP: the estimates, joints and job events, and everything the estimates are computed from (replayable exactly with `handd replay`).'
     RecordingList:
       type: object
       required: [recordings, running, max_running]

@@ -55,5 +55,7 @@ curl -fsS -o "$data/rec.log" "$url/v1/recordings/$candump_id/file"
 status=0
 "$py" scripts/mcap_check.py "$data/rec.mcap" --seconds "$seconds" --tolerance 0.1 --min-job-messages 2 || status=1
 "$py" scripts/candump_check.py "$data/rec.log" --seconds "$seconds" --tolerance 0.1 || status=1
+# The session recomputes to its recorded estimates, byte for byte.
+"$bin" replay "$data/rec.mcap" --check || status=1
 kill -0 $pid || { echo "recording_check.sh: handd died"; status=1; }
 exit $status

@@ -50,6 +50,9 @@ scripts/foxglove_interop.sh 500 60
 echo "== recordings: MCAP read by the mcap package, candump by python-can"
 scripts/recording_check.sh "$py" 3
 
+echo "== sessions: a trace job's session replays exactly; its rosbag2 export read by rosbags and mcap-ros2-support"
+scripts/session_check.sh "$py"
+
 echo "== URDF export: urchin's forward kinematics against handd's (built-in and unlike model)"
 "$py" scripts/urdf_check.py --handd "$HANDD_BIN" --fk "$rel/examples/urdf_fk" --samples 500
 

@@ -132,6 +132,11 @@ enum Command {
         #[arg(long, env = "HANDD_MODEL")]
         model: Option<PathBuf>,
     },
+    /// Write a session recording in another tool's format.
+    Export {
+        #[command(subcommand)]
+        format: ExportFormat,
+    },
     /// Recompute every estimate of a session recording (an MCAP file from
     /// `POST /v1/recordings {"kind":"mcap"}`) offline, as fast as the
     /// machine allows, and say whether they equal the recorded ones.
@@ -148,6 +153,19 @@ enum Command {
         /// Print the summary as JSON on standard error.
         #[arg(long)]
         json: bool,
+    },
+}
+
+#[derive(Debug, Subcommand)]
+enum ExportFormat {
+    /// A rosbag2 directory (metadata.yaml and an MCAP file of CDR
+    /// messages): sensor_msgs/JointState, geometry_msgs/WrenchStamped and
+    /// PointStamped per finger, tf2_msgs/TFMessage on /tf.
+    Rosbag2 {
+        /// The session (an MCAP recording of the daemon).
+        session: PathBuf,
+        /// The bag's directory; created, and must not hold anything yet.
+        outdir: PathBuf,
     },
 }
 
@@ -281,6 +299,31 @@ fn run(cli: Cli) -> Result<()> {
                 }
             }
         },
+        Some(Command::Export {
+            format: ExportFormat::Rosbag2 { session, outdir },
+        }) => {
+            let bytes =
+                std::fs::read(&session).with_context(|| format!("reading {}", session.display()))?;
+            let name = outdir
+                .file_name()
+                .and_then(|n| n.to_str())
+                .filter(|n| !n.is_empty())
+                .unwrap_or("handd");
+            let e = handd::export::rosbag2::export(&bytes, &outdir, name)
+                .with_context(|| format!("exporting {}", session.display()))?;
+            eprintln!(
+                "{}: {} messages, {:.2} s: {}",
+                outdir.display(),
+                e.messages,
+                e.end_ns.saturating_sub(e.start_ns) as f64 * 1e-9,
+                e.topics
+                    .iter()
+                    .map(|(t, n)| format!("{t} {n}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            Ok(())
+        }
         Some(Command::Replay {
             file,
             out,

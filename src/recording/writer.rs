@@ -454,7 +454,8 @@ mod tests {
         let summary = mcap::Summary::read(&bytes).unwrap().expect("a summary");
         let stats = summary.stats.expect("statistics");
         assert_eq!(stats.message_count, 2 * 2 * 300 + 2 + 1);
-        assert_eq!(stats.channel_count, 1 + 2 * 3);
+        // /job, /session and two channels per finger.
+        assert_eq!(stats.channel_count, 2 + 2 * 3);
         assert!(!summary.chunk_indexes.is_empty());
         let mut topics: Vec<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
         topics.sort();
@@ -467,7 +468,8 @@ mod tests {
                 "/finger1/joints",
                 "/finger3/estimate",
                 "/finger3/joints",
-                "/job"
+                "/job",
+                "/session"
             ]
         );
         let mut joints0 = Vec::new();
