@@ -302,8 +302,8 @@ fn run(cli: Cli) -> Result<()> {
         Some(Command::Export {
             format: ExportFormat::Rosbag2 { session, outdir },
         }) => {
-            let bytes =
-                std::fs::read(&session).with_context(|| format!("reading {}", session.display()))?;
+            let bytes = std::fs::read(&session)
+                .with_context(|| format!("reading {}", session.display()))?;
             let name = outdir
                 .file_name()
                 .and_then(|n| n.to_str())

@@ -208,7 +208,7 @@ async fn server_info_and_advertise() {
     let (mut ws, info, channels) = d.open().await;
     assert_eq!(info["op"], "serverInfo");
     assert!(info["name"].as_str().is_some_and(|n| n.contains("handd")));
-    assert_eq!(info["capabilities"], json!([]));
+    assert_eq!(info["capabilities"], json!(["parameters"]));
     assert_eq!(info["metadata"]["fingers"], "4");
     assert!(info["sessionId"].is_string());
     // The default model has four fingers.
@@ -222,14 +222,14 @@ async fn server_info_and_advertise() {
         .flat_map(|i| {
             ["estimate", "joints", "contact", "sim_truth"].map(|k| format!("/finger{i}/{k}"))
         })
-        .chain(["/tf", "/status", "/job"].map(String::from))
+        .chain(["/tf", "/status", "/job", "/robot_description"].map(String::from))
         .collect();
     want.sort();
     assert_eq!(topics, want);
     let mut ids: Vec<u64> = channels.iter().filter_map(|c| c["id"].as_u64()).collect();
     ids.sort_unstable();
     ids.dedup();
-    assert_eq!(ids.len(), 19, "ids are unique");
+    assert_eq!(ids.len(), 20, "ids are unique");
     for c in &channels {
         assert_eq!(c["encoding"], "json");
         assert_eq!(c["schemaEncoding"], "jsonschema");
@@ -334,6 +334,63 @@ async fn subscribe_stream_unsubscribe() {
     d.stop().await;
 }
 
+/// The hand's URDF as the daemon serves it.
+async fn urdf_of(d: &Daemon) -> String {
+    reqwest::get(format!("http://{}/v1/model/urdf", d.addr))
+        .await
+        .expect("GET /v1/model/urdf")
+        .text()
+        .await
+        .expect("the URDF")
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_robot_description_is_a_topic_and_a_parameter() {
+    let d = Daemon::start("robot-description", None).await;
+    let (mut ws, _, channels) = d.open().await;
+    let urdf = urdf_of(&d).await;
+    assert!(urdf.contains("<robot"), "{urdf}");
+    let rd = channels
+        .iter()
+        .find(|c| c["topic"] == "/robot_description")
+        .expect("advertised");
+    assert_eq!(rd["schemaName"], "std_msgs/msg/String");
+    // Subscribed: the URDF at once, and once.
+    let sub = json!({"op": "subscribe", "subscriptions": [{"id": 5, "channelId": rd["id"]}]});
+    ws.send(Message::Text(sub.to_string().into()))
+        .await
+        .expect("sent");
+    let mut texts = Vec::new();
+    let frames = collect(&mut ws, Duration::from_millis(500), &mut texts).await;
+    assert!(texts.is_empty(), "{texts:?}");
+    assert_eq!(frames.len(), 1, "{frames:?}");
+    assert_eq!(frames[0].0, 5);
+    assert_eq!(frames[0].2, json!({"data": urdf}));
+    // As a parameter, by name, and among all of them; other names are not
+    // there.
+    for (names, id) in [(json!(["/robot_description"]), "a"), (json!([]), "b")] {
+        let get = json!({"op": "getParameters", "parameterNames": names, "id": id});
+        ws.send(Message::Text(get.to_string().into()))
+            .await
+            .expect("sent");
+        let v = next_text(&mut ws).await;
+        assert_eq!(v["op"], "parameterValues", "{v}");
+        assert_eq!(v["id"], id);
+        assert_eq!(
+            v["parameters"],
+            json!([{"name": "/robot_description", "value": urdf}])
+        );
+    }
+    let get = json!({"op": "getParameters", "parameterNames": ["/other"]});
+    ws.send(Message::Text(get.to_string().into()))
+        .await
+        .expect("sent");
+    let v = next_text(&mut ws).await;
+    assert_eq!(v, json!({"op": "parameterValues", "parameters": []}));
+    let _ = ws.close(None).await;
+    d.stop().await;
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn bad_requests_get_status_errors() {
     let d = Daemon::start("status", None).await;
@@ -348,9 +405,10 @@ async fn bad_requests_get_status_errors() {
         (json!({"op": "jump"}).to_string(), "unknown op"),
         (json!({"op": "subscribe"}).to_string(), "subscribe:"),
         (
-            json!({"op": "getParameters", "parameterNames": []}).to_string(),
+            json!({"op": "setParameters", "parameters": []}).to_string(),
             "not supported",
         ),
+        (json!({"op": "getParameters"}).to_string(), "getParameters:"),
     ] {
         ws.send(Message::Text(msg.clone().into()))
             .await

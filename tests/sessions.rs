@@ -201,8 +201,13 @@ fn poses_one_sample_late(file: &[u8]) -> Vec<u8> {
                 continue;
             }
             let id = *channels.entry(m.channel.id).or_insert_with(|| {
-                w.add_channel(0, &m.channel.topic, &m.channel.message_encoding, &Default::default())
-                    .expect("a channel")
+                w.add_channel(
+                    0,
+                    &m.channel.topic,
+                    &m.channel.message_encoding,
+                    &Default::default(),
+                )
+                .expect("a channel")
             });
             let header = mcap::records::MessageHeader {
                 channel_id: id,
@@ -214,7 +219,12 @@ fn poses_one_sample_late(file: &[u8]) -> Vec<u8> {
         }
         let session = session.expect("a session channel");
         let id = w
-            .add_channel(0, &session.topic, &session.message_encoding, &Default::default())
+            .add_channel(
+                0,
+                &session.topic,
+                &session.message_encoding,
+                &Default::default(),
+            )
             .expect("a channel");
         for (k, e) in shifted.iter().enumerate() {
             encode(e, &mut buf).expect("encoded");
@@ -285,7 +295,10 @@ async fn sessions_of_a_trace_and_a_localize_job_replay_to_their_estimates() {
         if h["bus"]["ended"] == true {
             break;
         }
-        assert!(Instant::now() < until, "the served session did not end: {h}");
+        assert!(
+            Instant::now() < until,
+            "the served session did not end: {h}"
+        );
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
     let (_, latest) = get(&c, &d.url("/v1/estimates/latest")).await;
@@ -297,7 +310,17 @@ async fn sessions_of_a_trace_and_a_localize_job_replay_to_their_estimates() {
             .max_by_key(|((_, seq), _)| *seq)
             .map(|(_, bytes)| serde_json::from_slice::<Value>(bytes).unwrap())
             .expect("recorded estimates");
-        assert_eq!(latest["estimates"][finger as usize], last, "finger {finger}");
+        // Every field but the age, which `latest` gives as of now (the
+        // session is in the past).
+        let mut served = latest["estimates"][finger as usize].clone();
+        let mut last = last;
+        assert!(
+            served["age_s"].as_f64().is_some_and(|a| a >= 0.0),
+            "{served}"
+        );
+        served["age_s"] = Value::Null;
+        last["age_s"] = Value::Null;
+        assert_eq!(served, last, "finger {finger}");
     }
     let (s, v) = post(&c, &d.url("/v1/hand/enable"), None).await;
     assert_eq!(s, 409, "a served session is read-only: {v}");

@@ -20,6 +20,7 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::atomic::Ordering;
+use std::sync::{Arc, PoisonError, RwLock};
 
 use axum::Router;
 use axum::extract::State;
@@ -36,6 +37,7 @@ use super::error::ApiError;
 use super::limits::{MaybePeer, SessionHold};
 use super::metrics::Endpoint;
 use super::ws::{self, IDLE_TIMEOUT, Incoming, PING_PERIOD, upgrade_required};
+use crate::estimation::model::HandModel;
 use crate::streams::foxglove::{self as fg, Channels, ClientMessage, Feed, Status, Subscriptions};
 use crate::streams::{Batch, Hub, Interest, Topic};
 
@@ -95,6 +97,8 @@ async fn foxglove(
 #[derive(Debug)]
 struct Session {
     hub: Hub,
+    /// The hand model in force, for the robot description.
+    model: Arc<RwLock<HandModel>>,
     channels: Channels,
     subs: Subscriptions,
     interests: BTreeMap<Topic, Interest>,
@@ -102,6 +106,22 @@ struct Session {
     /// Per (channel, finger): the last sequence number sent, and whether
     /// the ring lagged since.
     last: HashMap<(u32, Option<usize>), (u64, bool)>,
+}
+
+/// The answer to one client message: text messages, then binary frames.
+#[derive(Debug, Default)]
+struct Replies {
+    texts: Vec<String>,
+    frames: Vec<Vec<u8>>,
+}
+
+impl Replies {
+    fn statuses(list: Vec<Status>) -> Replies {
+        Replies {
+            texts: list.iter().map(Status::to_json).collect(),
+            frames: Vec::new(),
+        }
+    }
 }
 
 /// What one pass over the ring produced.
@@ -114,7 +134,7 @@ struct Outgoing {
 }
 
 impl Session {
-    fn new(hub: Hub) -> Session {
+    fn new(hub: Hub, model: Arc<RwLock<HandModel>>) -> Session {
         let channels = if hub.has_sim_truth() {
             Channels::with_sim_truth(hub.fingers())
         } else {
@@ -122,6 +142,7 @@ impl Session {
         };
         Session {
             hub,
+            model,
             channels,
             subs: Subscriptions::default(),
             interests: BTreeMap::new(),
@@ -130,23 +151,64 @@ impl Session {
         }
     }
 
-    /// Answers one text message of the client: the status messages to send.
-    fn handle_text(&mut self, text: &str) -> Vec<Status> {
+    /// The hand's URDF now.
+    fn urdf(&self) -> Result<String, crate::export::UrdfError> {
+        let model = self.model.read().unwrap_or_else(PoisonError::into_inner);
+        crate::export::urdf(&model, crate::export::urdf::DEFAULT_ROBOT_NAME)
+    }
+
+    /// Answers one text message of the client.
+    fn handle_text(&mut self, text: &str) -> Replies {
         match fg::parse_client(text) {
             Ok(ClientMessage::Subscribe(list)) => {
+                let rd = self.channels.robot_description();
+                let before = self.subs.of_channel(rd);
                 let errors = self.subs.subscribe(&self.channels, &list);
                 self.follow_subscriptions();
-                errors
+                let mut replies = Replies::statuses(errors);
+                // A new subscription to the robot description gets it at once
+                // (it changes only with the model).
+                if let Some(sub) = self.subs.of_channel(rd).filter(|_| before.is_none()) {
+                    match self.urdf() {
+                        Ok(urdf) => replies.frames.push(fg::message_data(
+                            sub,
+                            fg::timestamp_ns(crate::daemon::link::unix_now()),
+                            fg::robot_description(&urdf).as_bytes(),
+                        )),
+                        Err(e) => replies.texts.push(
+                            Status::error(format!("{}: {e}", fg::ROBOT_DESCRIPTION)).to_json(),
+                        ),
+                    }
+                }
+                replies
             }
             Ok(ClientMessage::Unsubscribe(ids)) => {
                 let warnings = self.subs.unsubscribe(&ids);
                 self.follow_subscriptions();
-                warnings
+                Replies::statuses(warnings)
             }
-            Ok(ClientMessage::Unsupported(op)) => vec![Status::error(format!(
-                "{op}: not supported by this server (capabilities: none; it only streams)"
-            ))],
-            Err(e) => vec![Status::error(e.to_string())],
+            Ok(ClientMessage::GetParameters { names, id }) => {
+                let wanted = names.is_empty() || names.iter().any(|n| n == fg::ROBOT_DESCRIPTION);
+                let mut params = Vec::new();
+                let mut replies = Replies::default();
+                if wanted {
+                    match self.urdf() {
+                        Ok(urdf) => params.push((fg::ROBOT_DESCRIPTION.to_string(), urdf.into())),
+                        Err(e) => replies.texts.push(
+                            Status::error(format!("{}: {e}", fg::ROBOT_DESCRIPTION)).to_json(),
+                        ),
+                    }
+                }
+                replies
+                    .texts
+                    .push(fg::parameter_values(&params, id.as_deref()));
+                replies
+            }
+            Ok(ClientMessage::Unsupported(op)) => Replies::statuses(vec![Status::error(format!(
+                "{op}: not supported by this server (it streams, and its parameters, {}, can be read, not set)",
+                fg::ROBOT_DESCRIPTION
+            ))]),
+            Err(e) => Replies::statuses(vec![Status::error(e.to_string())]),
         }
     }
 
@@ -156,7 +218,7 @@ impl Session {
             .subs
             .feeds(&self.channels)
             .into_iter()
-            .map(Feed::hub_topic)
+            .filter_map(Feed::hub_topic)
             .collect();
         self.interests.retain(|t, _| needed.contains(t));
         for t in needed {
@@ -260,7 +322,7 @@ impl Session {
 
 async fn session(socket: WebSocket, s: AppState) {
     let (mut socket, mut from_client, _reader) = ws::split(socket, "foxglove");
-    let mut session = Session::new(s.hub.clone());
+    let mut session = Session::new(s.hub.clone(), s.model.clone());
     let meta = BTreeMap::from([
         (
             "fingers".to_string(),
@@ -317,13 +379,17 @@ async fn session(socket: WebSocket, s: AppState) {
                         unused.follow(!session.subs.is_empty(), false);
                         replies
                     }
-                    Message::Binary(_) => vec![Status::error(fg::ClientError::Binary.to_string())],
+                    Message::Binary(_) => {
+                        Replies::statuses(vec![Status::error(fg::ClientError::Binary.to_string())])
+                    }
                     Message::Close(_) => return,
-                    Message::Ping(_) | Message::Pong(_) => Vec::new(),
+                    Message::Ping(_) | Message::Pong(_) => Replies::default(),
                 };
                 let replies: Vec<Message> = replies
+                    .texts
                     .into_iter()
-                    .map(|r| Message::Text(r.to_json().into()))
+                    .map(|r| Message::Text(r.into()))
+                    .chain(replies.frames.into_iter().map(|f| Message::Binary(f.into())))
                     .collect();
                 if ws::send(&mut socket, replies, "foxglove").await.is_err() {
                     return;

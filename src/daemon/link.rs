@@ -85,12 +85,21 @@ pub enum Command {
     Session(oneshot::Sender<SessionTap>),
 }
 
-/// What a session recording gets from the link, all as of one instant.
+/// What a session recording gets from the link, as of one instant: the
+/// state then, and every event from then on.
 #[derive(Debug)]
 pub struct SessionTap {
     pub start: Box<Core>,
-    pub events: broadcast::Receiver<Arc<Event>>,
-    pub estimates: broadcast::Receiver<Arc<Estimate>>,
+    pub items: broadcast::Receiver<SessionItem>,
+}
+
+/// One event as the link applied it, with the estimate it made: one item,
+/// so that a recording that stops between two items has every estimate of
+/// the events it holds.
+#[derive(Debug, Clone)]
+pub struct SessionItem {
+    pub event: Arc<Event>,
+    pub estimate: Option<Arc<Estimate>>,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -275,7 +284,10 @@ fn spawn_inner<B: Bus + 'static>(
     let arm_pose = pose.borrow().1;
     let (core, feed) = match session {
         Some((core, feed)) => (core, Some(feed)),
-        None => (Core::new(model.clone(), config, client_poses, arm_pose)?, None),
+        None => (
+            Core::new(model.clone(), config, client_poses, arm_pose)?,
+            None,
+        ),
     };
     let n = model.fingers.len();
     let (tx, rx) = mpsc::channel(1024);
@@ -366,9 +378,7 @@ impl SessionFeed {
     async fn next(&mut self) -> Option<Event> {
         let t = self.events.peek()?.time();
         if let (Some(t), crate::bus::ReplaySpeed::Recorded) = (t, self.speed) {
-            let (t0, at0) = *self
-                .origin
-                .get_or_insert((t, tokio::time::Instant::now()));
+            let (t0, at0) = *self.origin.get_or_insert((t, tokio::time::Instant::now()));
             let wait = Duration::try_from_secs_f64(t - t0).unwrap_or(Duration::ZERO);
             tokio::time::sleep_until(at0 + wait).await;
         }
@@ -449,7 +459,7 @@ struct Task<B> {
     estimates: broadcast::Sender<Arc<Estimate>>,
     frames: broadcast::Sender<BusFrame>,
     /// Every event applied to the core; fed only while a session records.
-    sessions: broadcast::Sender<Arc<Event>>,
+    sessions: broadcast::Sender<SessionItem>,
     core: Core,
     /// A replayed session's events (the bus is then empty).
     feed: Option<SessionFeed>,
@@ -699,13 +709,14 @@ impl<B: Bus> Task<B> {
     }
 
     fn try_apply(&mut self, event: Event) -> Result<Option<Arc<Estimate>>, ApplyError> {
+        let result = self.core.apply(&event);
         if self.sessions.receiver_count() > 0 {
-            let event = Arc::new(event);
-            let _ = self.sessions.send(event.clone());
-            self.core.apply(&event)
-        } else {
-            self.core.apply(&event)
+            let _ = self.sessions.send(SessionItem {
+                event: Arc::new(event),
+                estimate: result.as_ref().ok().cloned().flatten(),
+            });
         }
+        result
     }
 
     /// New estimates: the latest of their fingers, counted, and to every
@@ -845,8 +856,7 @@ impl<B: Bus> Task<B> {
             Command::Session(reply) => {
                 let tap = SessionTap {
                     start: Box::new(self.core.clone()),
-                    events: self.sessions.subscribe(),
-                    estimates: self.estimates.subscribe(),
+                    items: self.sessions.subscribe(),
                 };
                 let _ = reply.send(tap);
             }
@@ -899,7 +909,10 @@ impl<B: Bus> Task<B> {
     /// nothing without one.
     fn tap(&self, frame: &CanFrame, t: f64, sent: bool) {
         if self.sessions.receiver_count() > 0 {
-            let _ = self.sessions.send(Arc::new(Event::frame(frame, t, sent)));
+            let _ = self.sessions.send(SessionItem {
+                event: Arc::new(Event::frame(frame, t, sent)),
+                estimate: None,
+            });
         }
         if self.frames.receiver_count() > 0 {
             let _ = self.frames.send(BusFrame {

@@ -94,9 +94,10 @@ fn load_model_file(path: &std::path::Path) -> Result<HandModel> {
 fn session_file(path: &std::path::Path) -> Result<bool> {
     use std::io::Read;
     let mut head = [0u8; 8];
-    let mut f =
-        std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
-    let n = f.read(&mut head).with_context(|| format!("reading {}", path.display()))?;
+    let mut f = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let n = f
+        .read(&mut head)
+        .with_context(|| format!("reading {}", path.display()))?;
     Ok(crate::session::replay::is_mcap(&head[..n]))
 }
 
@@ -229,7 +230,10 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
             let mut events = crate::session::replay::events(&bytes)
                 .with_context(|| format!("replaying {}", file.display()))?;
             let crate::session::Event::Start { core } = events.remove(0) else {
-                anyhow::bail!("{}: the session does not begin with its state", file.display());
+                anyhow::bail!(
+                    "{}: the session does not begin with its state",
+                    file.display()
+                );
             };
             // The session's own model, calibrations and tares, not the
             // database's.

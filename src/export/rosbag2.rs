@@ -386,10 +386,8 @@ fn write_bag<W: Write + Seek>(
             let channel = match channels.get(&topic) {
                 Some(c) => *c,
                 None => {
-                    let meta = BTreeMap::from([(
-                        "offered_qos_profiles".to_string(),
-                        String::new(),
-                    )]);
+                    let meta =
+                        BTreeMap::from([("offered_qos_profiles".to_string(), String::new())]);
                     let c = w.add_channel(schema, &topic, "cdr", &meta)?;
                     channels.insert(topic.clone(), c);
                     c
@@ -436,7 +434,10 @@ fn metadata(bag: &str, e: &Exported) -> String {
     let mut s = String::from("rosbag2_bagfile_information:\n");
     s += "  version: 8\n  storage_identifier: mcap\n";
     s += &format!("  duration:\n    nanoseconds: {duration}\n");
-    s += &format!("  starting_time:\n    nanoseconds_since_epoch: {}\n", e.start_ns);
+    s += &format!(
+        "  starting_time:\n    nanoseconds_since_epoch: {}\n",
+        e.start_ns
+    );
     s += &format!("  message_count: {}\n", e.messages);
     s += "  topics_with_message_count:\n";
     for (topic, n) in &e.topics {
@@ -522,6 +523,10 @@ mod tests {
         let w = Vector3::new(d[(2, 1)], d[(0, 2)], d[(1, 0)]);
         let tau = k * theta;
         let power: f64 = (0..3).map(|i| f[i] * rate[i]).sum();
-        assert!((tau.dot(&w) - power).abs() < 1e-6, "{} vs {power}", tau.dot(&w));
+        assert!(
+            (tau.dot(&w) - power).abs() < 1e-6,
+            "{} vs {power}",
+            tau.dot(&w)
+        );
     }
 }

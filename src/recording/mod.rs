@@ -1,14 +1,18 @@
 //! Recordings: the bus as a `candump -l` log (replayable
-//! with `handd --replay FILE`), or the estimates, joint deflections and job
-//! events as MCAP (Foxglove, the `mcap` Python package), written to files
-//! in `<data_dir>/recordings/` and recorded in the store.
+//! with `handd --replay FILE`), or a whole session as MCAP (Foxglove, the
+//! `mcap` Python package; recomputed exactly by `handd replay`): the
+//! estimates, joint deflections and job events, and every event the
+//! estimates were computed from, written to files in
+//! `<data_dir>/recordings/` and recorded in the store.
 //!
 //! Each recording is a tap task and a writer thread. The tap subscribes to
-//! the link's broadcasts (frames, or estimates) and the jobs' events and
-//! hands every item to the writer through a bounded queue; it never waits:
-//! an item that finds the queue full, or that the broadcast overwrote
-//! before the tap read it, is counted in `lost`. The writer thread does all
-//! the formatting and file I/O, off the async runtime. A recording ends on
+//! the link's broadcasts (frames, or the session's items: each event with
+//! the estimate it made, after the state the session began in) and the
+//! jobs' events and hands every item to the writer through a bounded
+//! queue; it never waits: an item that finds the queue full, or that the
+//! broadcast overwrote before the tap read it, is counted in `lost`. The
+//! writer thread does all the formatting and file I/O, off the async
+//! runtime. A recording ends on
 //! request ([`Recordings::stop`]), when its `duration_s` has elapsed, when
 //! its file reaches [`MAX_FILE_BYTES`], on a write error (`failed`), or at
 //! daemon shutdown ([`Recordings::close`]); in every case but a crash the
@@ -35,7 +39,7 @@ use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
 use crate::daemon::config::Source;
-use crate::daemon::link::{BusFrame, LinkHandle, unix_now};
+use crate::daemon::link::{BusFrame, LinkHandle, SessionItem, unix_now};
 use crate::jobs::{JobEvent, Jobs};
 use crate::pipeline::Estimate;
 use crate::session::Event;
@@ -383,9 +387,9 @@ impl Recordings {
 #[derive(Debug)]
 enum Item {
     Frame(BusFrame),
-    Estimate(Arc<Estimate>),
-    /// A session event (the first is the state the session began in).
-    Event(Arc<Event>),
+    /// A session event (the first is the state the session began in) and
+    /// the estimate it made.
+    Event(Arc<Event>, Option<Arc<Estimate>>),
     /// A job record and when it was seen (Unix s).
     Job(f64, Box<JobRecord>),
 }
@@ -394,8 +398,8 @@ impl Item {
     /// Messages it becomes in the file.
     fn messages(&self) -> u64 {
         match self {
-            Item::Estimate(_) => 2,
-            Item::Frame(_) | Item::Event(_) | Item::Job(..) => 1,
+            Item::Event(_, Some(_)) => 3,
+            Item::Frame(_) | Item::Event(_, None) | Item::Job(..) => 1,
         }
     }
 }
@@ -403,11 +407,10 @@ impl Item {
 /// The broadcasts a recording listens to.
 enum Taps {
     Frames(broadcast::Receiver<BusFrame>),
-    Estimates {
+    Session {
         /// The state the session began in, until it is queued.
         start: Option<Arc<Event>>,
-        events: broadcast::Receiver<Arc<Event>>,
-        estimates: broadcast::Receiver<Arc<Estimate>>,
+        items: broadcast::Receiver<SessionItem>,
         jobs: Option<broadcast::Receiver<JobEvent>>,
     },
 }
@@ -441,10 +444,9 @@ impl Taps {
             RecordingKind::Mcap => {
                 let jobs = Some(s.jobs.events());
                 let tap = s.link.session().await.ok()?;
-                Taps::Estimates {
+                Taps::Session {
                     start: Some(Arc::new(Event::Start { core: tap.start })),
-                    events: tap.events,
-                    estimates: tap.estimates,
+                    items: tap.items,
                     jobs,
                 }
             }
@@ -455,14 +457,9 @@ impl Taps {
     async fn next(&mut self) -> Next {
         match self {
             Taps::Frames(rx) => lagged(rx.recv().await, 1, Item::Frame),
-            Taps::Estimates {
-                start,
-                events,
-                estimates,
-                jobs,
-            } => {
+            Taps::Session { start, items, jobs } => {
                 if let Some(s) = start.take() {
-                    return Next::Item(Item::Event(s));
+                    return Next::Item(Item::Event(s, None));
                 }
                 let job = async {
                     match jobs {
@@ -471,8 +468,8 @@ impl Taps {
                     }
                 };
                 tokio::select! {
-                    r = events.recv() => lagged(r, 1, Item::Event),
-                    r = estimates.recv() => lagged(r, 2, Item::Estimate),
+                    // A lost item counts as an event and an estimate.
+                    r = items.recv() => lagged(r, 3, |i| Item::Event(i.event, i.estimate)),
                     r = job => match r {
                         // The job runner is gone; the estimates go on.
                         Err(broadcast::error::RecvError::Closed) => {
@@ -626,11 +623,14 @@ impl Sink {
     fn write(&mut self, item: &Item) -> Result<u64, String> {
         match (self, item) {
             (Sink::Candump(w), Item::Frame(f)) => w.frame(f).map(|()| 1).map_err(|e| e.to_string()),
-            (Sink::Mcap(w), Item::Estimate(e)) => {
-                w.estimate(e).map(|()| 2).map_err(|e| e.to_string())
-            }
             (Sink::Mcap(w), Item::Job(t, j)) => w.job(*t, j).map(|()| 1).map_err(|e| e.to_string()),
-            (Sink::Mcap(w), Item::Event(e)) => w.event(e).map(|()| 1).map_err(|e| e.to_string()),
+            (Sink::Mcap(w), Item::Event(event, estimate)) => {
+                w.event(event).map_err(|e| e.to_string())?;
+                match estimate {
+                    Some(e) => w.estimate(e).map(|()| 3).map_err(|e| e.to_string()),
+                    None => Ok(1),
+                }
+            }
             _ => Ok(0),
         }
     }

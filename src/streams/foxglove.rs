@@ -62,12 +62,16 @@ pub enum Feed {
     Job,
     /// The simulated hand only; its channels come after the hand-wide ones.
     SimTruth,
+    /// The hand's URDF (`std_msgs/msg/String`), sent once to each
+    /// subscription: the last channel.
+    RobotDescription,
 }
 
 impl Feed {
-    /// The hub topic that carries this feed.
-    pub fn hub_topic(self) -> Topic {
-        match self {
+    /// The hub topic that carries this feed (none for the robot
+    /// description, which the session sends itself).
+    pub fn hub_topic(self) -> Option<Topic> {
+        Some(match self {
             Feed::Estimate => Topic::Estimate,
             Feed::Joints => Topic::Joints,
             Feed::Contact => Topic::Contact,
@@ -75,7 +79,8 @@ impl Feed {
             Feed::Status => Topic::Status,
             Feed::Job => Topic::Job,
             Feed::SimTruth => Topic::SimTruth,
-        }
+            Feed::RobotDescription => return None,
+        })
     }
 
     /// The feed of a hub topic, if Foxglove gets it.
@@ -106,6 +111,7 @@ impl Feed {
             Feed::Status => "handd.Status",
             Feed::Job => "handd.Job",
             Feed::SimTruth => "handd.SimTruth",
+            Feed::RobotDescription => "std_msgs/msg/String",
         }
     }
 
@@ -118,6 +124,7 @@ impl Feed {
             (Feed::Status, _) => "/status".to_string(),
             (Feed::Job, _) => "/job".to_string(),
             (Feed::SimTruth, Some(i)) => format!("/finger{i}/sim_truth"),
+            (Feed::RobotDescription, _) => ROBOT_DESCRIPTION.to_string(),
             (f, None) => format!("/{f:?}").to_lowercase(),
         }
     }
@@ -164,6 +171,7 @@ impl Channels {
         if sim_truth {
             list.extend((0..fingers).map(|i| (Feed::SimTruth, Some(i))));
         }
+        list.push((Feed::RobotDescription, None));
         let list = list
             .into_iter()
             .enumerate()
@@ -213,8 +221,13 @@ impl Channels {
                 let i = finger.filter(|&i| i < self.fingers)? as u32;
                 Some(4 + 3 * n + i)
             }
-            Feed::SimTruth => None,
+            Feed::SimTruth | Feed::RobotDescription => None,
         }
+    }
+
+    /// The robot description's channel.
+    pub fn robot_description(&self) -> u32 {
+        self.list.len() as u32
     }
 
     /// The channel of a hub message, if it has one.
@@ -248,11 +261,37 @@ pub fn server_info(name: &str, session_id: &str, metadata: &BTreeMap<String, Str
     json!({
         "op": "serverInfo",
         "name": name,
-        "capabilities": [],
+        "capabilities": CAPABILITIES,
         "metadata": metadata,
         "sessionId": session_id,
     })
     .to_string()
+}
+
+/// What this server offers beyond subscribing: reading its parameters.
+pub const CAPABILITIES: [&str; 1] = ["parameters"];
+
+/// The topic, and the parameter, of the hand's URDF, where Foxglove's 3D
+/// panel looks for a robot's model.
+pub const ROBOT_DESCRIPTION: &str = "/robot_description";
+
+/// The `parameterValues` answer: each `(name, value)`, and the request's
+/// `id` when it had one.
+pub fn parameter_values(params: &[(String, Value)], id: Option<&str>) -> String {
+    let parameters: Vec<Value> = params
+        .iter()
+        .map(|(name, value)| json!({"name": name, "value": value}))
+        .collect();
+    let mut v = json!({"op": "parameterValues", "parameters": parameters});
+    if let Some(id) = id {
+        v["id"] = json!(id);
+    }
+    v.to_string()
+}
+
+/// The `/robot_description` message: `std_msgs/msg/String` as JSON.
+pub fn robot_description(urdf: &str) -> String {
+    json!({ "data": urdf }).to_string()
 }
 
 /// The `unadvertise` message for `ids`.
@@ -335,8 +374,15 @@ pub struct Subscription {
 pub enum ClientMessage {
     Subscribe(Vec<Subscription>),
     Unsubscribe(Vec<u32>),
+    /// `getParameters`: the names asked for (none: every parameter) and
+    /// the request's id.
+    GetParameters {
+        names: Vec<String>,
+        id: Option<String>,
+    },
     /// A valid operation of the protocol this server does not offer
-    /// (publishing, parameters, services, connection graph, assets).
+    /// (publishing, setting parameters, services, connection graph,
+    /// assets).
     Unsupported(String),
 }
 
@@ -358,10 +404,9 @@ pub enum ClientError {
 
 /// The operations of ws-protocol v1 a client may send that this server
 /// answers with "not supported" rather than "unknown".
-const UNSUPPORTED_OPS: [&str; 11] = [
+const UNSUPPORTED_OPS: [&str; 10] = [
     "advertise",
     "unadvertise",
-    "getParameters",
     "setParameters",
     "subscribeParameterUpdates",
     "unsubscribeParameterUpdates",
@@ -378,6 +423,16 @@ struct SubscribeBody {
     #[allow(dead_code)]
     op: String,
     subscriptions: Vec<Subscription>,
+}
+
+#[derive(Deserialize)]
+#[serde(rename_all = "camelCase", deny_unknown_fields)]
+struct GetParametersBody {
+    #[allow(dead_code)]
+    op: String,
+    parameter_names: Vec<String>,
+    #[serde(default)]
+    id: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -407,6 +462,15 @@ pub fn parse_client(text: &str) -> Result<ClientMessage, ClientError> {
             .map(|b| ClientMessage::Unsubscribe(b.subscription_ids))
             .map_err(|e| ClientError::Invalid {
                 op: "unsubscribe",
+                message: e.to_string(),
+            }),
+        "getParameters" => serde_json::from_value::<GetParametersBody>(v)
+            .map(|b| ClientMessage::GetParameters {
+                names: b.parameter_names,
+                id: b.id,
+            })
+            .map_err(|e| ClientError::Invalid {
+                op: "getParameters",
                 message: e.to_string(),
             }),
         o if UNSUPPORTED_OPS.contains(&o) => Ok(ClientMessage::Unsupported(op)),
@@ -528,6 +592,14 @@ pub fn schema(feed: Feed) -> Value {
             },
         }),
         Feed::Transforms => frame_transforms_schema(),
+        Feed::RobotDescription => json!({
+            "$schema": schema,
+            "title": "std_msgs/msg/String",
+            "description": "The hand's URDF (GET /v1/model/urdf), for Foxglove's 3D panel",
+            "type": "object",
+            "required": ["data"],
+            "properties": {"data": {"type": "string"}},
+        }),
     }
 }
 
@@ -615,7 +687,7 @@ mod tests {
     fn channel_table_of_four_fingers() {
         let c = Channels::new(4);
         let topics: Vec<(u32, &str)> = c.iter().map(|c| (c.id, c.topic.as_str())).collect();
-        assert_eq!(topics.len(), 15);
+        assert_eq!(topics.len(), 16);
         assert_eq!(topics[0], (1, "/finger0/estimate"));
         assert_eq!(topics[1], (2, "/finger0/joints"));
         assert_eq!(topics[2], (3, "/finger0/contact"));
@@ -623,6 +695,9 @@ mod tests {
         assert_eq!(topics[12], (13, "/tf"));
         assert_eq!(topics[13], (14, "/status"));
         assert_eq!(topics[14], (15, "/job"));
+        assert_eq!(topics[15], (16, "/robot_description"));
+        assert_eq!(c.robot_description(), 16);
+        assert_eq!(c.route(Feed::RobotDescription, None), None);
         assert_eq!(c.route(Feed::Estimate, Some(2)), Some(7));
         assert_eq!(c.route(Feed::Joints, Some(3)), Some(11));
         assert_eq!(c.route(Feed::Contact, Some(0)), Some(3));
@@ -635,16 +710,17 @@ mod tests {
         assert_eq!(c.route_topic(Topic::Contact, Some(1)), Some(6));
         assert_eq!(c.route_topic(Topic::Raw, Some(1)), None);
         for f in Feed::PER_FINGER.into_iter().chain(Feed::HAND_WIDE) {
-            assert_eq!(Feed::of_topic(f.hub_topic()), Some(f));
+            assert_eq!(f.hub_topic().and_then(Feed::of_topic), Some(f));
         }
+        assert_eq!(Feed::RobotDescription.hub_topic(), None);
         assert!(c.get(0).is_none());
-        assert!(c.get(16).is_none());
+        assert!(c.get(17).is_none());
         assert_eq!(
             c.get(7).map(|c| (c.feed, c.finger)),
             Some((Feed::Estimate, Some(2)))
         );
         // Every route lands on a channel of the same feed and finger.
-        for ch in c.iter() {
+        for ch in c.iter().filter(|ch| ch.feed != Feed::RobotDescription) {
             assert_eq!(c.route(ch.feed, ch.finger.or(Some(0))), Some(ch.id));
         }
     }
@@ -654,7 +730,9 @@ mod tests {
         let v: Value = serde_json::from_str(&Channels::new(1).advertise()).unwrap();
         assert_eq!(v["op"], "advertise");
         let chans = v["channels"].as_array().unwrap();
-        assert_eq!(chans.len(), 6);
+        assert_eq!(chans.len(), 7);
+        assert_eq!(chans[6]["topic"], "/robot_description");
+        assert_eq!(chans[6]["schemaName"], "std_msgs/msg/String");
         for ch in chans {
             assert_eq!(ch["encoding"], "json");
             assert_eq!(ch["schemaEncoding"], "jsonschema");
@@ -687,7 +765,7 @@ mod tests {
         let v: Value = serde_json::from_str(&server_info("handd", "17", &meta)).unwrap();
         assert_eq!(
             v,
-            json!({"op": "serverInfo", "name": "handd", "capabilities": [],
+            json!({"op": "serverInfo", "name": "handd", "capabilities": ["parameters"],
                    "metadata": {"fingers": "4"}, "sessionId": "17"})
         );
         let v: Value = serde_json::from_str(&unadvertise(&[1, 2])).unwrap();
@@ -721,7 +799,31 @@ mod tests {
         );
         assert_eq!(
             parse_client(r#"{"op":"getParameters","parameterNames":[],"id":"x"}"#),
-            Ok(ClientMessage::Unsupported("getParameters".into()))
+            Ok(ClientMessage::GetParameters {
+                names: vec![],
+                id: Some("x".into())
+            })
+        );
+        assert_eq!(
+            parse_client(r#"{"op":"getParameters","parameterNames":["/robot_description"]}"#),
+            Ok(ClientMessage::GetParameters {
+                names: vec!["/robot_description".into()],
+                id: None
+            })
+        );
+        assert_eq!(
+            parse_client(r#"{"op":"setParameters","parameters":[]}"#),
+            Ok(ClientMessage::Unsupported("setParameters".into()))
+        );
+        let v: Value = serde_json::from_str(&parameter_values(
+            &[("/robot_description".into(), json!("<robot/>"))],
+            Some("x"),
+        ))
+        .unwrap();
+        assert_eq!(
+            v,
+            json!({"op": "parameterValues", "id": "x",
+                   "parameters": [{"name": "/robot_description", "value": "<robot/>"}]})
         );
     }
 
@@ -766,7 +868,7 @@ mod tests {
 
     #[test]
     fn subscriptions_book_keeping() {
-        let ch = Channels::new(2); // ids 1..=9
+        let ch = Channels::new(2); // ids 1..=10, the last the robot description
         let mut s = Subscriptions::default();
         let sub = |id, channel_id| Subscription { id, channel_id };
         assert!(s.subscribe(&ch, &[sub(0, 1), sub(5, 7)]).is_empty());
@@ -776,10 +878,10 @@ mod tests {
             s.feeds(&ch),
             BTreeSet::from([Feed::Estimate, Feed::Transforms])
         );
-        let errs = s.subscribe(&ch, &[sub(9, 10), sub(0, 2), sub(1, 1), sub(2, 2)]);
+        let errs = s.subscribe(&ch, &[sub(9, 11), sub(0, 2), sub(1, 1), sub(2, 2)]);
         assert_eq!(errs.len(), 3);
         assert!(errs.iter().all(|e| e.level == Level::Error));
-        assert!(errs[0].message.contains("unknown channel id 10"));
+        assert!(errs[0].message.contains("unknown channel id 11"));
         assert!(
             errs[1]
                 .message

@@ -278,10 +278,29 @@ fn transforms_chain_reaches_the_link_frames() {
     e.joints = vec![[0.0, 0.2, 0.05], [0.0, 0.3, 0.0]];
     let v = transforms::frame_transforms(&model, &e);
     let tf = v["transforms"].as_array().unwrap();
-    assert_eq!(tf.len(), 3);
-    assert_eq!(tf[0]["parent_frame_id"], "world");
-    assert_eq!(tf[1]["parent_frame_id"], "hand");
-    assert_eq!(tf[2]["child_frame_id"], "finger1_link1");
+    // world → hand, then three per link, named as the URDF's frames.
+    assert_eq!(tf.len(), 1 + 3 * 2);
+    let pairs: Vec<(&str, &str)> = tf
+        .iter()
+        .map(|t| {
+            (
+                t["parent_frame_id"].as_str().unwrap(),
+                t["child_frame_id"].as_str().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(
+        pairs,
+        [
+            ("world", "hand"),
+            ("hand", "f1_proximal_x_link"),
+            ("f1_proximal_x_link", "f1_proximal_y_link"),
+            ("f1_proximal_y_link", "f1_proximal"),
+            ("f1_proximal", "f1_distal_x_link"),
+            ("f1_distal_x_link", "f1_distal_y_link"),
+            ("f1_distal_y_link", "f1_distal"),
+        ]
+    );
     let iso = |t: &Value| {
         let p = &t["translation"];
         let q = &t["rotation"];
@@ -299,12 +318,20 @@ fn transforms_chain_reaches_the_link_frames() {
             )),
         )
     };
-    let world_t_link1 = iso(&tf[0]) * iso(&tf[1]) * iso(&tf[2]);
+    let world_t_link1 = tf.iter().map(iso).fold(Isometry3::identity(), |a, b| a * b);
+    let world_t_link0 = tf[..4]
+        .iter()
+        .map(iso)
+        .fold(Isometry3::identity(), |a, b| a * b);
     let joints: Vec<Vector3<f64>> = e.joints.iter().map(|j| Vector3::from(*j)).collect();
     let pose = crate::estimation::kinematics::forward(&model.fingers[1], &hand, &joints).unwrap();
-    let want = pose.links[1].world_t_link;
-    assert!((world_t_link1.translation.vector - want.translation.vector).norm() < 1e-12);
-    assert!(world_t_link1.rotation.angle_to(&want.rotation) < 1e-12);
+    for (got, want) in [
+        (world_t_link0, pose.links[0].world_t_link),
+        (world_t_link1, pose.links[1].world_t_link),
+    ] {
+        assert!((got.translation.vector - want.translation.vector).norm() < 1e-12);
+        assert!(got.rotation.angle_to(&want.rotation) < 1e-12);
+    }
     assert_eq!(
         tf[0]["timestamp"],
         serde_json::json!({"sec": 1_700_000_000u64, "nsec": 0})

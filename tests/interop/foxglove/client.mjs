@@ -2,7 +2,10 @@
 // client (@foxglove/ws-protocol). Connects, checks serverInfo and the
 // advertised channels (every schema must parse as JSON), subscribes to
 // /finger0/estimate and /tf, decodes messages until it has MIN_MESSAGES
-// estimates and MIN_MESSAGES transforms, checks their JSON, then exits 0.
+// estimates and MIN_MESSAGES transforms, checks their JSON; receives the
+// hand's URDF as Foxglove's 3D panel looks for it (the /robot_description
+// topic and parameter, the same text) and checks that every link of the
+// URDF is a frame on /tf; then exits 0.
 // Any failure exits 1 with a message; the whole run is bounded in time.
 //
 //   node client.mjs ws://127.0.0.1:7400/foxglove [min_messages] [timeout_s]
@@ -48,9 +51,21 @@ let firstAt = null;
 let bytes = 0;
 let others = 0;
 const statuses = [];
+let urdf = null; // from the /robot_description topic
+let urdfParam = null; // from the /robot_description parameter
+let urdfLinks = [];
+const tfFrames = new Set();
 
 function progress() {
-  return { serverInfo: serverInfo !== null, channels: channels.size, counts, statuses };
+  return {
+    serverInfo: serverInfo !== null,
+    channels: channels.size,
+    counts,
+    statuses,
+    urdf: urdf !== null,
+    urdfParam: urdfParam !== null,
+    missingFrames: urdfLinks.filter((l) => !tfFrames.has(l)),
+  };
 }
 
 client.on("error", (e) => fail(`client error: ${e?.message ?? e}`));
@@ -99,10 +114,29 @@ client.on("advertise", (list) => {
   if (channels.get("/tf").schemaName !== "foxglove.FrameTransforms") {
     fail(`/tf schemaName ${channels.get("/tf").schemaName}`);
   }
-  const topics = ALL ? [...channels.keys()] : Object.keys(counts);
-  for (const topic of topics) {
+  if (!channels.has("/robot_description")) fail("channel /robot_description not advertised");
+  if (channels.get("/robot_description").schemaName !== "std_msgs/msg/String") {
+    fail(`/robot_description schemaName ${channels.get("/robot_description").schemaName}`);
+  }
+  if (!serverInfo.capabilities.includes("parameters")) {
+    fail(`serverInfo capabilities ${JSON.stringify(serverInfo.capabilities)} lack parameters`);
+  }
+  const topics = ALL ? [...channels.keys()] : [...Object.keys(counts), "/robot_description"];
+  for (const topic of new Set(topics)) {
     subs.set(client.subscribe(channels.get(topic).id), topic);
   }
+  client.getParameters(["/robot_description"], "urdf");
+});
+
+client.on("parameterValues", ({ parameters, id }) => {
+  if (id !== "urdf") fail(`parameterValues for id ${id}`);
+  const p = parameters.find((x) => x.name === "/robot_description");
+  if (p === undefined || typeof p.value !== "string") {
+    fail(`no /robot_description parameter: ${JSON.stringify(parameters).slice(0, 200)}`);
+  }
+  urdfParam = p.value;
+  if (urdf !== null && urdf !== urdfParam) fail("the URDF topic and parameter differ");
+  maybeDone();
 });
 
 let done = false;
@@ -121,6 +155,19 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
   lastTimestamp = timestamp > lastTimestamp ? timestamp : lastTimestamp;
   const now = Number(process.hrtime.bigint()) / 1e9;
   if (firstAt === null) firstAt = now;
+  if (topic === "/robot_description") {
+    if (urdf !== null) fail("/robot_description sent twice");
+    if (typeof msg.data !== "string" || !msg.data.includes("<robot")) {
+      fail(`/robot_description is not a URDF: ${JSON.stringify(msg).slice(0, 200)}`);
+    }
+    urdf = msg.data;
+    if (urdfParam !== null && urdf !== urdfParam) fail("the URDF topic and parameter differ");
+    // Every link but the root (hand, a child of world) is a joint's child.
+    urdfLinks = [...urdf.matchAll(/<link name="([^"]+)"/g)].map((m) => m[1]);
+    if (urdfLinks.length < 2) fail(`URDF with links ${urdfLinks}`);
+    maybeDone();
+    return;
+  }
   if (!(topic in counts)) {
     others += 1;
     return;
@@ -139,13 +186,19 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
     }
     for (const tf of msg.transforms) {
       for (const k of TRANSFORM_KEYS) if (!(k in tf)) fail(`transform lacks ${k}: ${JSON.stringify(tf)}`);
+      tfFrames.add(tf.child_frame_id);
       const q = tf.rotation;
       const norm = Math.hypot(q.x, q.y, q.z, q.w);
       if (Math.abs(norm - 1) > 1e-6) fail(`transform rotation not unit: ${JSON.stringify(q)}`);
     }
   }
   counts[topic] += 1;
-  if (!done && Object.values(counts).every((c) => c >= MIN_MESSAGES)) {
+  maybeDone();
+});
+
+function maybeDone() {
+  const framesOk = urdf !== null && urdfLinks.every((l) => tfFrames.has(l));
+  if (!done && framesOk && urdfParam !== null && Object.values(counts).every((c) => c >= MIN_MESSAGES)) {
     done = true;
     const total = counts["/finger0/estimate"] + counts["/tf"] + others;
     const secs = now - firstAt;
@@ -153,10 +206,11 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
       `foxglove interop: ok: ${channels.size} channels, ${total} messages ` +
         `(${counts["/finger0/estimate"]} estimates, ${counts["/tf"]} transforms, ${others} others) in ${secs.toFixed(2)} s ` +
         `= ${(total / secs).toFixed(0)} msg/s, ${(bytes / secs / 1024).toFixed(0)} KiB/s; ` +
-        `estimate seq gaps ${seqGaps}; status messages ${statuses.length}`,
+        `estimate seq gaps ${seqGaps}; status messages ${statuses.length}; ` +
+        `URDF of ${urdf.length} bytes (topic = parameter), its ${urdfLinks.length} links all frames on /tf`,
     );
     clearTimeout(timer);
     client.close();
     setTimeout(() => process.exit(0), 50);
   }
-});
+}
