@@ -201,7 +201,7 @@ function maybeDone() {
   if (!done && framesOk && urdfParam !== null && Object.values(counts).every((c) => c >= MIN_MESSAGES)) {
     done = true;
     const total = counts["/finger0/estimate"] + counts["/tf"] + others;
-    const secs = now - firstAt;
+    const secs = Number(process.hrtime.bigint()) / 1e9 - firstAt;
     console.log(
       `foxglove interop: ok: ${channels.size} channels, ${total} messages ` +
         `(${counts["/finger0/estimate"]} estimates, ${counts["/tf"]} transforms, ${others} others) in ${secs.toFixed(2)} s ` +
