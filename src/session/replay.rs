@@ -170,10 +170,13 @@ pub fn replay(
             Some(finger) => {
                 summary.recorded += 1;
                 let key = (finger, m.header.sequence);
-                if recorded.contains_key(&key) {
-                    twins.entry(key).or_default().push_back(m.data);
-                } else {
-                    recorded.insert(key, m.data);
+                match recorded.entry(key) {
+                    std::collections::hash_map::Entry::Occupied(_) => {
+                        twins.entry(key).or_default().push_back(m.data);
+                    }
+                    std::collections::hash_map::Entry::Vacant(slot) => {
+                        slot.insert(m.data);
+                    }
                 }
             }
             None => {}
