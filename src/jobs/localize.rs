@@ -4,7 +4,13 @@
 //! found point, held in its link's frame while the contact lasts.
 //!
 //! The approach keeps the hand's orientation and translates it so that the
-//! centre of the last link's pad starts 20 mm before `approach.point`, then
+//! centre of the last link's pad starts 20 mm before `approach.point`. It
+//! gets there around the target, not through it: the target is taken to
+//! lie beyond the plane through `approach.point` square to
+//! `approach.direction`, so the hand first backs away along the direction
+//! until every corner of the finger is [`CLEARANCE`] behind that plane,
+//! crosses over behind it, and comes forward to the start ([`transit`]).
+//! Then it
 //! moves along `approach.direction` at 5 mm/s (at most 60 mm) until the
 //! 10-sample average of the base joint's deflection exceeds 1.5° on any
 //! axis; it presses 3 mm further. Each reading is the mean of the last
@@ -36,6 +42,73 @@ const APPROACH_MAX: f64 = 0.060;
 const PRESS: f64 = 0.003;
 const HOLD_S: f64 = 1.5;
 const READ_S: f64 = 0.5;
+/// How far behind the target's plane every corner of the finger stays
+/// while the hand crosses over to the approach's start, m.
+pub const CLEARANCE: f64 = 0.030;
+/// Speed of the moves to the start, m/s.
+const TRANSIT_SPEED: f64 = 0.05;
+
+/// The waypoints from the hand at `hand` to `start` (same orientation),
+/// around the target: the finger's `corners` (in world, the hand at
+/// `hand`, undeflected) never come nearer than [`CLEARANCE`] to the plane
+/// through `point` square to `dir` (unit) while the hand moves across it;
+/// the last leg goes straight along `dir` to `start`. Legs of no length are
+/// left out.
+pub fn transit(
+    hand: &Isometry3<f64>,
+    start: &Isometry3<f64>,
+    dir: &Vector3<f64>,
+    point: &Vector3<f64>,
+    corners: &[Vector3<f64>],
+) -> Vec<Isometry3<f64>> {
+    // The hand only translates, so every corner moves with it: the finger's
+    // front (its corner farthest along dir) at a hand translation t is
+    // front_now + dir·(t − t_now), linear in t.
+    let front_now = corners
+        .iter()
+        .map(|c| dir.dot(&(c - point)))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let t_now = hand.translation.vector;
+    let front_at = |t: &Vector3<f64>| front_now + dir.dot(&(t - t_now));
+    let back = |t: Vector3<f64>| t - dir * (front_at(&t) + CLEARANCE).max(0.0);
+    let at = |t: Vector3<f64>| Isometry3::from_parts(Translation3::from(t), hand.rotation);
+    let legs = [
+        back(t_now),
+        back(start.translation.vector),
+        start.translation.vector,
+    ];
+    let mut out: Vec<Isometry3<f64>> = Vec::with_capacity(3);
+    let mut last = t_now;
+    for t in legs {
+        if (t - last).norm() > 1e-9 {
+            out.push(at(t));
+            last = t;
+        }
+    }
+    out
+}
+
+/// The corners of every link box of `finger`, undeflected, the hand at
+/// `hand`, in world.
+fn finger_corners(finger: &Finger, hand: &Isometry3<f64>) -> Vec<Vector3<f64>> {
+    let zero = vec![Vector3::zeros(); finger.links.len()];
+    let Ok(pose) = forward(finger, hand, &zero) else {
+        return Vec::new();
+    };
+    let mut out = Vec::with_capacity(8 * finger.links.len());
+    for (k, link) in finger.links.iter().enumerate() {
+        let (lo, hi) = (link.geometry.min, link.geometry.max);
+        for m in 0..8 {
+            let c = Vector3::new(
+                if m & 1 == 0 { lo[0] } else { hi[0] },
+                if m & 2 == 0 { lo[1] } else { hi[1] },
+                if m & 4 == 0 { lo[2] } else { hi[2] },
+            );
+            out.push(pose.to_world(k, &c));
+        }
+    }
+    out
+}
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -161,9 +234,12 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         Translation3::from(hand.translation.vector + (point - dir * STANDOFF - centre)),
         hand.rotation,
     );
-    ctx.progress(0.0, "moving to the start of the approach");
+    ctx.progress(0.0, "moving around the target to the start of the approach");
     let cancel = ctx.cancel.clone();
-    rig.move_to(start, 0.05, &cancel).await?;
+    let corners = finger_corners(&finger, &hand);
+    for waypoint in transit(&hand, &start, &dir, &point, &corners) {
+        rig.move_to(waypoint, TRANSIT_SPEED, &cancel).await?;
+    }
     ctx.sleep(Duration::from_millis(300)).await?;
 
     // Approach until contact.
@@ -289,6 +365,94 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         &out_of_range,
         held,
     )?))
+}
+
+#[cfg(test)]
+mod transit_tests {
+    use super::*;
+
+    fn front(
+        corners: &[Vector3<f64>],
+        shift: &Vector3<f64>,
+        dir: &Vector3<f64>,
+        point: &Vector3<f64>,
+    ) -> f64 {
+        corners
+            .iter()
+            .map(|c| dir.dot(&(c + shift - point)))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    #[test]
+    fn the_finger_crosses_over_behind_the_target() {
+        let finger = HandModel::default_sdm().fingers[0].clone();
+        let rot = UnitQuaternion::from_euler_angles(0.2, -0.4, 0.9);
+        // The hand beyond the target plane (a trace job left it on the far
+        // side), the start well to one side and behind it.
+        let dir = Vector3::new(-0.5, 0.0, -0.866).normalize();
+        let point = Vector3::new(0.18, 0.10, 0.07);
+        let hand = Isometry3::from_parts(Translation3::new(0.05, 0.12, 0.02), rot);
+        let corners = finger_corners(&finger, &hand);
+        let t0 = hand.translation.vector;
+        let f = |t: &Vector3<f64>| front(&corners, &(t - t0), &dir, &point);
+        // As the job's start: the finger's front 20 mm before the plane,
+        // here 0.2 m to one side.
+        let side = Vector3::y().cross(&dir).normalize() * 0.2;
+        let start =
+            Isometry3::from_parts(Translation3::from(t0 + side + dir * (-0.020 - f(&t0))), rot);
+        assert!((f(&start.translation.vector) + 0.020).abs() < 1e-12);
+        let path = transit(&hand, &start, &dir, &point, &corners);
+        assert_eq!(path.len(), 3, "{path:?}");
+        // Before: the finger reaches beyond the plane; the straight line to
+        // the start keeps it there for part of the way.
+        assert!(f(&t0) > 0.0, "{}", f(&t0));
+        let mid = (t0 + start.translation.vector) / 2.0;
+        assert!(f(&mid) > -CLEARANCE, "{}", f(&mid));
+        // Backed off, across, and in: the first two waypoints (and, as the
+        // front is linear in the translation, the leg between them) are
+        // CLEARANCE behind the plane; the last leg is along dir only.
+        for w in &path[..2] {
+            let v = f(&w.translation.vector);
+            assert!((v + CLEARANCE).abs() < 1e-12, "{v}");
+            assert!(w.rotation.angle_to(&rot) < 1e-15);
+        }
+        let first = path[0].translation.vector - t0;
+        assert!(
+            first.cross(&dir).norm() < 1e-12 && first.dot(&dir) < 0.0,
+            "backs straight off"
+        );
+        let last = path[2].translation.vector - path[1].translation.vector;
+        assert!(
+            last.cross(&dir).norm() < 1e-12 && last.dot(&dir) > 0.0,
+            "comes straight in"
+        );
+        assert_eq!(path[2], start);
+    }
+
+    #[test]
+    fn a_hand_already_behind_the_plane_goes_across_and_in() {
+        let finger = HandModel::default_sdm().fingers[0].clone();
+        let dir = Vector3::z();
+        let point = Vector3::new(0.0, 0.0, 0.5);
+        let hand = Isometry3::translation(0.0, 0.0, 0.0);
+        let corners = finger_corners(&finger, &hand);
+        let t0 = hand.translation.vector;
+        let f = |t: &Vector3<f64>| front(&corners, &(t - t0), &dir, &point);
+        assert!(f(&t0) < -CLEARANCE);
+        // The start on the approach line far enough back: no back-off, no
+        // cross-over leg at another depth, one straight move.
+        let start = Isometry3::translation(0.1, 0.0, 0.0);
+        let path = transit(&hand, &start, &dir, &point, &corners);
+        assert_eq!(path, vec![start]);
+        // A start nearer the plane (the finger's front 20 mm before it):
+        // across behind it, then in.
+        let z = -0.020 - f(&t0);
+        let start = Isometry3::translation(0.1, 0.0, z);
+        let path = transit(&hand, &start, &dir, &point, &corners);
+        assert_eq!(path.len(), 2, "{path:?}");
+        assert!((f(&path[0].translation.vector) + CLEARANCE).abs() < 1e-12);
+        assert_eq!(path[1], start);
+    }
 }
 
 /// Most candidates whose reasons the error message of a failed job lists;
