@@ -367,94 +367,6 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     )?))
 }
 
-#[cfg(test)]
-mod transit_tests {
-    use super::*;
-
-    fn front(
-        corners: &[Vector3<f64>],
-        shift: &Vector3<f64>,
-        dir: &Vector3<f64>,
-        point: &Vector3<f64>,
-    ) -> f64 {
-        corners
-            .iter()
-            .map(|c| dir.dot(&(c + shift - point)))
-            .fold(f64::NEG_INFINITY, f64::max)
-    }
-
-    #[test]
-    fn the_finger_crosses_over_behind_the_target() {
-        let finger = HandModel::default_sdm().fingers[0].clone();
-        let rot = UnitQuaternion::from_euler_angles(0.2, -0.4, 0.9);
-        // The hand beyond the target plane (a trace job left it on the far
-        // side), the start well to one side and behind it.
-        let dir = Vector3::new(-0.5, 0.0, -0.866).normalize();
-        let point = Vector3::new(0.18, 0.10, 0.07);
-        let hand = Isometry3::from_parts(Translation3::new(0.05, 0.12, 0.02), rot);
-        let corners = finger_corners(&finger, &hand);
-        let t0 = hand.translation.vector;
-        let f = |t: &Vector3<f64>| front(&corners, &(t - t0), &dir, &point);
-        // As the job's start: the finger's front 20 mm before the plane,
-        // here 0.2 m to one side.
-        let side = Vector3::y().cross(&dir).normalize() * 0.2;
-        let start =
-            Isometry3::from_parts(Translation3::from(t0 + side + dir * (-0.020 - f(&t0))), rot);
-        assert!((f(&start.translation.vector) + 0.020).abs() < 1e-12);
-        let path = transit(&hand, &start, &dir, &point, &corners);
-        assert_eq!(path.len(), 3, "{path:?}");
-        // Before: the finger reaches beyond the plane; the straight line to
-        // the start keeps it there for part of the way.
-        assert!(f(&t0) > 0.0, "{}", f(&t0));
-        let mid = (t0 + start.translation.vector) / 2.0;
-        assert!(f(&mid) > -CLEARANCE, "{}", f(&mid));
-        // Backed off, across, and in: the first two waypoints (and, as the
-        // front is linear in the translation, the leg between them) are
-        // CLEARANCE behind the plane; the last leg is along dir only.
-        for w in &path[..2] {
-            let v = f(&w.translation.vector);
-            assert!((v + CLEARANCE).abs() < 1e-12, "{v}");
-            assert!(w.rotation.angle_to(&rot) < 1e-15);
-        }
-        let first = path[0].translation.vector - t0;
-        assert!(
-            first.cross(&dir).norm() < 1e-12 && first.dot(&dir) < 0.0,
-            "backs straight off"
-        );
-        let last = path[2].translation.vector - path[1].translation.vector;
-        assert!(
-            last.cross(&dir).norm() < 1e-12 && last.dot(&dir) > 0.0,
-            "comes straight in"
-        );
-        assert_eq!(path[2], start);
-    }
-
-    #[test]
-    fn a_hand_already_behind_the_plane_goes_across_and_in() {
-        let finger = HandModel::default_sdm().fingers[0].clone();
-        let dir = Vector3::z();
-        let point = Vector3::new(0.0, 0.0, 0.5);
-        let hand = Isometry3::translation(0.0, 0.0, 0.0);
-        let corners = finger_corners(&finger, &hand);
-        let t0 = hand.translation.vector;
-        let f = |t: &Vector3<f64>| front(&corners, &(t - t0), &dir, &point);
-        assert!(f(&t0) < -CLEARANCE);
-        // The start on the approach line far enough back: no back-off, no
-        // cross-over leg at another depth, one straight move.
-        let start = Isometry3::translation(0.1, 0.0, 0.0);
-        let path = transit(&hand, &start, &dir, &point, &corners);
-        assert_eq!(path, vec![start]);
-        // A start nearer the plane (the finger's front 20 mm before it):
-        // across behind it, then in.
-        let z = -0.020 - f(&t0);
-        let start = Isometry3::translation(0.1, 0.0, z);
-        let path = transit(&hand, &start, &dir, &point, &corners);
-        assert_eq!(path.len(), 2, "{path:?}");
-        assert!((f(&path[0].translation.vector) + CLEARANCE).abs() < 1e-12);
-        assert_eq!(path[1], start);
-    }
-}
-
 /// Most candidates whose reasons the error message of a failed job lists;
 /// the job's `result` has them all.
 const REASONS_LISTED: usize = 6;
@@ -568,4 +480,92 @@ async fn hold_and_read(
         },
         outside,
     ))
+}
+
+#[cfg(test)]
+mod transit_tests {
+    use super::*;
+
+    fn front(
+        corners: &[Vector3<f64>],
+        shift: &Vector3<f64>,
+        dir: &Vector3<f64>,
+        point: &Vector3<f64>,
+    ) -> f64 {
+        corners
+            .iter()
+            .map(|c| dir.dot(&(c + shift - point)))
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    #[test]
+    fn the_finger_crosses_over_behind_the_target() {
+        let finger = HandModel::default_sdm().fingers[0].clone();
+        let rot = UnitQuaternion::from_euler_angles(0.2, -0.4, 0.9);
+        // The hand beyond the target plane (a trace job left it on the far
+        // side), the start well to one side and behind it.
+        let dir = Vector3::new(-0.5, 0.0, -0.866).normalize();
+        let point = Vector3::new(0.18, 0.10, 0.07);
+        let hand = Isometry3::from_parts(Translation3::new(0.05, 0.12, 0.02), rot);
+        let corners = finger_corners(&finger, &hand);
+        let t0 = hand.translation.vector;
+        let f = |t: &Vector3<f64>| front(&corners, &(t - t0), &dir, &point);
+        // As the job's start: the finger's front 20 mm before the plane,
+        // here 0.2 m to one side.
+        let side = Vector3::y().cross(&dir).normalize() * 0.2;
+        let start =
+            Isometry3::from_parts(Translation3::from(t0 + side + dir * (-0.020 - f(&t0))), rot);
+        assert!((f(&start.translation.vector) + 0.020).abs() < 1e-12);
+        let path = transit(&hand, &start, &dir, &point, &corners);
+        assert_eq!(path.len(), 3, "{path:?}");
+        // Before: the finger reaches beyond the plane; the straight line to
+        // the start keeps it there for part of the way.
+        assert!(f(&t0) > 0.0, "{}", f(&t0));
+        let mid = (t0 + start.translation.vector) / 2.0;
+        assert!(f(&mid) > -CLEARANCE, "{}", f(&mid));
+        // Backed off, across, and in: the first two waypoints (and, as the
+        // front is linear in the translation, the leg between them) are
+        // CLEARANCE behind the plane; the last leg is along dir only.
+        for w in &path[..2] {
+            let v = f(&w.translation.vector);
+            assert!((v + CLEARANCE).abs() < 1e-12, "{v}");
+            assert!(w.rotation.angle_to(&rot) < 1e-15);
+        }
+        let first = path[0].translation.vector - t0;
+        assert!(
+            first.cross(&dir).norm() < 1e-12 && first.dot(&dir) < 0.0,
+            "backs straight off"
+        );
+        let last = path[2].translation.vector - path[1].translation.vector;
+        assert!(
+            last.cross(&dir).norm() < 1e-12 && last.dot(&dir) > 0.0,
+            "comes straight in"
+        );
+        assert_eq!(path[2], start);
+    }
+
+    #[test]
+    fn a_hand_already_behind_the_plane_goes_across_and_in() {
+        let finger = HandModel::default_sdm().fingers[0].clone();
+        let dir = Vector3::z();
+        let point = Vector3::new(0.0, 0.0, 0.5);
+        let hand = Isometry3::translation(0.0, 0.0, 0.0);
+        let corners = finger_corners(&finger, &hand);
+        let t0 = hand.translation.vector;
+        let f = |t: &Vector3<f64>| front(&corners, &(t - t0), &dir, &point);
+        assert!(f(&t0) < -CLEARANCE);
+        // The start on the approach line far enough back: no back-off, no
+        // cross-over leg at another depth, one straight move.
+        let start = Isometry3::translation(0.1, 0.0, 0.0);
+        let path = transit(&hand, &start, &dir, &point, &corners);
+        assert_eq!(path, vec![start]);
+        // A start nearer the plane (the finger's front 20 mm before it):
+        // across behind it, then in.
+        let z = -0.020 - f(&t0);
+        let start = Isometry3::translation(0.1, 0.0, z);
+        let path = transit(&hand, &start, &dir, &point, &corners);
+        assert_eq!(path.len(), 2, "{path:?}");
+        assert!((f(&path[0].translation.vector) + CLEARANCE).abs() < 1e-12);
+        assert_eq!(path[1], start);
+    }
 }
