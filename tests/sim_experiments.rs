@@ -41,6 +41,51 @@ fn localize_experiment_finds_the_edge() {
     assert_eq!(r.best_faces, vec!["distal:-z"; 3]);
 }
 
+/// Presses on random knobs at random hand orientations (no scene file),
+/// rocked ±5°: the stream's live point is within 3 mm of the
+/// simulator's true contact (median over the second half of the rocking)
+/// on both pads. Before the pad of the loaded joint was preferred where
+/// two pads explain the readings, presses on the proximal pad were put on
+/// the distal pad, 7 mm away.
+#[test]
+fn live_points_of_rocked_presses_lie_within_3_mm_of_the_truth_on_both_pads() {
+    let r = experiments::localize_live::run(&SimConfig::default(), 10, 1).unwrap();
+    eprintln!("{}", serde_json::to_string_pretty(&r.summary).unwrap());
+    for s in &r.summary {
+        assert_eq!(s.cases, 5, "{s:?}");
+        let median = s.median_m.unwrap_or(f64::INFINITY);
+        assert!(
+            median < 0.003,
+            "{} pad: median {:.2} mm",
+            s.pad,
+            median * 1e3
+        );
+        assert!(
+            s.live_share >= 0.5,
+            "{} pad: live share {}",
+            s.pad,
+            s.live_share
+        );
+    }
+    // The live points of a case lie on the pad that was pressed, but for
+    // at most one case per pad (a press whose distal joint's load does not
+    // stand out of its noise can be taken for the other pad: see the note
+    // on the pad choice in estimation::localize::live).
+    for pad in ["proximal", "distal"] {
+        let wrong: Vec<_> = r
+            .cases
+            .iter()
+            .filter(|c| c.pad == pad && c.live_samples > 0)
+            .filter(|c| {
+                let on_pad = c.live_faces.get(&format!("{pad}:-z")).copied().unwrap_or(0);
+                on_pad * 2 <= c.live_samples
+            })
+            .map(|c| (&c.live_faces, c.live_median_error_m))
+            .collect();
+        assert!(wrong.len() <= 1, "{pad} pad: {wrong:?}");
+    }
+}
+
 /// An 8 s recording of finger 0's base joint in the simulator whose motion
 /// starts at once (no rest before the pull): the random perturbation from
 /// t = 0, the sharp pull at 0.3 s, the tracker 0.137 s late.

@@ -41,6 +41,9 @@ enum Command {
         /// Print the full result as JSON instead of a summary.
         #[arg(long)]
         json: bool,
+        /// Contacts of `localize-live` (the pads in turn).
+        #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=1000))]
+        cases: u32,
     },
     /// Validate a scene file (TOML) and print it normalised.
     Scene { file: PathBuf },
@@ -77,6 +80,9 @@ enum Which {
     Calibration,
     Trace,
     Localize,
+    /// Live localisation of presses rocked ±5° on random knobs, both pads,
+    /// beside the paper's 2- and 3-reading method.
+    LocalizeLive,
 }
 
 fn main() -> ExitCode {
@@ -95,7 +101,7 @@ fn run(cli: Cli) -> Result<()> {
         ..SimConfig::default()
     };
     match cli.command {
-        Command::Experiment { which, json } => experiment(which, json, &config),
+        Command::Experiment { which, json, cases } => experiment(which, json, cases, &config),
         Command::Scene { file } => {
             let scene = load_scene(&file)?;
             println!("{}", toml::to_string(&scene)?);
@@ -185,7 +191,7 @@ fn stream(scene: Scene, config: SimConfig, seconds: f64, realtime: bool) -> Resu
     Ok(())
 }
 
-fn experiment(which: Which, json: bool, config: &SimConfig) -> Result<()> {
+fn experiment(which: Which, json: bool, cases: u32, config: &SimConfig) -> Result<()> {
     match which {
         Which::Calibration => {
             let r = experiments::calibration::run(config, 0, 10.0)?;
@@ -269,6 +275,39 @@ fn experiment(which: Which, json: bool, config: &SimConfig) -> Result<()> {
                 "true contact moved {:.2} mm on the object between readings",
                 r.contact_drift_m * 1e3
             );
+        }
+        Which::LocalizeLive => {
+            let r = experiments::localize_live::run(config, cases as usize, config.seed)?;
+            if json {
+                println!("{}", serde_json::to_string_pretty(&r)?);
+                return Ok(());
+            }
+            println!(
+                "live localisation: presses on random knobs (3-8 mm), the hand at random orientations, rocked ±5° for 2 s"
+            );
+            println!(
+                "figures over the second half of the rocking; the paper's method on 2 and 3 held readings of the same contacts"
+            );
+            let mm = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{:.2}", v * 1e3));
+            println!(
+                "pad       cases  live share  median mm  p90 mm  within 2σ   paper-2 mm (answered)  paper-3 mm (answered)"
+            );
+            for s in &r.summary {
+                println!(
+                    "{:<9} {:>5}  {:>9.1} %  {:>9}  {:>6}  {:>8}   {:>10} ({:>5.1} %)   {:>10} ({:>5.1} %)",
+                    s.pad,
+                    s.cases,
+                    100.0 * s.live_share,
+                    mm(s.median_m),
+                    mm(s.p90_m),
+                    s.within_2_sigma
+                        .map_or("-".to_string(), |w| format!("{:.1} %", 100.0 * w)),
+                    mm(s.paper_2_median_m),
+                    100.0 * s.paper_2_answered,
+                    mm(s.paper_3_median_m),
+                    100.0 * s.paper_3_answered
+                );
+            }
         }
     }
     Ok(())

@@ -80,7 +80,8 @@
 //! "minimum-energy", test in its least-squares form: χ²-distributed under
 //! the noise model) is at most κ² (`residual_tolerance`) times its 99.98th
 //! percentile. Of the consistent hypotheses the one with the least RMS
-//! residual in noise units is the answer, a pad before any other face.
+//! residual in noise units is the answer, a pad before any other face and
+//! the pad of the loaded link before another pad.
 //!
 //! Why the pads first: under a load in the finger's plane of flexion (a
 //! press along the pad normal), the two flexion torques fix the force's line
@@ -92,6 +93,18 @@
 //! the face that is meant to touch; where both explain the readings, the
 //! pad is reported. A press on another face is still found: the pad then
 //! fails the friction cone (the force lies along it).
+//!
+//! Which pad: a contact on link L loads joint L and leaves every joint
+//! beyond it unloaded. Within the calibration's error and the pad's
+//! softness, two pads can explain the same rocking motion: a press on the
+//! proximal pad by a point on the distal pad whose force's line of action
+//! passes through the distal pivot, and a press on the distal pad by a
+//! point on the proximal pad with the distal joint's load taken for
+//! calibration error (in the simulator both happened, the points 6–7 mm
+//! apart, the wrong one with the smaller residual). So where both explain
+//! the readings, the pad of the most distal joint whose mean load stands
+//! out of its noise ([`LOAD_SIGNIFICANCE`]) is reported: the distal pad
+//! when the distal joint is loaded, the proximal pad when it is not.
 //!
 //! Units: m, rad, N. Positions in world; internally relative to the first
 //! reading's last pivot. Pure: no I/O, no clock.
@@ -345,7 +358,22 @@ pub struct LiveLocalizer {
     origin: Option<Vector3<f64>>,
     readings: usize,
     opts: LiveOptions,
+    /// Forgetting-weighted Σ of each joint's load (the contact's share of
+    /// its deflection) and Σ 1.
+    #[serde(default)]
+    load_sum: Vec<Vector3<f64>>,
+    #[serde(default)]
+    load_weight: f64,
+    /// Per joint, whether its mean load stands out of its noise (see
+    /// [`LOAD_SIGNIFICANCE`]).
+    #[serde(default)]
+    loaded: Vec<bool>,
 }
+
+/// A joint is loaded when the Mahalanobis norm of its mean load, under its
+/// systematic error plus its white noise averaged over the readings, is at
+/// least this: 3σ.
+pub const LOAD_SIGNIFICANCE: f64 = 3.0;
 
 impl LiveLocalizer {
     /// A localiser over `faces` (every face of every link by default).
@@ -399,12 +427,16 @@ impl LiveLocalizer {
                 }
             })
             .collect();
+        let n = finger.links.len();
         Ok(LiveLocalizer {
             tracks,
             pads: pads(finger),
             origin: None,
             readings: 0,
             opts,
+            load_sum: vec![Vector3::zeros(); n],
+            load_weight: 0.0,
+            loaded: vec![false; n],
         })
     }
 
@@ -416,6 +448,9 @@ impl LiveLocalizer {
     pub fn reset(&mut self) {
         self.origin = None;
         self.readings = 0;
+        self.load_sum.iter_mut().for_each(|v| *v = Vector3::zeros());
+        self.load_weight = 0.0;
+        self.loaded.iter_mut().for_each(|l| *l = false);
         for t in &mut self.tracks {
             t.info = Information::new(t.links);
             t.weight_at = None;
@@ -486,6 +521,7 @@ impl LiveLocalizer {
         self.readings += 1;
         let opts = self.opts;
         let readings = self.readings;
+        self.weigh_load(&load, noise);
         for (i, t) in self.tracks.iter_mut().enumerate() {
             let fixed = weights
                 .and_then(|w| w.get(i).copied().flatten())
@@ -496,9 +532,50 @@ impl LiveLocalizer {
         self.status()
     }
 
+    /// Folds one reading's load into the per-joint means and decides which
+    /// joints are loaded.
+    fn weigh_load(&mut self, load: &[Vector3<f64>], noise: &[JointNoise]) {
+        let lambda = self.opts.forgetting;
+        if self.load_sum.len() != load.len() {
+            self.load_sum = vec![Vector3::zeros(); load.len()];
+            self.loaded = vec![false; load.len()];
+        }
+        self.load_weight = self.load_weight * lambda + 1.0;
+        for (j, (sum, l)) in self.load_sum.iter_mut().zip(load).enumerate() {
+            *sum = *sum * lambda + l;
+            let mean = *sum / self.load_weight;
+            let m2: f64 = noise.get(j).map_or(f64::INFINITY, |n| {
+                (0..3)
+                    .map(|k| {
+                        let var = n.white[k].powi(2) / self.load_weight + n.systematic[k].powi(2);
+                        if var > 0.0 {
+                            mean[k].powi(2) / var
+                        } else if mean[k] != 0.0 {
+                            f64::INFINITY
+                        } else {
+                            0.0
+                        }
+                    })
+                    .sum()
+            });
+            self.loaded[j] = m2 >= LOAD_SIGNIFICANCE * LOAD_SIGNIFICANCE;
+        }
+    }
+
     fn status(&self) -> LiveStatus {
         let mut best: Option<&Hypothesis> = None;
-        let key = |h: &Hypothesis| (u8::from(!self.pads.contains(&h.face)), h.residual);
+        // Pads first; of the pads, the one of the most distal loaded joint's
+        // link first (the proximal pad when no joint stands out); then the
+        // least residual.
+        let loaded = self.loaded.iter().rposition(|&l| l).unwrap_or(0);
+        let key = |h: &Hypothesis| {
+            let pad = self.pads.contains(&h.face);
+            (
+                u8::from(!pad),
+                if pad { h.face.link.abs_diff(loaded) } else { 0 },
+                h.residual,
+            )
+        };
         let (mut determined, mut consistent) = (0, 0);
         for h in self.hypotheses() {
             if !h.determined() {

@@ -42,6 +42,21 @@ pub fn capture(
     joint: usize,
     duration: f64,
 ) -> Result<Capture, ExperimentError> {
+    capture_biased(config, joint, duration, PULL_BIAS)
+}
+
+/// The bias of the default capture: 0.1 N toward the pad (flexion), N.
+pub const PULL_BIAS: Vector3<f64> = Vector3::new(0.0, 0.0, -0.1);
+
+/// As [`capture`], the random forces about `bias` (world, N) instead of
+/// [`PULL_BIAS`]: a bias away from the pad (+z) covers the extension that
+/// presses on the pads cause.
+pub fn capture_biased(
+    config: &SimConfig,
+    joint: usize,
+    duration: f64,
+    bias: Vector3<f64>,
+) -> Result<Capture, ExperimentError> {
     let model = HandModel::default_sdm();
     let scene = Scene {
         objects: Vec::new(),
@@ -52,15 +67,15 @@ pub fn capture(
         ..config.clone()
     };
     let mut sim = SimHand::new(model, scene, config.clone());
-    // Flexion toward the pad (−z of finger 0) with lateral and axial wobble:
-    // a pull of 0.3 N toward the pad, then ±0.08–0.15 N about a 0.1 N bias.
+    // A sync pull of 0.3 N toward the pad (−z of finger 0), then lateral,
+    // flexing and axial wobble of ±0.08–0.15 N about `bias`.
     let e = Excitation::calibration(
         config.seed,
         Vector3::new(0.0, 0.0, -0.3),
         [0.08, 0.15, 0.08],
         duration,
     )
-    .with_bias(Vector3::new(0.0, 0.0, -0.1));
+    .with_bias(bias);
     sim.set_excitation(0, Some(e));
     let per_joint: Vec<usize> = sim.model().fingers[0].links.iter().map(|_| 2).collect();
     let first: usize = per_joint[..joint].iter().sum();
@@ -130,7 +145,18 @@ pub fn run_with_offset(
     duration: f64,
     known_offset: Option<f64>,
 ) -> Result<CalibrationExperiment, ExperimentError> {
-    let mut cap = capture(config, joint, duration)?;
+    run_biased(config, joint, duration, known_offset, PULL_BIAS)
+}
+
+/// As [`run_with_offset`], captured with [`capture_biased`].
+pub fn run_biased(
+    config: &SimConfig,
+    joint: usize,
+    duration: f64,
+    known_offset: Option<f64>,
+    bias: Vector3<f64>,
+) -> Result<CalibrationExperiment, ExperimentError> {
+    let mut cap = capture_biased(config, joint, duration, bias)?;
     let sync = match known_offset {
         Some(dt) => {
             for t in &mut cap.truth {

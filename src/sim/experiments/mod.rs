@@ -1,5 +1,5 @@
 //! The paper's experiments repeated against the simulator, as printed by
-//! `handd-sim experiment {calibration|trace|localize}` and checked by tests.
+//! `handd-sim experiment {calibration|trace|localize|localize-live}` and checked by tests.
 //!
 //! Each drives the simulated hand the way the paper drove the real one,
 //! runs the *estimation* code on what the sensors and the arm report (never
@@ -7,6 +7,7 @@
 
 pub mod calibration;
 pub mod localize;
+pub mod localize_live;
 pub mod trace;
 
 use crate::estimation::calibration::CalibrationError;
