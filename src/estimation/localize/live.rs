@@ -104,7 +104,9 @@
 //! apart, the wrong one with the smaller residual). So where both explain
 //! the readings, the pad of the most distal joint whose mean load stands
 //! out of its noise ([`LOAD_SIGNIFICANCE`]) is reported: the distal pad
-//! when the distal joint is loaded, the proximal pad when it is not.
+//! when the distal joint is loaded, the proximal pad when it is not. The
+//! choice can still be wrong, so the reported radius then also reaches
+//! halfway to the other pad's point: twice the radius covers it.
 //!
 //! Units: m, rad, N. Positions in world; internally relative to the first
 //! reading's last pivot. Pure: no I/O, no clock.
@@ -590,13 +592,24 @@ impl LiveLocalizer {
                 best = Some(h);
             }
         }
+        // Another consistent pad explains the readings too: the point is one
+        // of (at least) two, so its radius reaches halfway to the farthest
+        // other one (twice the radius covers it).
+        let rival = |p: &Vector3<f64>, face: FaceRef| {
+            self.hypotheses()
+                .filter(|h| h.face != face && h.consistent() && self.pads.contains(&h.face))
+                .filter_map(|h| h.point.map(|q| (q - p).norm()))
+                .fold(0.0, f64::max)
+        };
         LiveStatus {
             readings: self.readings,
             best: best.and_then(|h| {
+                let point = h.point?;
+                let uncertainty = h.uncertainty?.hypot(0.5 * rival(&point, h.face));
                 Some(LiveFix {
                     face: h.face,
-                    point: h.point?,
-                    uncertainty: h.uncertainty?,
+                    point,
+                    uncertainty,
                     residual: h.residual?,
                 })
             }),
