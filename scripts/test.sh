@@ -19,6 +19,9 @@ py=$(scripts/venv.sh)
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
 
+echo "== module layers: src/lib.rs's order of the parts, no circle of imports"
+"$py" scripts/module_layers.py --self-test
+
 echo "== cargo test"
 cargo test --workspace --all-targets --all-features --locked 2>&1 | tee "$log"
 

@@ -18,29 +18,43 @@
 //! - [`config`] — the daemon's configuration (TOML file, command line,
 //!   defaults), pure so that its file format can be fuzzed without the
 //!   daemon; re-exported as `daemon::config`.
-//! - [`export`] — the hand model in other tools' formats (URDF), pure;
-//!   `GET /v1/model/urdf` and `handd model urdf` write it.
-//! - [`sim`] — the physically based simulated hand.
+//! - [`json`] — JSON parsing that names the offending field.
+//!
 //! - [`pipeline`] — samples to estimates at the sensor rate: calibrated
 //!   deflections, contact, contact point, force.
+//! - [`sim`] — the physically based simulated hand.
 //! - [`session`] — the events the live estimates are computed from (samples,
 //!   actuator reports, poses, calibrations, tares, the model) and the state
 //!   they change, pure; a session recording stores them and `handd replay`
 //!   recomputes its estimates exactly.
+//! - [`export`] — the hand model in other tools' formats (URDF), pure;
+//!   `GET /v1/model/urdf` and `handd model urdf` write it.
+//! - [`store`] — persistence in SQLite: calibrations, jobs, tares,
+//!   settings; transactional, migrated on open.
+//! - [`link`] — the one task that owns the bus: frames in, the pipeline,
+//!   estimates out; commands through the actuator limits; the heartbeat.
+//! - [`rig`] — the arm and tracker beside the hand that jobs drive (the
+//!   simulator's, or a real arm's poses from the client).
 //! - [`jobs`] — calibration, tare, trace, localize and grasp as persisted,
 //!   cancellable state machines.
-//! - [`api`] — the v1 HTTP API (axum), described by `openapi.yaml`.
-//! - [`dashboard`] — the web page at `/`, embedded in the binary; a client
-//!   of the public API and `/v1/stream` only.
-//! - [`daemon`] — configuration, start-up, the task that owns the bus, and
-//!   the arm/tracker the jobs drive.
-//! - [`recording`] — recordings of the bus (candump logs) and of the
-//!   estimates (MCAP) to files in the data directory.
 //! - [`streams`] — the live stream hub: every message rendered once,
 //!   shared by `/v1/stream`, Server-Sent Events, `/foxglove` and recordings
 //!   through a bounded ring that never waits for a client.
-//! - [`store`] — persistence in SQLite: calibrations, jobs, tares,
-//!   settings; transactional, migrated on open.
+//! - [`recording`] — recordings of the bus (candump logs) and of whole
+//!   sessions (MCAP) to files in the data directory.
+//! - [`state`] — the running daemon's shared context (store, link, rig,
+//!   jobs, hub, recordings, model) and the HTTP side's counters and caps.
+//! - [`dashboard`] — the web page at `/`, embedded in the binary; a client
+//!   of the public API and `/v1/stream` only.
+//! - [`api`] — the v1 HTTP API (axum), described by `openapi.yaml`; its
+//!   handlers work on [`state::State`].
+//! - [`daemon`] — wiring only: configuration to a running daemon (start-up,
+//!   the HTTP server, shutdown).
+//!
+//! A module uses only modules above it in this list (tests may use the
+//! simulator as a fixture), so there is no circle of imports between them;
+//! `scripts/module_layers.py` checks it, and that no module's submodules
+//! import each other in a circle.
 //!
 //! Units are SI everywhere (metres, radians, newtons, seconds, volts);
 //! rotations on the wire are `{x, y, z, w}` quaternions; joint deflections are
@@ -60,11 +74,19 @@ pub mod export;
 pub mod hand;
 #[cfg(feature = "daemon")]
 pub mod jobs;
+#[cfg(feature = "daemon")]
+pub mod json;
+#[cfg(feature = "daemon")]
+pub mod link;
 pub mod pipeline;
 #[cfg(feature = "daemon")]
 pub mod recording;
+#[cfg(feature = "daemon")]
+pub mod rig;
 pub mod session;
 pub mod sim;
+#[cfg(feature = "daemon")]
+pub mod state;
 #[cfg(feature = "daemon")]
 pub mod store;
 #[cfg(feature = "daemon")]

@@ -224,7 +224,7 @@ fn main() -> ExitCode {
 }
 
 fn run_daemon(args: DaemonArgs) -> Result<()> {
-    use handd::daemon::config::{Config, FileConfig, NetOverrides, Overrides};
+    use handd::config::{Config, FileConfig, NetOverrides, Overrides};
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,tower_http=warn"));
     let builder = tracing_subscriber::fmt()

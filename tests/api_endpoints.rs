@@ -26,8 +26,8 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use handd::daemon::State;
-use handd::daemon::config::Overrides;
+use handd::config::Overrides;
+use handd::state::State;
 use serde_json::{Value, json};
 
 // ---------------------------------------------------------------------------

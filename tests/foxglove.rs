@@ -16,8 +16,8 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use futures_util::{SinkExt, StreamExt};
-use handd::daemon::State;
-use handd::daemon::config::Overrides;
+use handd::config::Overrides;
+use handd::state::State;
 use handd::streams::Topic;
 use serde_json::{Value, json};
 use tokio::net::TcpStream;

@@ -7,7 +7,7 @@ mod common;
 use std::collections::BTreeSet;
 use std::time::Duration;
 
-use handd::daemon::config::Overrides;
+use handd::config::Overrides;
 use serde_json::Value;
 
 const METHODS: [&str; 8] = [

@@ -676,7 +676,7 @@ async fn daemon_and_simulator_processes_on_vcan0_replay_to_the_same_estimates() 
     eprintln!("vcan lane: stale repeats before the last served estimate per finger {repeats:?}");
     let make_pipeline = || {
         let model = HandModel::default_sdm();
-        let mut pipeline = Pipeline::new(model, handd::daemon::live_pipeline_config()).unwrap();
+        let mut pipeline = Pipeline::new(model, handd::pipeline::PipelineConfig::live()).unwrap();
         for r in records["calibrations"].as_array().unwrap() {
             if r["active"] != true {
                 continue;

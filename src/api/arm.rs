@@ -19,8 +19,8 @@ use serde_json::{Value, json};
 
 use super::AppState;
 use super::error::{ApiError, JsonBody, parse_value};
-use crate::daemon::rig::{Rig, SimRig};
 use crate::estimation::geometry::Pose;
+use crate::rig::{Rig, SimRig};
 
 /// Most waypoints in one request.
 pub const MAX_WAYPOINTS: usize = 1000;

@@ -88,17 +88,7 @@ impl From<StoreError> for ApiError {
     }
 }
 
-/// A typed value from JSON, naming the offending field.
-pub fn parse_value<T: DeserializeOwned>(v: Value) -> Result<T, String> {
-    serde_path_to_error::deserialize(v).map_err(|e| {
-        let path = e.path().to_string();
-        if path == "." {
-            e.into_inner().to_string()
-        } else {
-            format!("{path}: {}", e.into_inner())
-        }
-    })
-}
+pub use crate::json::parse_value;
 
 /// A request body that paused longer than the connection's body timeout.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]

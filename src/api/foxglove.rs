@@ -35,9 +35,9 @@ use tokio::time::Instant;
 use super::AppState;
 use super::error::ApiError;
 use super::limits::{MaybePeer, SessionHold};
-use super::metrics::Endpoint;
 use super::ws::{self, IDLE_TIMEOUT, Incoming, PING_PERIOD, upgrade_required};
 use crate::estimation::model::HandModel;
+use crate::state::metrics::Endpoint;
 use crate::streams::foxglove::{self as fg, Channels, ClientMessage, Feed, Status, Subscriptions};
 use crate::streams::{Batch, Hub, Interest, Topic};
 
@@ -172,7 +172,7 @@ impl Session {
                     match self.urdf() {
                         Ok(urdf) => replies.frames.push(fg::message_data(
                             sub,
-                            fg::timestamp_ns(crate::daemon::link::unix_now()),
+                            fg::timestamp_ns(crate::link::unix_now()),
                             fg::robot_description(&urdf).as_bytes(),
                         )),
                         Err(e) => replies.texts.push(

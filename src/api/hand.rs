@@ -8,12 +8,12 @@ use serde_json::{Value, json};
 
 use super::error::{JsonBody, on_store};
 use super::{ApiError, AppState, parse_value};
-use crate::daemon::link::{Command, LinkError};
-use crate::daemon::rig::Rig;
 use crate::estimation::geometry::Pose;
 use crate::estimation::model::HandModel;
 use crate::hand::device::fault_names;
 use crate::hand::protocol::EstopSource;
+use crate::link::{Command, LinkError};
+use crate::rig::Rig;
 
 pub async fn health(State(s): State<AppState>) -> Json<Value> {
     Json(json!({

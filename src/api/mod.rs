@@ -15,15 +15,19 @@
 //! | [`records`] | `/v1/calibrations*`, `/v1/jobs*` |
 //! | [`recordings`] | `/v1/recordings*` (candump and MCAP files) |
 //! | [`compute`] | the stateless `/v1/compute/*` |
-//! | [`limits`] | the caps on connections and stream sessions (503 beyond) |
-//! | [`metrics`] | `/metrics` (Prometheus text) |
+//! | [`limits`] | the 503 beyond the caps on stream sessions; the request's peer |
+//! | [`metrics`] | `/metrics` (Prometheus text), the response counter |
 //! | [`sim`] | `/v1/sim/faults` (fault injection into the simulated hand) |
 //! | [`stream`] | `/v1/stream` (WebSocket) and `/v1/estimates/stream` (SSE) |
 //! | [`foxglove`] | `/foxglove` (the Foxglove WebSocket protocol) |
+//! | [`dashboard`] | `/` and `/dashboard/*` (the embedded page) |
+//! | [`arm`] | `/v1/sim/arm` (the simulated arm) |
+//! | [`ws`] | the WebSocket plumbing `/v1/stream` and `/foxglove` share |
 
 pub mod arm;
 pub mod auth;
 pub mod compute;
+pub mod dashboard;
 pub mod error;
 pub mod foxglove;
 pub mod hand;
@@ -47,8 +51,8 @@ use axum::routing::{get, post};
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::timeout::TimeoutLayer;
 
-use crate::daemon::State;
-use crate::daemon::config::SMALL_BODY;
+use crate::config::SMALL_BODY;
+use crate::state::State;
 pub use error::{ApiError, parse_value};
 
 /// Every route served, as `(method, path)` in OpenAPI's path syntax; the
@@ -136,8 +140,8 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/jobs/{id}/truth", post(records::post_truth))
         .route("/v1/sim/faults", post(sim::inject))
         .route("/v1/sim/arm", get(arm::get_arm).post(arm::post_arm))
-        .route("/", get(crate::dashboard::index))
-        .route("/dashboard/{file}", get(crate::dashboard::file))
+        .route("/", get(dashboard::index))
+        .route("/dashboard/{file}", get(dashboard::file))
         .route("/metrics", get(metrics::metrics))
         .route("/openapi.yaml", get(openapi))
         .layer(small);

@@ -11,7 +11,7 @@ use serde_json::{Value, json};
 
 use super::error::{Id, JsonBody};
 use super::{ApiError, AppState, parse_value};
-use crate::daemon::config::SMALL_BODY;
+use crate::config::SMALL_BODY;
 use crate::recording::{MAX_ACTIVE, MAX_DURATION_S, RecordingError};
 use crate::store::{RecordingKind, RecordingRecord};
 

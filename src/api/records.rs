@@ -10,9 +10,9 @@ use serde_json::{Value, json};
 use super::error::{Id, JsonBody, Query, on_store};
 use super::{ApiError, AppState, parse_value};
 use crate::compute;
-use crate::daemon::link::{Command, unix_now};
 use crate::estimation::calibration::TruthSample;
 use crate::jobs::{Refusal, SubmitError};
+use crate::link::{Command, unix_now};
 use crate::pipeline::JointCalibration;
 use crate::store::{CalibrationSource, JobFilter, JobStatus, NewCalibration};
 

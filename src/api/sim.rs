@@ -151,7 +151,7 @@ pub async fn inject(
             }
         });
     }
-    let now = crate::daemon::link::unix_now();
+    let now = crate::link::unix_now();
     let mut out = kind;
     out["duration_s"] = json!(d);
     // Unix time (the estimates' clock) and the hand's own clock.

@@ -27,9 +27,9 @@ use tokio::time::Instant;
 use super::AppState;
 use super::error::{ApiError, JsonBody, Query};
 use super::limits::{MaybePeer, SessionHold};
-use super::metrics::Endpoint;
 pub use super::ws::upgrade_required;
 use super::ws::{self, IDLE_TIMEOUT, Incoming, PING_PERIOD, Sender};
+use crate::state::metrics::Endpoint;
 use crate::streams::Topic;
 use crate::streams::subscription::{Frame, Subscribed, Subscription};
 

@@ -175,7 +175,7 @@ impl Unused {
 }
 
 /// Closes a session that stayed without a subscription (1008), counted.
-pub async fn close_unused(socket: &mut Sender, limits: &super::limits::Limits) {
+pub async fn close_unused(socket: &mut Sender, limits: &crate::state::limits::Limits) {
     limits.metrics().sessions_unsubscribed.inc();
     close(
         socket,

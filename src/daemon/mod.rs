@@ -7,16 +7,16 @@
 //! tares, starts the job runner and returns the shared [`State`] the HTTP
 //! API serves. [`serve`] runs the API until a signal.
 //!
+//! Wiring only: the parts it starts live in their own modules
+//! ([`crate::link`], [`crate::rig`], [`crate::jobs`], [`crate::streams`],
+//! [`crate::recording`]) and meet in [`crate::state::State`].
+//!
 //! | module | what |
 //! |---|---|
-//! | [`config`] | command line, environment, TOML file |
-//! | [`link`] | the task owning the bus: pipeline, heartbeat, commands, limits |
-//! | [`rig`] | the arm and tracker jobs drive (the simulator's, or the client's) |
+//! | [`config`] | command line, environment, TOML file (re-exported) |
 //! | [`server`] | the HTTP server: accept loop, connection timeouts and caps |
 
 pub use crate::config;
-pub mod link;
-pub mod rig;
 pub mod server;
 
 use std::net::SocketAddr;
@@ -31,50 +31,19 @@ use tokio_util::sync::CancellationToken;
 use crate::bus::{InProcessBus, Replay, ReplaySpeed};
 use crate::estimation::model::HandModel;
 use crate::jobs::{Jobs, Services};
+use crate::link::{self, Command, unix_now};
 use crate::pipeline::{JointCalibration, PipelineConfig};
+use crate::rig::{Rig, SimRig};
 use crate::sim::firmware::Firmware;
 use crate::sim::hand::{SimConfig, SimHand};
 use crate::sim::node::{NodeTaps, SharedFirmware};
 use crate::sim::scene::Scene;
+use crate::state::State;
 use crate::store::Store;
 use config::{Config, Source};
-use link::{Command, LinkHandle, unix_now};
-use rig::{Rig, SimRig};
 
 /// The SQLite file in the data directory.
 pub const DATABASE_FILE: &str = "handd.sqlite";
-
-/// Everything the API serves from.
-#[derive(Debug)]
-pub struct State {
-    pub config: Config,
-    pub store: Arc<Store>,
-    pub link: LinkHandle,
-    pub rig: Rig,
-    pub jobs: Jobs,
-    pub model: Arc<RwLock<HandModel>>,
-    pub started: Instant,
-    pub started_at: f64,
-    pub shutdown: CancellationToken,
-    /// The `/metrics` registry and the counters the HTTP side increments.
-    pub metrics: Arc<crate::api::metrics::Metrics>,
-    /// The caps on connections and stream sessions.
-    pub limits: Arc<crate::api::limits::Limits>,
-    /// The simulated hand's firmware, for the simulator-only test hooks.
-    pub sim: Option<SharedFirmware>,
-    /// The live streams.
-    pub hub: crate::streams::Hub,
-    pub recordings: crate::recording::Recordings,
-}
-
-impl State {
-    pub fn model(&self) -> HandModel {
-        self.model
-            .read()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .clone()
-    }
-}
 
 fn load_model_file(path: &std::path::Path) -> Result<HandModel> {
     let text =
@@ -130,7 +99,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         },
     };
     let (pose_tx, _) = watch::channel((0.0, Isometry3::identity()));
-    let pipeline = live_pipeline_config();
+    let pipeline = PipelineConfig::live();
     let sample_rate_hz = pipeline.rate_hz;
     let (link, rig, sim, truth) = match &config.source {
         Source::Sim => {
@@ -332,12 +301,15 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
         sample_rate_hz,
         shutdown.clone(),
     );
-    let metrics = Arc::new(crate::api::metrics::Metrics::new(
+    let metrics = Arc::new(crate::state::metrics::Metrics::new(
         link.live.clone(),
         hub.clone(),
         sim.clone(),
     ));
-    let limits = Arc::new(crate::api::limits::Limits::new(config.net, metrics.clone()));
+    let limits = Arc::new(crate::state::limits::Limits::new(
+        config.net,
+        metrics.clone(),
+    ));
     let state = Arc::new(State {
         metrics,
         limits,
@@ -378,24 +350,6 @@ async fn publish_status(state: std::sync::Weak<State>) {
             Ok(v) => s.hub.publish_status(unix_now(), &v),
             Err(e) => tracing::warn!(error = %e.message, "status not published"),
         }
-    }
-}
-
-/// Contact-detection thresholds of the live estimates, degrees per axis on
-/// the 10-sample average of the base joint: 5× the calibration's typical
-/// 0.3° error, so that a light touch shows and noise does not. (The trace
-/// job uses the paper's larger tracing thresholds on its own.)
-pub const LIVE_THRESHOLD_DEG: f64 = 1.5;
-
-/// The pipeline settings of the live estimates, whatever the bus: what an
-/// offline run over a captured log needs to reproduce them.
-pub fn live_pipeline_config() -> PipelineConfig {
-    PipelineConfig {
-        detection: crate::estimation::surface::TraceOptions {
-            thresholds: [LIVE_THRESHOLD_DEG.to_radians(); 3],
-            ..Default::default()
-        },
-        ..PipelineConfig::default()
     }
 }
 

@@ -41,9 +41,9 @@ use tokio_util::task::TaskTracker;
 use tower::ServiceExt;
 
 use crate::api::error::BodyTimedOut;
-use crate::api::limits::{ConnectionSlot, Limits, Peer, RETRY_AFTER_S};
-use crate::api::metrics::{Refused, Timeout};
-use crate::daemon::config::NetLimits;
+use crate::config::NetLimits;
+use crate::state::limits::{ConnectionSlot, Limits, Peer, RETRY_AFTER_S};
+use crate::state::metrics::{Refused, Timeout};
 
 /// Refused connections answered at once; beyond, they are closed unanswered.
 pub const REFUSALS_AT_ONCE: usize = 64;

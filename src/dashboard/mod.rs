@@ -13,10 +13,8 @@
 //! | `assets/index.html` | the layout |
 //! | `assets/app.js` | stream client, plots (canvas), finger kinematics, jobs |
 //! | `assets/style.css` | the look |
-
-use axum::extract::Path;
-use axum::http::{HeaderValue, StatusCode, header};
-use axum::response::{IntoResponse, Response};
+//!
+//! The HTTP routes that serve them are in `api::dashboard`.
 
 const INDEX: &str = include_str!("assets/index.html");
 const APP: &str = include_str!("assets/app.js");
@@ -27,33 +25,30 @@ pub fn is_public(path: &str) -> bool {
     path == "/" || path.starts_with("/dashboard/")
 }
 
-/// `GET /`.
-pub async fn index() -> Response {
-    asset("text/html; charset=utf-8", INDEX)
+/// An embedded asset: its content type and body.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Asset {
+    pub content_type: &'static str,
+    pub body: &'static str,
 }
 
-/// `GET /dashboard/{file}`.
-pub async fn file(Path(name): Path<String>) -> Response {
-    match name.as_str() {
-        "app.js" => asset("text/javascript; charset=utf-8", APP),
-        "style.css" => asset("text/css; charset=utf-8", STYLE),
-        _ => crate::api::ApiError::new(
-            StatusCode::NOT_FOUND,
-            "not_found",
-            format!("no dashboard asset {name:?}"),
-        )
-        .into_response(),
+/// The page at `/`.
+pub const PAGE: Asset = Asset {
+    content_type: "text/html; charset=utf-8",
+    body: INDEX,
+};
+
+/// The asset `/dashboard/{name}`, if there is one.
+pub fn asset(name: &str) -> Option<Asset> {
+    match name {
+        "app.js" => Some(Asset {
+            content_type: "text/javascript; charset=utf-8",
+            body: APP,
+        }),
+        "style.css" => Some(Asset {
+            content_type: "text/css; charset=utf-8",
+            body: STYLE,
+        }),
+        _ => None,
     }
-}
-
-fn asset(content_type: &'static str, body: &'static str) -> Response {
-    (
-        [
-            (header::CONTENT_TYPE, HeaderValue::from_static(content_type)),
-            // Served from the binary: a new daemon may bring a new page.
-            (header::CACHE_CONTROL, HeaderValue::from_static("no-cache")),
-        ],
-        body,
-    )
-        .into_response()
 }

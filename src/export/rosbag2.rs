@@ -184,7 +184,7 @@ const TF: &str = "tf2_msgs/msg/TFMessage";
 
 /// The stamp of `t` (Unix s).
 fn stamp(t: f64) -> Time {
-    let ns = crate::recording::writer::nanos(t);
+    let ns = crate::session::nanos(t);
     Time {
         sec: i32::try_from(ns / 1_000_000_000).unwrap_or(i32::MAX),
         nanosec: (ns % 1_000_000_000) as u32,
@@ -373,7 +373,7 @@ fn write_bag<W: Write + Seek>(
             continue;
         };
         messages(core.pipeline().model(), &e, &mut batch);
-        let ns = crate::recording::writer::nanos(e.t);
+        let ns = crate::session::nanos(e.t);
         for (topic, kind, data) in batch.drain(..) {
             let schema = match schemas.get(kind) {
                 Some(s) => *s,

@@ -26,12 +26,12 @@ use serde_json::{Value, json};
 
 use super::{Ctx, Done, Refusal, Stop, check_finger};
 use crate::compute;
-use crate::daemon::link::{Command, unix_now};
 use crate::estimation::calibration::{
     AxisError, CalibrationInput, FeatureSpec, MIN_SPAN_TO_RMS_ERROR, MIN_USABLE_SPAN_RAD, SyncMode,
     TruthSample, VoltageSample,
 };
 use crate::estimation::model::HandModel;
+use crate::link::{Command, unix_now};
 use crate::pipeline::{JointCalibration, sensor_indices};
 use crate::store::{CalibrationSource, NewCalibration};
 
@@ -319,7 +319,7 @@ fn excitation_verdict(per_axis: &[AxisError; 3], joint: usize, simulated: bool) 
 }
 
 async fn next_report(
-    feed: &mut Option<crate::daemon::rig::TrackerFeed>,
+    feed: &mut Option<crate::rig::TrackerFeed>,
 ) -> Option<crate::sim::tracker::TrackerReport> {
     match feed {
         Some(f) => f.next().await,

@@ -16,11 +16,11 @@ use serde::Deserialize;
 use serde_json::json;
 
 use super::{Ctx, Done, Refusal, Stop};
-use crate::daemon::link::LinkError;
-use crate::daemon::rig::Rig;
 use crate::estimation::model::HandModel;
 use crate::hand::protocol::Setpoint;
+use crate::link::LinkError;
 use crate::pipeline::ContactState;
+use crate::rig::Rig;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -26,14 +26,14 @@ use serde::Deserialize;
 use serde_json::json;
 
 use super::{Ctx, Done, Refusal, Stop, check_finger, check_vec};
-use crate::daemon::link::Command;
-use crate::daemon::rig::Rig;
 use crate::estimation::geometry::to_array;
 use crate::estimation::kinematics::forward;
 use crate::estimation::localize::{self, LocalizeOptions, Reading};
 use crate::estimation::model::{FaceRef, Finger, HandModel};
 use crate::estimation::surface::{ContactDetector, TraceOptions};
+use crate::link::Command;
 use crate::pipeline::HeldContact;
+use crate::rig::Rig;
 use crate::sim::arm::Trajectory;
 
 const STANDOFF: f64 = 0.020;

@@ -31,11 +31,11 @@ use serde_json::Value;
 use tokio::sync::{broadcast, mpsc};
 use tokio_util::sync::CancellationToken;
 
-use crate::daemon::link::{LinkHandle, unix_now};
-use crate::daemon::rig::{Rig, SimRig};
 use crate::estimation::calibration::TruthSample;
 use crate::estimation::model::HandModel;
+use crate::link::{LinkHandle, unix_now};
 use crate::pipeline::Estimate;
+use crate::rig::{Rig, SimRig};
 use crate::store::{JobError, JobRecord, JobStatus, JobUpdate, Store, StoreError};
 
 /// A job request (`POST /v1/jobs`).
@@ -155,8 +155,8 @@ impl Stop {
     }
 }
 
-impl From<crate::daemon::rig::MotionError> for Stop {
-    fn from(_: crate::daemon::rig::MotionError) -> Stop {
+impl From<crate::rig::MotionError> for Stop {
+    fn from(_: crate::rig::MotionError) -> Stop {
         Stop::Cancelled
     }
 }
@@ -257,7 +257,7 @@ impl Jobs {
 
     /// Validates, stores and queues a job.
     pub fn submit(&self, body: Value) -> Result<JobRecord, SubmitError> {
-        let req: JobRequest = crate::api::parse_value(body.clone())
+        let req: JobRequest = crate::json::parse_value(body.clone())
             .map_err(|m| SubmitError::Refused(Refusal::invalid(m)))?;
         let model = self
             .services
@@ -403,7 +403,7 @@ impl Jobs {
         if job.status != JobStatus::Queued {
             return Ok(());
         }
-        let req: JobRequest = match crate::api::parse_value(job.params.clone()) {
+        let req: JobRequest = match crate::json::parse_value(job.params.clone()) {
             Ok(r) => r,
             Err(m) => {
                 self.finish(id, Err(Stop::failed("invalid_request", m)), None)?;
@@ -551,7 +551,7 @@ const ACTUATOR_WATCH_PERIOD: Duration = Duration::from_millis(10);
 
 /// Fails a motion job (`actuator_fault`) as soon as the hand's actuator
 /// stops on a fault of its own.
-async fn actuator_watchdog(r: Arc<Running>, link: crate::daemon::link::LinkHandle) {
+async fn actuator_watchdog(r: Arc<Running>, link: crate::link::LinkHandle) {
     let mut tick = tokio::time::interval(ACTUATOR_WATCH_PERIOD);
     loop {
         tokio::select! {

@@ -11,10 +11,10 @@ use serde::Deserialize;
 use serde_json::json;
 
 use super::{Ctx, Done, Refusal, Stop, check_finger};
-use crate::daemon::link::{Command, unix_now};
 use crate::estimation::geometry::to_array;
 use crate::estimation::kinematics::forward;
 use crate::estimation::model::HandModel;
+use crate::link::{Command, unix_now};
 use crate::pipeline::{ContactState, sensor_indices};
 use crate::store::NewTare;
 

@@ -23,10 +23,10 @@ use serde::Deserialize;
 use serde_json::json;
 
 use super::{Ctx, Done, Refusal, Stop, check_finger, check_vec};
-use crate::daemon::rig::Rig;
 use crate::estimation::kinematics::forward;
 use crate::estimation::model::HandModel;
 use crate::estimation::surface::{self, TraceOptions, TraceSample, fit_circle, fit_cylinder};
+use crate::rig::Rig;
 use crate::sim::arm::Trajectory;
 
 #[derive(Debug, Clone, Deserialize)]
@@ -323,7 +323,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     // the passes keep their depth whatever the error of the guess.
     ctx.progress(0.05, "probing for the surface");
     let detect = TraceOptions {
-        thresholds: [crate::daemon::LIVE_THRESHOLD_DEG.to_radians(); 3],
+        thresholds: [crate::pipeline::LIVE_THRESHOLD_DEG.to_radians(); 3],
         ..TraceOptions::default()
     };
     let mut detector =

@@ -134,6 +134,26 @@ impl Default for PipelineConfig {
     }
 }
 
+/// Contact-detection thresholds of the live estimates, degrees per axis on
+/// the 10-sample average of the base joint: 5× the calibration's typical
+/// 0.3° error, so that a light touch shows and noise does not. (The trace
+/// job uses the paper's larger tracing thresholds on its own.)
+pub const LIVE_THRESHOLD_DEG: f64 = 1.5;
+
+impl PipelineConfig {
+    /// The settings of the daemon's live estimates, whatever the bus: what an
+    /// offline run over a captured log needs to reproduce them.
+    pub fn live() -> PipelineConfig {
+        PipelineConfig {
+            detection: TraceOptions {
+                thresholds: [LIVE_THRESHOLD_DEG.to_radians(); 3],
+                ..Default::default()
+            },
+            ..PipelineConfig::default()
+        }
+    }
+}
+
 /// A contact point known on a link (from a localise job), in the link's
 /// frame, m.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -19,7 +19,7 @@ use crate::sim::scene::Scene;
 
 /// The live estimates' thresholds (1.5° on every axis of the base joint).
 fn live_config() -> PipelineConfig {
-    crate::daemon::live_pipeline_config()
+    crate::pipeline::PipelineConfig::live()
 }
 
 fn firmware(model: &HandModel, objects: Vec<Object>) -> Firmware {

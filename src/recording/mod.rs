@@ -38,9 +38,9 @@ use tokio::sync::{broadcast, mpsc, oneshot, watch};
 use tokio_util::sync::CancellationToken;
 use tokio_util::task::TaskTracker;
 
-use crate::daemon::config::Source;
-use crate::daemon::link::{BusFrame, LinkHandle, SessionItem, unix_now};
+use crate::config::Source;
 use crate::jobs::{JobEvent, Jobs};
+use crate::link::{BusFrame, LinkHandle, SessionItem, unix_now};
 use crate::pipeline::Estimate;
 use crate::session::Event;
 use crate::store::{

@@ -26,9 +26,9 @@ use std::time::Duration;
 use serde::Serialize;
 
 use crate::bus::candump::format_line;
-use crate::daemon::link::BusFrame;
+use crate::link::BusFrame;
 use crate::pipeline::Estimate;
-use crate::session::Event;
+use crate::session::{Event, micros, nanos};
 use crate::store::JobRecord;
 use crate::streams::schemas::{Payload, bundled};
 
@@ -89,25 +89,9 @@ impl<W: Seek> Seek for Counting<W> {
     }
 }
 
-/// Unix seconds to the nearest microsecond: an f64 Unix time carries
-/// about 0.24 µs, so finer digits would be noise. Before the epoch (or not
-/// a number) is the epoch.
-fn micros(t: f64) -> u64 {
-    if t.is_finite() && t > 0.0 {
-        (t * 1e6).round().min(u64::MAX as f64) as u64
-    } else {
-        0
-    }
-}
-
 /// Unix seconds as candump's timestamp.
 fn timestamp(t: f64) -> Duration {
     Duration::from_micros(micros(t))
-}
-
-/// Unix seconds as MCAP nanoseconds (whole microseconds, see [`micros`]).
-pub fn nanos(t: f64) -> u64 {
-    micros(t).saturating_mul(1000)
 }
 
 /// `candump -l` lines.
@@ -408,15 +392,6 @@ mod tests {
         assert_eq!(back[1].frame, frames[1].frame);
         assert_eq!(back[1].timestamp, Duration::new(1_800_000_000, 250_000_000));
         assert_eq!(back[0].interface, "sim0");
-    }
-
-    #[test]
-    fn nanoseconds_of_unix_seconds() {
-        assert_eq!(nanos(1.5), 1_500_000_000);
-        assert_eq!(nanos(1_800_000_000.010_001), 1_800_000_000_010_001_000);
-        assert_eq!(nanos(-1.0), 0);
-        assert_eq!(nanos(f64::NAN), 0);
-        assert_eq!(nanos(1e30), u64::MAX);
     }
 
     /// Read back with the `mcap` crate's reader (summary and messages).

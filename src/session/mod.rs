@@ -36,6 +36,23 @@ pub mod replay;
 #[cfg(test)]
 mod tests;
 
+/// Unix seconds to the nearest microsecond: an f64 Unix time carries
+/// about 0.24 µs, so finer digits would be noise. Before the epoch (or not
+/// a number) is the epoch. Recordings and exports stamp with it.
+pub fn micros(t: f64) -> u64 {
+    if t.is_finite() && t > 0.0 {
+        (t * 1e6).round().min(u64::MAX as f64) as u64
+    } else {
+        0
+    }
+}
+
+/// Unix seconds as MCAP (and ROS) nanoseconds: whole microseconds, see
+/// [`micros`].
+pub fn nanos(t: f64) -> u64 {
+    micros(t).saturating_mul(1000)
+}
+
 /// The state the live estimates are computed in.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Core {

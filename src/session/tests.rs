@@ -146,7 +146,7 @@ fn run(core: &mut Core, events: &[Event]) -> Vec<String> {
 fn new_core(model: &HandModel) -> Core {
     Core::new(
         model.clone(),
-        crate::daemon::live_pipeline_config(),
+        crate::pipeline::PipelineConfig::live(),
         true,
         Isometry3::identity(),
     )
@@ -267,4 +267,14 @@ fn the_encoding_keeps_every_float() {
             e => panic!("{e:?}"),
         }
     }
+}
+
+#[test]
+fn nanoseconds_of_unix_seconds() {
+    use super::nanos;
+    assert_eq!(nanos(1.5), 1_500_000_000);
+    assert_eq!(nanos(1_800_000_000.010_001), 1_800_000_000_010_001_000);
+    assert_eq!(nanos(-1.0), 0);
+    assert_eq!(nanos(f64::NAN), 0);
+    assert_eq!(nanos(1e30), u64::MAX);
 }

@@ -11,6 +11,7 @@
 //! | module | what |
 //! |---|---|
 //! | [`scene`] | the scene file: mount, objects, friction, seed |
+//! | [`scene_error`] | the error of a scene or object that does not validate |
 //! | [`objects`] | plane, box, cylinder, sphere; link-box contact queries |
 //! | [`finger`] | quasi-static flexures with one frictional contact |
 //! | [`hall`] | dipole-field hall sensors, ratiometric output, 16-bit ADC |
@@ -34,4 +35,5 @@ pub mod node;
 pub mod objects;
 pub mod rng;
 pub mod scene;
+pub mod scene_error;
 pub mod tracker;

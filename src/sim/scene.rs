@@ -53,23 +53,7 @@ fn default_friction() -> f64 {
     DEFAULT_FRICTION
 }
 
-/// A scene that failed to parse or validate; `field` is the path of the
-/// offending value, e.g. `objects[1].radius`.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid scene: {field}: {message}")]
-pub struct SceneError {
-    pub field: String,
-    pub message: String,
-}
-
-impl SceneError {
-    pub(crate) fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        SceneError {
-            field: field.into(),
-            message: message.into(),
-        }
-    }
-}
+pub use super::scene_error::SceneError;
 
 impl Scene {
     /// Parses and validates a TOML scene.

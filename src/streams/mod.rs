@@ -434,7 +434,7 @@ impl Hub {
                     // subscriber's gaps mean lost events.
                     let seq = self.inner.job_seq.fetch_add(1, Ordering::Relaxed);
                     if self.wanted(Topic::Job) {
-                        let t = crate::daemon::link::unix_now();
+                        let t = crate::link::unix_now();
                         self.publish_one(Topic::Job, seq, t, &ev.job);
                     }
                 }

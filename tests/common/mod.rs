@@ -149,15 +149,15 @@ pub async fn wait_job(c: &reqwest::Client, d: &Daemon, id: i64, timeout_s: u64) 
 /// A daemon in this process, served on a loopback port exactly as `handd`
 /// serves it (`handd::daemon::serve_api`); stops with `state.shutdown`.
 pub struct InProcess {
-    pub state: std::sync::Arc<handd::daemon::State>,
+    pub state: std::sync::Arc<handd::state::State>,
     pub addr: std::net::SocketAddr,
     pub server: tokio::task::JoinHandle<()>,
 }
 
 /// Starts [`InProcess`] with `cli` (give it `data_dir`; the listen address
 /// is a free loopback port).
-pub async fn in_process(mut cli: handd::daemon::config::Overrides) -> InProcess {
-    use handd::daemon::config::{Config, FileConfig};
+pub async fn in_process(mut cli: handd::config::Overrides) -> InProcess {
+    use handd::config::{Config, FileConfig};
     cli.listen = Some("127.0.0.1:0".parse().expect("a socket address"));
     let config = Config::settle(cli, FileConfig::default()).expect("the config settles");
     let state = handd::daemon::start(config)

@@ -7,6 +7,7 @@ use super::apply::Calibration;
 use super::features::FeatureSpec;
 use super::fit::{SolveMethod, fit};
 use super::range::FittedRange;
+pub use super::samples::{TruthSample, VoltageSample};
 use super::stats::{AxisError, evaluate};
 use super::sync::{self, SyncMethod, SyncMode, SyncOptions};
 
@@ -24,22 +25,6 @@ pub const MAX_SYNC_POINTS: f64 = 1e6;
 /// Most correlation terms (points × lags) of the sync search: 4·10^8 is
 /// about a second of arithmetic; the defaults need 6·10^6.
 pub const MAX_SYNC_WORK: f64 = 4e8;
-
-/// One sensor reading on the sensor clock: time (s) and one voltage per
-/// sensor (V).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct VoltageSample {
-    pub t: f64,
-    pub v: Vec<f64>,
-}
-
-/// One tracker reading on the tracker clock: time (s) and the joint rotation
-/// vector (rad).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct TruthSample {
-    pub t: f64,
-    pub angles: [f64; 3],
-}
 
 /// The calibration request of `POST /v1/compute/calibration`, with tunables
 /// beside its fixed keys.

@@ -35,6 +35,7 @@ mod features;
 mod fit;
 mod input;
 pub mod range;
+mod samples;
 mod stats;
 mod svd;
 pub mod sync;

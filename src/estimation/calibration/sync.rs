@@ -41,7 +41,7 @@ use super::CalibrationError;
 use super::apply::Calibration;
 use super::features::FeatureSet;
 use super::fit::fit;
-use super::input::{TruthSample, VoltageSample};
+use super::samples::{TruthSample, VoltageSample};
 
 /// Whether to estimate the clock offset between samples and truth.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]

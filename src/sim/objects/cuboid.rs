@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 use super::placed::{PlacedBox, TIE, closest_points_segments};
 use super::{BoxContact, check_common, check_finite, check_positive, rotation, unit_quat};
 use crate::estimation::geometry::{Quat, Vec3};
-use crate::sim::scene::SceneError;
+use crate::sim::scene_error::SceneError;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 use crate::estimation::geometry::{Quat, Vec3};
 use crate::estimation::model::LinkBox;
 
-use super::scene::SceneError;
+use super::scene_error::SceneError;
 use placed::PlacedBox;
 
 mod cuboid;

@@ -12,7 +12,7 @@ use serde::{Deserialize, Serialize};
 use super::placed::PlacedBox;
 use super::{BoxContact, check_common, check_finite, normalised, unit};
 use crate::estimation::geometry::Vec3;
-use crate::sim::scene::SceneError;
+use crate::sim::scene_error::SceneError;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
