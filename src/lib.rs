@@ -46,6 +46,11 @@
 //!   jobs, hub, recordings, model) and the HTTP side's counters and caps.
 //! - [`dashboard`] — the web page at `/`, embedded in the binary; a client
 //!   of the public API and `/v1/stream` only.
+//! - [`status`] — the hand's status, typed: `GET /v1/hand` and the
+//!   `status` topic.
+//! - [`control`] — enable, disable, e-stop, recover, a new model, the
+//!   calibrations sent to the link: the one path for the HTTP handlers, the
+//!   stream's commands and start-up.
 //! - [`api`] — the v1 HTTP API (axum), described by `openapi.yaml`; its
 //!   handlers work on [`state::State`].
 //! - [`daemon`] — wiring only: configuration to a running daemon (start-up,
@@ -65,6 +70,8 @@ pub mod api;
 pub mod bus;
 pub mod compute;
 pub mod config;
+#[cfg(feature = "daemon")]
+pub mod control;
 #[cfg(feature = "daemon")]
 pub mod daemon;
 #[cfg(feature = "daemon")]
@@ -87,6 +94,8 @@ pub mod session;
 pub mod sim;
 #[cfg(feature = "daemon")]
 pub mod state;
+#[cfg(feature = "daemon")]
+pub mod status;
 #[cfg(feature = "daemon")]
 pub mod store;
 #[cfg(feature = "daemon")]

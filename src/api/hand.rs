@@ -6,14 +6,14 @@ use axum::extract::State;
 use axum::http::StatusCode;
 use serde_json::{Value, json};
 
-use super::error::{JsonBody, on_store};
+use super::error::JsonBody;
 use super::{ApiError, AppState, parse_value};
+use crate::control::{self, ControlError};
 use crate::estimation::geometry::Pose;
 use crate::estimation::model::HandModel;
-use crate::hand::device::fault_names;
-use crate::hand::protocol::EstopSource;
-use crate::link::{Command, LinkError};
+use crate::link::LinkError;
 use crate::rig::Rig;
+use crate::status;
 
 pub async fn health(State(s): State<AppState>) -> Json<Value> {
     Json(json!({
@@ -24,93 +24,10 @@ pub async fn health(State(s): State<AppState>) -> Json<Value> {
     }))
 }
 
-/// The body of `GET /v1/hand`.
+/// The body of `GET /v1/hand` and of the hand actions' answers.
 pub async fn hand_json(s: &AppState) -> Result<Value, ApiError> {
-    let active = on_store(s, |st| st.active_calibrations()).await?;
-    let snap = s.link.snapshot();
-    let model = s.model();
-    let latest = s.link.latest();
-    let (pose_t, pose) = *s.link.live.pose.borrow();
-    let fingers: Vec<Value> = model
-        .fingers
-        .iter()
-        .enumerate()
-        .map(|(i, f)| {
-            let n = snap.device.nodes.get(i).cloned().unwrap_or_default();
-            let cals: Vec<Value> = (0..f.links.len())
-                .map(|j| {
-                    active
-                        .iter()
-                        .find(|c| c.finger == i && c.joint == j)
-                        .map_or(Value::Null, |c| json!(c.id))
-                })
-                .collect();
-            let newest = latest.get(i).and_then(Option::as_ref);
-            let contact =
-                newest.is_some_and(|e| e.contact == crate::pipeline::ContactState::Contact);
-            let stuck = newest.map_or_else(Vec::new, |e| e.quality.stuck_sensors.clone());
-            json!({
-                "index": i,
-                "name": f.name,
-                "link_health": n.link_health,
-                "frames": n.frames,
-                "gaps": n.gaps,
-                "stale": n.stale,
-                "stale_events": n.stale_events,
-                "calibrations": cals,
-                "contact": contact,
-                "stuck_sensors": stuck,
-            })
-        })
-        .collect();
-    let state = if snap.host.estopped {
-        "estopped".to_string()
-    } else if snap.device.actuator_fault.is_some() {
-        "fault".to_string()
-    } else {
-        snap.device
-            .hand_state
-            .clone()
-            .unwrap_or_else(|| "unknown".to_string())
-    };
-    let bus = &snap.device.bus;
-    let actuator = snap.actuator.map(|a| {
-        json!({
-            "position": f64::from(a.position_um) * 1e-6,
-            "current": f64::from(a.current_ma) * 1e-3,
-            "temperature": f64::from(a.temperature),
-            "state": format!("{:?}", a.state).to_lowercase(),
-            "faults": fault_names(a.faults),
-        })
-    });
-    let pose_age = match &s.rig {
-        Rig::Sim(_) => Some(0.0),
-        Rig::External => (pose_t > 0.0).then(|| (s.link.live.now() - pose_t).max(0.0)),
-    };
-    Ok(json!({
-        "state": state,
-        "fault": snap.device.hand_fault,
-        "enabled": snap.host.enabled,
-        "source": s.config.source.name(),
-        "bus": {
-            "frames": bus.frames,
-            "error_frames": bus.error_frames,
-            "undecodable": bus.undecodable,
-            "unknown_id": bus.unknown_id,
-            "sync_gaps": bus.sync_gaps,
-            "silent": bus.silent,
-            "silent_events": bus.silent_events,
-            "recoveries": bus.recoveries,
-            "bus_off_events": snap.bus_off_events,
-            "error": snap.bus_error,
-            "ended": snap.ended,
-        },
-        "fingers": fingers,
-        "actuator": actuator,
-        "hand_pose": Pose::from_isometry(&pose),
-        "hand_pose_age_s": pose_age,
-        "sample_rate_hz": 1000.0,
-    }))
+    let status = status::hand_status(s).await?;
+    Ok(serde_json::to_value(status).unwrap_or(Value::Null))
 }
 
 pub async fn get_hand(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
@@ -131,72 +48,64 @@ fn link_error(e: LinkError) -> ApiError {
     }
 }
 
-/// Waits up to `ms` for the hand to report `state`.
-async fn await_state(s: &AppState, state: &str, ms: u64) {
-    let until = tokio::time::Instant::now() + std::time::Duration::from_millis(ms);
-    while tokio::time::Instant::now() < until {
-        if s.link.snapshot().device.hand_state.as_deref() == Some(state) {
-            return;
+impl From<ControlError> for ApiError {
+    fn from(e: ControlError) -> ApiError {
+        match e {
+            ControlError::Link(l) => link_error(l),
+            ControlError::Busy => ApiError::conflict("busy", e.to_string()),
+            ControlError::InvalidModel(m) => ApiError::invalid(m),
+            ControlError::Store(st) => ApiError::from(st),
         }
-        tokio::time::sleep(std::time::Duration::from_millis(10)).await;
+    }
+}
+
+/// A hand action: done through [`control`], answered with the status after.
+pub async fn action(s: &AppState, command: HandAction) -> Result<Json<Value>, ApiError> {
+    match command {
+        HandAction::Enable => control::enable(s).await?,
+        HandAction::Disable => control::disable(s).await?,
+        HandAction::Estop => control::estop(s).await?,
+        HandAction::Recover => control::recover(s).await?,
+    }
+    hand_json(s).await.map(Json)
+}
+
+/// The actions of `POST /v1/hand/{action}` and the stream's `command`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HandAction {
+    Enable,
+    Disable,
+    Estop,
+    Recover,
+}
+
+impl HandAction {
+    /// The action a stream `command` names.
+    pub fn parse(name: &str) -> Option<HandAction> {
+        match name {
+            "enable" => Some(HandAction::Enable),
+            "disable" => Some(HandAction::Disable),
+            "estop" => Some(HandAction::Estop),
+            "recover" => Some(HandAction::Recover),
+            _ => None,
+        }
     }
 }
 
 pub async fn enable(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
-    s.link.enable().await.map_err(link_error)?;
-    await_state(&s, "enabled", 300).await;
-    hand_json(&s).await.map(Json)
+    action(&s, HandAction::Enable).await
 }
 
 pub async fn disable(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
-    s.jobs.stop_motion("the hand was disabled");
-    if let Rig::Sim(r) = &s.rig {
-        r.halt();
-    }
-    s.link.send(Command::Disable).await.map_err(link_error)?;
-    await_state(&s, "disabled", 300).await;
-    hand_json(&s).await.map(Json)
+    action(&s, HandAction::Disable).await
 }
 
 pub async fn estop(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
-    // The stop goes out first; jobs are told after.
-    s.link
-        .send(Command::Estop(EstopSource::HostApi))
-        .await
-        .map_err(link_error)?;
-    s.jobs.stop_motion("emergency stop");
-    if let Rig::Sim(r) = &s.rig {
-        r.halt();
-    }
-    // Answer with the state after the stop: the host's at once, the hand's
-    // actuator status within a few of its 10 ms periods.
-    let until = tokio::time::Instant::now() + std::time::Duration::from_millis(300);
-    while tokio::time::Instant::now() < until {
-        let snap = s.link.snapshot();
-        let hand_stopped = snap
-            .actuator
-            .is_none_or(|a| a.state != crate::hand::protocol::DeviceState::Enabled);
-        if snap.host.estopped && (hand_stopped || s.link.live.read_only) {
-            break;
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(2)).await;
-    }
-    hand_json(&s).await.map(Json)
+    action(&s, HandAction::Estop).await
 }
 
 pub async fn recover(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
-    s.link.send(Command::Recover).await.map_err(link_error)?;
-    // The state comes with the 100 Hz status, the cleared fault with the
-    // 10 Hz heartbeat.
-    let until = tokio::time::Instant::now() + std::time::Duration::from_millis(400);
-    while tokio::time::Instant::now() < until {
-        let d = s.link.snapshot().device;
-        if d.hand_state.as_deref() == Some("disabled") && d.hand_fault.is_none() {
-            break;
-        }
-        tokio::time::sleep(std::time::Duration::from_millis(5)).await;
-    }
-    hand_json(&s).await.map(Json)
+    action(&s, HandAction::Recover).await
 }
 
 /// How far a timed pose's `t` may lie from the daemon's clock, s: beyond,
@@ -257,26 +166,8 @@ pub async fn put_model(
 ) -> Result<Json<Value>, ApiError> {
     let model =
         HandModel::from_json(&body.to_string()).map_err(|e| ApiError::invalid(e.to_string()))?;
-    if s.jobs.busy()? {
-        return Err(ApiError::conflict(
-            "busy",
-            "a job is queued or running; change the model when the hand is idle",
-        ));
-    }
     let value = serde_json::to_value(&model).map_err(|e| ApiError::invalid(e.to_string()))?;
-    crate::pipeline::Pipeline::new(model.clone(), crate::pipeline::PipelineConfig::default())
-        .map_err(|e| ApiError::invalid(e.to_string()))?;
-    let stored = value.clone();
-    on_store(&s, move |st| st.set_setting("model", &stored)).await?;
-    *s.model
-        .write()
-        .unwrap_or_else(std::sync::PoisonError::into_inner) = model.clone();
-    s.link
-        .send(Command::Model(model))
-        .await
-        .map_err(link_error)?;
-    // Calibrations of joints the new model still has are kept.
-    crate::api::records::reload_calibrations(&s).await?;
+    control::set_model(&s, model).await?;
     Ok(Json(value))
 }
 

@@ -155,31 +155,6 @@ pub async fn activate_calibration(
     Ok(Json(serde_json::to_value(rec).unwrap_or(Value::Null)))
 }
 
-/// Re-sends the active calibrations to the link (after a model change).
-pub async fn reload_calibrations(s: &AppState) -> Result<(), ApiError> {
-    let model = s.model();
-    for c in on_store(s, |st| st.active_calibrations()).await? {
-        let fits = model
-            .fingers
-            .get(c.finger)
-            .is_some_and(|f| c.joint < f.links.len());
-        if !fits {
-            continue;
-        }
-        if let Ok(cal) = JointCalibration::try_from(&c) {
-            let _ = s
-                .link
-                .send(Command::Calibration {
-                    finger: c.finger,
-                    joint: c.joint,
-                    calibration: Some(cal),
-                })
-                .await;
-        }
-    }
-    Ok(())
-}
-
 fn refusal(r: Refusal) -> ApiError {
     if r.conflict {
         ApiError::conflict(r.code, r.message)

@@ -266,14 +266,10 @@ async fn handle(s: &AppState, sub: &mut Subscription, text: &str) -> Option<Valu
             }
         }
         ClientOp::Command { id, command } => {
-            let st = State(s.clone());
-            let r = match command.as_str() {
-                "estop" => super::hand::estop(st).await,
-                "enable" => super::hand::enable(st).await,
-                "disable" => super::hand::disable(st).await,
-                "recover" => super::hand::recover(st).await,
-                other => Err(ApiError::invalid(format!(
-                    "unknown command {other:?}; commands are estop, enable, disable, recover"
+            let r = match super::hand::HandAction::parse(&command) {
+                Some(a) => super::hand::action(s, a).await,
+                None => Err(ApiError::invalid(format!(
+                    "unknown command {command:?}; commands are estop, enable, disable, recover"
                 ))),
             };
             answer(id, "command", r)

@@ -32,7 +32,7 @@ use crate::bus::{InProcessBus, Replay, ReplaySpeed};
 use crate::estimation::model::HandModel;
 use crate::jobs::{Jobs, Services};
 use crate::link::{self, Command, unix_now};
-use crate::pipeline::{JointCalibration, PipelineConfig};
+use crate::pipeline::PipelineConfig;
 use crate::rig::{Rig, SimRig};
 use crate::sim::firmware::Firmware;
 use crate::sim::hand::{SimConfig, SimHand};
@@ -251,21 +251,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
     } else {
         store.latest_tares()?
     };
-    for c in stored {
-        match JointCalibration::try_from(&c) {
-            Ok(cal) => {
-                link.send(Command::Calibration {
-                    finger: c.finger,
-                    joint: c.joint,
-                    calibration: Some(cal),
-                })
-                .await?;
-            }
-            Err(e) => {
-                tracing::error!(calibration = c.id, error = %e, "stored calibration unusable")
-            }
-        }
-    }
+    crate::control::apply_calibrations(&link, &model, &stored).await?;
     for t in tares {
         link.send(Command::Rest {
             finger: t.finger,
@@ -346,9 +332,12 @@ async fn publish_status(state: std::sync::Weak<State>) {
         if !s.hub.wanted(crate::streams::Topic::Status) {
             continue;
         }
-        match crate::api::hand::hand_json(&s).await {
-            Ok(v) => s.hub.publish_status(unix_now(), &v),
-            Err(e) => tracing::warn!(error = %e.message, "status not published"),
+        match crate::status::hand_status(&s).await {
+            Ok(status) => match serde_json::to_value(status) {
+                Ok(v) => s.hub.publish_status(unix_now(), &v),
+                Err(e) => tracing::warn!(error = %e, "status not published"),
+            },
+            Err(e) => tracing::warn!(error = %e, "status not published"),
         }
     }
 }
