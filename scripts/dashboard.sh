@@ -27,6 +27,7 @@ trap cleanup EXIT
 start() { # name, extra args...
     local name=$1; shift
     mkdir -p "$tmp/$name"
+    : >"$tmp/$name.out"   # before the daemon: the wait below reads it at once
     "$handd" --listen 127.0.0.1:0 --data-dir "$tmp/$name" "$@" >"$tmp/$name.out" 2>"$tmp/$name.err" &
     pids+=($!)
     url=

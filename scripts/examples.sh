@@ -44,6 +44,7 @@ sleep 3
 kill "$handd_pid"; wait "$handd_pid" 2>/dev/null || true
 before=$(grep -c '^t=' "$out" || true)
 sleep 1
+: >"$handd_dir/stdout"
 "$(handd_bin)" --listen "127.0.0.1:$port" --data-dir "$handd_dir/data" --token "$token" \
     >"$handd_dir/stdout" 2>"$handd_dir/stderr" &
 handd_pid=$!

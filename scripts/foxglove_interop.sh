@@ -35,6 +35,7 @@ cleanup() {
 trap cleanup EXIT
 
 # Port 0: the kernel picks a free port; the daemon prints the one it got.
+: >"$tmp/out"   # before the daemon: the wait below reads it at once
 RUST_LOG=warn "$bin" --listen 127.0.0.1:0 --data-dir "$tmp/data" >"$tmp/out" 2>"$tmp/err" &
 pid=$!
 url=""

@@ -22,6 +22,9 @@ start_handd() {
     [ -n "${HANDD_BIN:-}" ] || cargo build -q --locked --all-features --bin handd
     handd_dir=$(mktemp -d)
     trap stop_handd EXIT
+    # The file exists before the daemon starts: the wait below reads it at
+    # once, and the background redirect may not have opened it yet.
+    : >"$handd_dir/stdout"
     "$(handd_bin)" --listen "${handd_listen:-127.0.0.1:0}" --data-dir "$handd_dir/data" "$@" \
         >"$handd_dir/stdout" 2>"$handd_dir/stderr" &
     handd_pid=$!

@@ -20,6 +20,7 @@ else
 fi
 data=$(mktemp -d)
 out="$data/stdout"
+: >"$out"   # before the daemon: the wait below reads it at once
 "$bin" --listen 127.0.0.1:0 --data-dir "$data/handd" >"$out" 2>"$data/stderr" &
 pid=$!
 trap 'kill $pid 2>/dev/null || true; wait $pid 2>/dev/null || true; rm -rf "$data"' EXIT

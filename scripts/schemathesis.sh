@@ -25,6 +25,7 @@ fi
 data=$(mktemp -d)
 out=$(mktemp)
 token=schemathesis-token-0123456789
+: >"$out"   # before the daemon: the wait below reads it at once
 "$bin" --listen 127.0.0.1:0 --data-dir "$data" --token "$token" >"$out" 2>"$data/stderr" &
 pid=$!
 trap 'kill $pid 2>/dev/null || true; wait $pid 2>/dev/null || true; rm -rf "$data" "$out"' EXIT
