@@ -125,6 +125,28 @@ async fn metrics(to: SocketAddr) -> Vec<(String, f64)> {
         .collect()
 }
 
+/// Waits (10 s at most) until the daemon holds `held` connections besides
+/// the one asking (from `HOST_C`, which no test holds connections from).
+async fn settle(to: SocketAddr, held: usize) {
+    let until = tokio::time::Instant::now() + Duration::from_secs(10);
+    loop {
+        let a = get_from(HOST_C, to, "/metrics").await;
+        let open = a
+            .body
+            .lines()
+            .find_map(|l| l.strip_prefix("handd_http_connections "))
+            .and_then(|v| v.trim().parse::<f64>().ok());
+        if open.is_some_and(|n| n <= (held + 1) as f64) {
+            return;
+        }
+        assert!(
+            tokio::time::Instant::now() < until,
+            "the daemon still holds {open:?} connections, not {held} and the asking one"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
 fn metric(all: &[(String, f64)], name: &str) -> f64 {
     all.iter()
         .find(|(k, _)| k == name)
@@ -462,11 +484,15 @@ async fn one_address_cannot_take_every_connection() {
             "60",
         ],
     );
+    settle(to, 0).await;
     let held_a = hold(10, HOST_A, to).await;
     let a = get_from(HOST_A, to, "/v1/health").await;
     assert_refused(&a, "too_many_connections", "this address");
     // Another host is served.
     assert_eq!(get_from(HOST_B, to, "/v1/health").await.status, 200);
+    // That connection's slot is given back when the daemon has closed it,
+    // which a loaded machine may do after the next connections arrive.
+    settle(to, 10).await;
     let _held_b = hold(10, HOST_B, to).await;
     assert_refused(
         &get_from(HOST_B, to, "/v1/health").await,
@@ -476,7 +502,7 @@ async fn one_address_cannot_take_every_connection() {
     assert_eq!(get_from(HOST_C, to, "/v1/health").await.status, 200);
     // The first host's connections go: it is served again.
     drop(held_a);
-    tokio::time::sleep(Duration::from_millis(100)).await;
+    settle(to, 10).await;
     assert_eq!(get_from(HOST_A, to, "/v1/health").await.status, 200);
     let m = metrics(to).await;
     assert_eq!(
