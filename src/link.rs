@@ -18,7 +18,7 @@ use tokio_util::sync::CancellationToken;
 
 use crate::bus::{Bus, BusError, CanFrame};
 use crate::estimation::model::{ActuatorLimits, HandModel};
-use crate::hand::device::DeviceState;
+use crate::hand::device::DeviceView;
 use crate::hand::protocol::{
     ActuatorCommand, ActuatorStatus, DeviceState as HandState, EstopSource, Message, Setpoint,
     encode,
@@ -130,7 +130,7 @@ pub struct HostActuator {
 /// What the rest of the daemon reads about the link, refreshed by the task.
 #[derive(Debug, Clone)]
 pub struct Snapshot {
-    pub device: DeviceState,
+    pub device: DeviceView,
     pub host: HostActuator,
     pub actuator: Option<ActuatorStatus>,
     /// The bus interface failed and has not recovered.
@@ -296,7 +296,7 @@ fn spawn_inner<B: Bus + 'static>(
     let (epoch, unix0) = (tokio::time::Instant::now(), unix_now());
     let live = Arc::new(Live {
         snapshot: RwLock::new(Snapshot {
-            device: DeviceState::new(n),
+            device: DeviceView::new(n),
             host: HostActuator {
                 enabled: false,
                 estopped: false,
@@ -332,7 +332,7 @@ fn spawn_inner<B: Bus + 'static>(
         sessions: broadcast::channel(SESSION_QUEUE).0,
         core,
         feed,
-        device: DeviceState::new(n),
+        device: DeviceView::new(n),
         limits: model.actuator,
         host: HostActuator {
             enabled: false,
@@ -463,7 +463,7 @@ struct Task<B> {
     core: Core,
     /// A replayed session's events (the bus is then empty).
     feed: Option<SessionFeed>,
-    device: DeviceState,
+    device: DeviceView,
     limits: ActuatorLimits,
     host: HostActuator,
     seq: u8,
@@ -843,7 +843,7 @@ impl<B: Bus> Task<B> {
                 match self.try_apply(event) {
                     Ok(_) => {
                         self.limits = limits;
-                        self.device = DeviceState::new(n);
+                        self.device = DeviceView::new(n);
                         *self
                             .live
                             .latest

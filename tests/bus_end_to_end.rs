@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use handd::bus::{Bus, BusError, InProcessBus};
 use handd::estimation::model::HandModel;
-use handd::hand::device::DeviceState;
+use handd::hand::device::DeviceView;
 use handd::hand::protocol::{
     ActuatorCommand, DeviceState as HandState, FaultCode, Message, decode, encode,
 };
@@ -31,7 +31,7 @@ async fn one_khz_per_finger_without_gaps() {
     let bus = InProcessBus::new();
     let mut host = bus.endpoint();
     let task = tokio::spawn(node::run(firmware(), bus.endpoint(), Some(2000)));
-    let mut dev = DeviceState::new(4);
+    let mut dev = DeviceView::new(4);
     let mut times = Vec::new();
     while times.len() < 8000 {
         match tokio::time::timeout(Duration::from_millis(100), host.recv()).await {

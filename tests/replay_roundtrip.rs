@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use handd::bus::candump::{format_line, parse_log};
 use handd::estimation::model::HandModel;
-use handd::hand::device::{DeviceState, Sample};
+use handd::hand::device::{DeviceView, Sample};
 use handd::sim::excitation::Excitation;
 use handd::sim::firmware::Firmware;
 use handd::sim::hand::{SimConfig, SimHand};
@@ -30,7 +30,7 @@ fn candump_log_replays_to_the_same_samples() {
         )),
     );
     let mut fw = Firmware::new(hand, 3);
-    let mut live = DeviceState::new(4);
+    let mut live = DeviceView::new(4);
     let mut live_samples: Vec<Sample> = Vec::new();
     let mut log = String::new();
     let t0 = Duration::new(1_765_600_000, 0);
@@ -43,7 +43,7 @@ fn candump_log_replays_to_the_same_samples() {
         }
     }
     let entries = parse_log(&log).unwrap();
-    let mut replay = DeviceState::new(4);
+    let mut replay = DeviceView::new(4);
     let replay_samples: Vec<Sample> = entries
         .iter()
         .filter_map(|e| replay.on_frame(&e.frame, e.timestamp.as_secs_f64()))

@@ -28,7 +28,7 @@ use std::time::Duration;
 use handd::bus::candump::{format_line, parse_log};
 use handd::bus::{Bus, KernelCan, Replay, ReplaySpeed};
 use handd::estimation::model::HandModel;
-use handd::hand::device::{DeviceState, Sample};
+use handd::hand::device::{DeviceView, Sample};
 use handd::pipeline::sensor_indices;
 use handd::sim::firmware::Firmware;
 use handd::sim::hand::{SimConfig, SimHand};
@@ -46,7 +46,7 @@ async fn replay_samples(
     entries: Vec<handd::bus::candump::LogEntry>,
 ) -> (Vec<(u8, u16, [u16; 4])>, u64) {
     let mut replay = Replay::new(entries, ReplaySpeed::AsFastAsPossible);
-    let mut dev = DeviceState::new(4);
+    let mut dev = DeviceView::new(4);
     let mut out = Vec::new();
     while let Ok(rx) = replay.recv().await {
         out.extend(
@@ -91,7 +91,7 @@ async fn simulated_hand_on_vcan0_at_1khz() {
     let mut host = KernelCan::open("vcan0").expect("vcan0 in the VM");
     let ticks = 2000;
     let task = tokio::spawn(node::run(fw, hand_side, Some(ticks)));
-    let mut dev = DeviceState::new(4);
+    let mut dev = DeviceView::new(4);
     let mut samples: Vec<Sample> = Vec::new();
     let mut log = String::new();
     let origin = Duration::new(1_765_600_000, 0);
@@ -156,7 +156,7 @@ async fn handd_sim_serves_vcan0() {
             .args(["serve", "--can", "vcan0", "--seconds", "1.5"])
             .spawn()
             .expect("handd-sim runs");
-    let mut dev = DeviceState::new(4);
+    let mut dev = DeviceView::new(4);
     let mut n0 = 0usize;
     while n0 < 1500 {
         let Ok(Ok(rx)) = tokio::time::timeout(FRAME_WAIT, host.recv()).await else {
@@ -782,7 +782,7 @@ async fn replay_estimates(
     std::collections::HashMap<(usize, u64), handd::pipeline::Estimate>,
 ) {
     let mut replay = Replay::new(entries, ReplaySpeed::AsFastAsPossible);
-    let mut dev = DeviceState::new(4);
+    let mut dev = DeviceView::new(4);
     let mut started = [false; 4];
     let mut replayed = std::collections::HashMap::new();
     let mut samples = [0u64; 4];

@@ -38,7 +38,9 @@ use super::limits::{MaybePeer, SessionHold};
 use super::ws::{self, IDLE_TIMEOUT, Incoming, PING_PERIOD, upgrade_required};
 use crate::estimation::model::HandModel;
 use crate::state::metrics::Endpoint;
-use crate::streams::foxglove::{self as fg, Channels, ClientMessage, Feed, Status, Subscriptions};
+use crate::streams::foxglove::{
+    self as fg, ChannelSubscriptions, Channels, ClientMessage, Feed, Status,
+};
 use crate::streams::{Batch, Hub, Interest, Topic};
 
 /// The path served.
@@ -100,7 +102,7 @@ struct Session {
     /// The hand model in force, for the robot description.
     model: Arc<RwLock<HandModel>>,
     channels: Channels,
-    subs: Subscriptions,
+    subs: ChannelSubscriptions,
     interests: BTreeMap<Topic, Interest>,
     rx: Option<broadcast::Receiver<Batch>>,
     /// Per (channel, finger): the last sequence number sent, and whether
@@ -144,7 +146,7 @@ impl Session {
             hub,
             model,
             channels,
-            subs: Subscriptions::default(),
+            subs: ChannelSubscriptions::default(),
             interests: BTreeMap::new(),
             rx: None,
             last: HashMap::new(),

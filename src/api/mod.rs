@@ -12,7 +12,8 @@
 //! | [`auth`] | bearer-token check (constant time) |
 //! | [`hand`] | `/v1/hand*`, `/v1/model`, `/v1/estimates/latest`, `/v1/health` |
 //! | [`model_export`] | `/v1/model/urdf` (the hand model as URDF) |
-//! | [`records`] | `/v1/calibrations*`, `/v1/jobs*` |
+//! | [`calibrations`] | `/v1/calibrations*` |
+//! | [`jobs`] | `/v1/jobs*` |
 //! | [`recordings`] | `/v1/recordings*` (candump and MCAP files) |
 //! | [`compute`] | the stateless `/v1/compute/*` |
 //! | [`limits`] | the 503 beyond the caps on stream sessions; the request's peer |
@@ -26,16 +27,17 @@
 
 pub mod arm;
 pub mod auth;
+pub mod calibrations;
 pub mod compute;
 pub mod dashboard;
 pub mod error;
 pub mod foxglove;
 pub mod hand;
+pub mod jobs;
 pub mod limits;
 pub mod metrics;
 pub mod model_export;
 pub mod recordings;
-pub mod records;
 pub mod sim;
 pub mod stream;
 pub mod ws;
@@ -125,19 +127,16 @@ pub fn router(state: AppState) -> Router {
         .route("/v1/model", get(hand::get_model).put(hand::put_model))
         .route("/v1/model/urdf", get(model_export::get_urdf))
         .route("/v1/estimates/latest", get(hand::latest_estimates))
-        .route("/v1/calibrations/{id}", get(records::get_calibration))
+        .route("/v1/calibrations/{id}", get(calibrations::get_calibration))
         .route(
             "/v1/calibrations/{id}/activate",
-            post(records::activate_calibration),
+            post(calibrations::activate_calibration),
         )
-        .route(
-            "/v1/jobs",
-            get(records::list_jobs).post(records::create_job),
-        )
-        .route("/v1/jobs/{id}", get(records::get_job))
-        .route("/v1/jobs/{id}/cancel", post(records::cancel_job))
-        .route("/v1/jobs/{id}/renew", post(records::renew_job))
-        .route("/v1/jobs/{id}/truth", post(records::post_truth))
+        .route("/v1/jobs", get(jobs::list_jobs).post(jobs::create_job))
+        .route("/v1/jobs/{id}", get(jobs::get_job))
+        .route("/v1/jobs/{id}/cancel", post(jobs::cancel_job))
+        .route("/v1/jobs/{id}/renew", post(jobs::renew_job))
+        .route("/v1/jobs/{id}/truth", post(jobs::post_truth))
         .route("/v1/sim/faults", post(sim::inject))
         .route("/v1/sim/arm", get(arm::get_arm).post(arm::post_arm))
         .route("/", get(dashboard::index))
@@ -153,7 +152,7 @@ pub fn router(state: AppState) -> Router {
         // An uploaded recording is as large as a compute body.
         .route(
             "/v1/calibrations",
-            get(records::list_calibrations).post(records::create_calibration),
+            get(calibrations::list_calibrations).post(calibrations::create_calibration),
         )
         .layer(large);
     let docs: Router<AppState> = utoipa_swagger_ui::SwaggerUi::new("/docs")

@@ -4,7 +4,7 @@
 //!
 //! Pure: frames and their receive times (s, any monotonic clock) in, state
 //! out. The task that owns the bus feeds every received frame to
-//! [`DeviceState::on_frame`] and calls [`DeviceState::poll`] periodically
+//! [`DeviceView::on_frame`] and calls [`DeviceView::poll`] periodically
 //! (every millisecond or so) so that silence is noticed even when nothing
 //! arrives.
 //!
@@ -117,7 +117,7 @@ pub struct BusHealth {
 
 /// The host's view of the hand.
 #[derive(Debug, Clone, Serialize)]
-pub struct DeviceState {
+pub struct DeviceView {
     pub nodes: Vec<NodeHealth>,
     pub bus: BusHealth,
     /// The hand's actuator state and fault code, from its status and
@@ -139,9 +139,9 @@ pub struct DeviceState {
     last_frame: Option<f64>,
 }
 
-impl DeviceState {
-    pub fn new(fingers: usize) -> DeviceState {
-        DeviceState {
+impl DeviceView {
+    pub fn new(fingers: usize) -> DeviceView {
+        DeviceView {
             nodes: vec![NodeHealth::default(); fingers],
             bus: BusHealth::default(),
             hand_state: None,
@@ -319,7 +319,7 @@ fn stops_the_actuator(code: FaultCode) -> bool {
     )
 }
 
-impl DeviceState {
+impl DeviceView {
     /// Follows the actuator state a status or heartbeat frame reports:
     /// faulted (keeping the known reason, else `why`, else `"fault"`) or
     /// not.
@@ -359,7 +359,7 @@ mod tests {
 
     /// Runs `ms` ticks, feeding frames to the device state at 1 ms spacing
     /// and polling after each; returns the samples.
-    fn run(fw: &mut Firmware, dev: &mut DeviceState, from_ms: u64, ms: u64) -> Vec<Sample> {
+    fn run(fw: &mut Firmware, dev: &mut DeviceView, from_ms: u64, ms: u64) -> Vec<Sample> {
         let mut out = Vec::new();
         for k in from_ms..from_ms + ms {
             let t = k as f64 * 1e-3;
@@ -373,7 +373,7 @@ mod tests {
 
     #[test]
     fn clean_link_has_full_health_and_no_gaps() {
-        let (mut fw, mut dev) = (firmware(), DeviceState::new(4));
+        let (mut fw, mut dev) = (firmware(), DeviceView::new(4));
         let samples = run(&mut fw, &mut dev, 0, 1500);
         assert_eq!(samples.len(), 4 * 1500);
         assert_eq!(dev.gaps(), 0);
@@ -394,7 +394,7 @@ mod tests {
                 counts: [1, 2, 3, 4],
             })
         };
-        let mut dev = DeviceState::new(4);
+        let mut dev = DeviceView::new(4);
         // A capture that starts mid-period: finger 1's frame, then SYNC.
         assert!(dev.on_frame(&sensors(1), 0.0).is_none());
         assert_eq!(dev.nodes[1].frames, 1);
@@ -410,7 +410,7 @@ mod tests {
     fn a_corrupted_sync_counter_is_not_a_loss() {
         use crate::hand::protocol::encode;
         let sync = |c: u16| encode(&Message::Sync { counter: c });
-        let mut dev = DeviceState::new(4);
+        let mut dev = DeviceView::new(4);
         let mut t = 0.0;
         for c in 1..=10u16 {
             dev.on_frame(&sync(c), t);
@@ -438,7 +438,7 @@ mod tests {
 
     #[test]
     fn silent_node_is_stale_within_50_ms_and_recovers() {
-        let (mut fw, mut dev) = (firmware(), DeviceState::new(4));
+        let (mut fw, mut dev) = (firmware(), DeviceView::new(4));
         fw.hand_mut().faults_mut().silent.push((
             2,
             Window {
@@ -472,7 +472,7 @@ mod tests {
     #[test]
     fn a_late_host_sees_no_stale_finger() {
         for (stall_ms, silent_events) in [(40u64, 0u64), (120, 1)] {
-            let (mut fw, mut dev) = (firmware(), DeviceState::new(4));
+            let (mut fw, mut dev) = (firmware(), DeviceView::new(4));
             run(&mut fw, &mut dev, 0, 100);
             // `stall_ms` of the hand's frames queue up unread while the host
             // polls its clock every millisecond, then arrive at once.
@@ -500,7 +500,7 @@ mod tests {
     #[test]
     fn a_finger_missing_from_20_syncs_is_stale_on_the_hand_clock() {
         use crate::hand::protocol::encode;
-        let mut dev = DeviceState::new(2);
+        let mut dev = DeviceView::new(2);
         let sensors = |finger: u8| {
             encode(&Message::Sensors {
                 finger,
@@ -525,7 +525,7 @@ mod tests {
 
     #[test]
     fn bus_off_is_reported_and_recovered_and_corruption_counted() {
-        let (mut fw, mut dev) = (firmware(), DeviceState::new(4));
+        let (mut fw, mut dev) = (firmware(), DeviceView::new(4));
         fw.hand_mut().faults_mut().bus_off.push(Window {
             from: 0.100,
             to: 0.300,
@@ -540,7 +540,7 @@ mod tests {
             "the SYNC counter shows the lost samples"
         );
 
-        let (mut fw, mut dev) = (firmware(), DeviceState::new(4));
+        let (mut fw, mut dev) = (firmware(), DeviceView::new(4));
         fw.hand_mut().faults_mut().corrupt_probability = 0.05;
         run(&mut fw, &mut dev, 0, 2000);
         assert!(

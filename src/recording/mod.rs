@@ -587,7 +587,7 @@ async fn finish(run: Run, reason: Reason, result: oneshot::Receiver<Outcome>) ->
 }
 
 /// A file being written.
-enum Sink {
+enum Output {
     Candump(CandumpWriter<BufWriter<File>>),
     Mcap(Box<McapWriter<BufWriter<File>>>),
 }
@@ -597,11 +597,11 @@ fn open_sink(
     kind: RecordingKind,
     sources: &Sources,
     started_at: f64,
-) -> Result<Sink, String> {
+) -> Result<Output, String> {
     let file = File::create_new(path).map_err(|e| e.to_string())?;
     let out = BufWriter::with_capacity(1 << 16, file);
     Ok(match kind {
-        RecordingKind::Candump => Sink::Candump(CandumpWriter::new(out, &sources.interface)),
+        RecordingKind::Candump => Output::Candump(CandumpWriter::new(out, &sources.interface)),
         RecordingKind::Mcap => {
             let fingers = sources.link.latest().len();
             let metadata = BTreeMap::from([
@@ -614,17 +614,21 @@ fn open_sink(
                 ("interface".to_string(), sources.interface.clone()),
             ]);
             let w = McapWriter::new(out, fingers, metadata).map_err(|e| e.to_string())?;
-            Sink::Mcap(Box::new(w))
+            Output::Mcap(Box::new(w))
         }
     })
 }
 
-impl Sink {
+impl Output {
     fn write(&mut self, item: &Item) -> Result<u64, String> {
         match (self, item) {
-            (Sink::Candump(w), Item::Frame(f)) => w.frame(f).map(|()| 1).map_err(|e| e.to_string()),
-            (Sink::Mcap(w), Item::Job(t, j)) => w.job(*t, j).map(|()| 1).map_err(|e| e.to_string()),
-            (Sink::Mcap(w), Item::Event(event, estimate)) => {
+            (Output::Candump(w), Item::Frame(f)) => {
+                w.frame(f).map(|()| 1).map_err(|e| e.to_string())
+            }
+            (Output::Mcap(w), Item::Job(t, j)) => {
+                w.job(*t, j).map(|()| 1).map_err(|e| e.to_string())
+            }
+            (Output::Mcap(w), Item::Event(event, estimate)) => {
                 w.event(event).map_err(|e| e.to_string())?;
                 match estimate {
                     Some(e) => w.estimate(e).map(|()| 3).map_err(|e| e.to_string()),
@@ -637,24 +641,24 @@ impl Sink {
 
     fn bytes(&self) -> u64 {
         match self {
-            Sink::Candump(w) => w.bytes(),
-            Sink::Mcap(w) => w.bytes(),
+            Output::Candump(w) => w.bytes(),
+            Output::Mcap(w) => w.bytes(),
         }
     }
 
     fn flush(&mut self) -> Result<(), String> {
         match self {
-            Sink::Candump(w) => w.flush().map_err(|e| e.to_string()),
+            Output::Candump(w) => w.flush().map_err(|e| e.to_string()),
             // MCAP chunks reach the file as they fill.
-            Sink::Mcap(_) => Ok(()),
+            Output::Mcap(_) => Ok(()),
         }
     }
 
     /// Completes the file, syncs it to disk and answers its length.
     fn finish(self) -> Result<u64, String> {
         let (out, n) = match self {
-            Sink::Candump(w) => w.finish().map_err(|e| e.to_string())?,
-            Sink::Mcap(w) => w.finish().map_err(|e| e.to_string())?,
+            Output::Candump(w) => w.finish().map_err(|e| e.to_string())?,
+            Output::Mcap(w) => w.finish().map_err(|e| e.to_string())?,
         };
         let file = out.into_inner().map_err(|e| e.error().to_string())?;
         file.sync_all().map_err(|e| e.to_string())?;
@@ -671,7 +675,7 @@ struct Outcome {
 
 /// The writer thread: items from the queue into the file until the queue
 /// closes, then the file is completed.
-fn write_all(mut sink: Sink, mut items: mpsc::Receiver<Item>, counters: &Counters) -> Outcome {
+fn write_all(mut sink: Output, mut items: mpsc::Receiver<Item>, counters: &Counters) -> Outcome {
     let mut last_flush = std::time::Instant::now();
     let mut size_limit = false;
     let mut error = None;

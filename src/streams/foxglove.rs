@@ -364,7 +364,7 @@ pub fn message_data(subscription: u32, timestamp_ns: u64, payload: &[u8]) -> Vec
 /// One entry of a client's `subscribe`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "camelCase", deny_unknown_fields)]
-pub struct Subscription {
+pub struct ChannelSubscription {
     pub id: u32,
     pub channel_id: u32,
 }
@@ -372,7 +372,7 @@ pub struct Subscription {
 /// A client's JSON message.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum ClientMessage {
-    Subscribe(Vec<Subscription>),
+    Subscribe(Vec<ChannelSubscription>),
     Unsubscribe(Vec<u32>),
     /// `getParameters`: the names asked for (none: every parameter) and
     /// the request's id.
@@ -422,7 +422,7 @@ const UNSUPPORTED_OPS: [&str; 10] = [
 struct SubscribeBody {
     #[allow(dead_code)]
     op: String,
-    subscriptions: Vec<Subscription>,
+    subscriptions: Vec<ChannelSubscription>,
 }
 
 #[derive(Deserialize)]
@@ -481,12 +481,12 @@ pub fn parse_client(text: &str) -> Result<ClientMessage, ClientError> {
 /// The subscriptions of one session: subscription id (the client's) ↔
 /// channel id, at most one subscription per channel.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct Subscriptions {
+pub struct ChannelSubscriptions {
     by_id: BTreeMap<u32, u32>,
     by_channel: HashMap<u32, u32>,
 }
 
-impl Subscriptions {
+impl ChannelSubscriptions {
     pub fn is_empty(&self) -> bool {
         self.by_id.is_empty()
     }
@@ -498,7 +498,7 @@ impl Subscriptions {
     /// Adds what it can of `subs`; one error status per refused entry
     /// (unknown channel, subscription id in use, channel already
     /// subscribed).
-    pub fn subscribe(&mut self, channels: &Channels, subs: &[Subscription]) -> Vec<Status> {
+    pub fn subscribe(&mut self, channels: &Channels, subs: &[ChannelSubscription]) -> Vec<Status> {
         let mut errors = Vec::new();
         for s in subs {
             if channels.get(s.channel_id).is_none() {
@@ -783,11 +783,11 @@ mod tests {
         assert_eq!(
             parse_client(s),
             Ok(ClientMessage::Subscribe(vec![
-                Subscription {
+                ChannelSubscription {
                     id: 0,
                     channel_id: 3
                 },
-                Subscription {
+                ChannelSubscription {
                     id: 1,
                     channel_id: 5
                 },
@@ -869,8 +869,8 @@ mod tests {
     #[test]
     fn subscriptions_book_keeping() {
         let ch = Channels::new(2); // ids 1..=10, the last the robot description
-        let mut s = Subscriptions::default();
-        let sub = |id, channel_id| Subscription { id, channel_id };
+        let mut s = ChannelSubscriptions::default();
+        let sub = |id, channel_id| ChannelSubscription { id, channel_id };
         assert!(s.subscribe(&ch, &[sub(0, 1), sub(5, 7)]).is_empty());
         assert_eq!(s.of_channel(1), Some(0));
         assert_eq!(s.of_channel(7), Some(5));

@@ -35,7 +35,7 @@ pub enum SubscribeError {
 }
 
 /// Where a session collects what it will send.
-pub trait Sink {
+pub trait Outbox {
     fn push(&mut self, message: &str);
     /// Bytes collected so far.
     fn bytes(&self) -> usize;
@@ -73,7 +73,7 @@ impl Frame {
     }
 }
 
-impl Sink for Frame {
+impl Outbox for Frame {
     fn push(&mut self, message: &str) {
         self.buf.push(if self.count == 0 { '[' } else { ',' });
         self.buf.push_str(message);
@@ -86,7 +86,7 @@ impl Sink for Frame {
 }
 
 /// Messages kept one by one (Server-Sent Events send each as an event).
-impl Sink for Vec<String> {
+impl Outbox for Vec<String> {
     fn push(&mut self, message: &str) {
         self.push(message.to_string());
     }
@@ -209,21 +209,21 @@ impl Subscription {
     }
 
     /// Waits for the next messages for this client and collects them (and
-    /// any `dropped` notices) into `sink`, together with whatever else is
+    /// any `dropped` notices) into `outbox`, together with whatever else is
     /// already on the ring, up to about `max_bytes`. Returns `false` when
     /// the hub has stopped. Cancel-safe: the only wait is the ring's.
     /// Without topics it waits forever.
-    pub async fn next(&mut self, sink: &mut impl Sink, max_bytes: usize) -> bool {
+    pub async fn next(&mut self, outbox: &mut impl Outbox, max_bytes: usize) -> bool {
         loop {
             let Some(rx) = self.rx.as_mut() else {
                 std::future::pending::<()>().await;
                 continue;
             };
             let first = rx.recv().await;
-            if !self.handle(first, sink) {
+            if !self.handle(first, outbox) {
                 return false;
             }
-            while sink.bytes() < max_bytes {
+            while outbox.bytes() < max_bytes {
                 let Some(rx) = self.rx.as_mut() else { break };
                 let r = match rx.try_recv() {
                     Ok(b) => Ok(b),
@@ -235,11 +235,11 @@ impl Subscription {
                     }
                     Err(broadcast::error::TryRecvError::Empty) => break,
                 };
-                if !self.handle(r, sink) {
+                if !self.handle(r, outbox) {
                     return false;
                 }
             }
-            if sink.bytes() > 0 {
+            if outbox.bytes() > 0 {
                 return true;
             }
         }
@@ -248,12 +248,12 @@ impl Subscription {
     fn handle(
         &mut self,
         r: Result<Batch, broadcast::error::RecvError>,
-        sink: &mut impl Sink,
+        outbox: &mut impl Outbox,
     ) -> bool {
         match r {
             Ok(batch) => {
                 for p in batch.iter() {
-                    self.deliver(p, sink);
+                    self.deliver(p, outbox);
                 }
                 true
             }
@@ -269,7 +269,7 @@ impl Subscription {
         }
     }
 
-    fn deliver(&mut self, p: &Published, sink: &mut impl Sink) {
+    fn deliver(&mut self, p: &Published, outbox: &mut impl Outbox) {
         let Some(sub) = self.topics.get_mut(&p.topic) else {
             return;
         };
@@ -295,13 +295,13 @@ impl Subscription {
             if let Some(f) = p.finger {
                 notice["finger"] = json!(f);
             }
-            sink.push(&notice.to_string());
+            outbox.push(&notice.to_string());
         }
         sub.last.insert(p.finger, (seq, false));
         if sub.k == 1 {
-            sink.push(p.envelope());
+            outbox.push(p.envelope());
         } else {
-            sink.push(&p.renumbered(seq));
+            outbox.push(&p.renumbered(seq));
         }
     }
 }

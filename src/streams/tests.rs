@@ -252,7 +252,7 @@ async fn refuses_bad_subscriptions() {
 
 #[test]
 fn frame_is_one_message_or_an_array() {
-    use super::subscription::Sink;
+    use super::subscription::Outbox;
     let mut f = Frame::default();
     assert!(f.is_empty());
     f.push(r#"{"a":1}"#);
