@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use handd::estimation::model::{HandModel, default_finger};
-use handd::sim::arm::Trajectory;
+use handd::motion::Trajectory;
 use handd::sim::excitation::Excitation;
 use handd::sim::hand::{SimConfig, SimHand};
 use handd::sim::scene::Scene;

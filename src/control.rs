@@ -13,7 +13,6 @@ use crate::estimation::model::HandModel;
 use crate::hand::protocol::{DeviceState, EstopSource};
 use crate::link::{Command, LinkError, LinkHandle};
 use crate::pipeline::{JointCalibration, Pipeline, PipelineConfig};
-use crate::rig::Rig;
 use crate::state::State;
 use crate::store::{CalibrationRecord, StoreError, on_blocking_thread};
 
@@ -58,9 +57,7 @@ pub async fn enable(s: &State) -> Result<(), ControlError> {
 /// Stops the motion jobs and the simulated arm, then disables the motor.
 pub async fn disable(s: &State) -> Result<(), ControlError> {
     s.jobs.stop_motion("the hand was disabled");
-    if let Rig::Sim(r) = &s.rig {
-        r.halt();
-    }
+    s.rig.halt();
     s.link.send(Command::Disable).await?;
     wait_for(300, 10, || hand_state_is(&s.link, "disabled")).await;
     Ok(())
@@ -72,9 +69,7 @@ pub async fn disable(s: &State) -> Result<(), ControlError> {
 pub async fn estop(s: &State) -> Result<(), ControlError> {
     s.link.send(Command::Estop(EstopSource::HostApi)).await?;
     s.jobs.stop_motion("emergency stop");
-    if let Rig::Sim(r) = &s.rig {
-        r.halt();
-    }
+    s.rig.halt();
     wait_for(300, 2, || {
         let snap = s.link.snapshot();
         let hand_stopped = snap

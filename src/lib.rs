@@ -20,6 +20,8 @@
 //!   daemon; re-exported as `daemon::config`.
 //! - [`json`] — JSON parsing that names the offending field.
 //!
+//! - [`motion`] — hand trajectories over time, pure: what jobs plan and
+//!   arms follow.
 //! - [`pipeline`] — samples to estimates at the sensor rate: calibrated
 //!   deflections, contact, contact point, force.
 //! - [`sim`] — the physically based simulated hand.
@@ -85,6 +87,7 @@ pub mod jobs;
 pub mod json;
 #[cfg(feature = "daemon")]
 pub mod link;
+pub mod motion;
 pub mod pipeline;
 #[cfg(feature = "daemon")]
 pub mod recording;

@@ -1,11 +1,17 @@
 //! The instruments beside the hand that jobs drive: the arm that moves the
 //! hand and the tracker that gives calibration truth.
 //!
-//! With the simulated hand they are the simulator's arm and tracker, reached
-//! outside the CAN bus as a real arm controller and tracker would be. With
-//! real hardware the arm belongs to the client: its pose arrives through
-//! `PUT /v1/hand/pose`, and tracker recordings are posted to the job.
+//! Jobs see them through two traits: an [`Arm`] that follows
+//! [`Trajectory`]s and a [`CalibrationRig`] (the string that excites a joint
+//! and the tracker that measures it). With the simulated hand both are the
+//! simulator's ([`SimRig`]), reached outside the CAN bus as a real arm
+//! controller and tracker would be. With real hardware the arm belongs to
+//! the client: its pose arrives through `PUT /v1/hand/pose`, and tracker
+//! recordings are posted to the job; the [`Rig`] then holds neither.
 
+use std::fmt::Debug;
+use std::future::Future;
+use std::pin::Pin;
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -13,7 +19,7 @@ use nalgebra::{Isometry3, Vector3};
 use tokio::sync::{broadcast, watch};
 use tokio_util::sync::CancellationToken;
 
-use crate::sim::arm::Trajectory;
+use crate::motion::Trajectory;
 use crate::sim::excitation::Excitation;
 use crate::sim::node::{SharedFirmware, lock};
 use crate::sim::tracker::TrackerReport;
@@ -111,21 +117,6 @@ impl SimRig {
         }
     }
 
-    /// Moves in a straight line to `to` at `speed` m/s (at least `min_s`).
-    pub async fn move_to(
-        &self,
-        to: Isometry3<f64>,
-        speed: f64,
-        cancel: &CancellationToken,
-    ) -> Result<(), MotionError> {
-        let from = self.hand_pose();
-        let d = (to.translation.vector - from.translation.vector).norm();
-        let angle = from.rotation.angle_to(&to.rotation);
-        let t = (d / speed.max(1e-6)).max(angle / 0.5).max(0.05);
-        self.follow(Trajectory::hold(from).then(to, t), cancel)
-            .await
-    }
-
     /// Stops the arm where it is and removes any string excitation.
     pub fn halt(&self) {
         *self.client_motion() = None;
@@ -202,10 +193,111 @@ impl TrackerFeed {
     }
 }
 
-/// The arm, whoever moves it.
-#[derive(Debug, Clone)]
-pub enum Rig {
-    Sim(Arc<SimRig>),
-    /// A real arm: the client moves it and reports the pose.
-    External,
+/// A motion under way: done, or stopped by its cancellation.
+pub type Motion<'a> = Pin<Box<dyn Future<Output = Result<(), MotionError>> + Send + 'a>>;
+
+/// An arm that moves the hand.
+pub trait Arm: Debug + Send + Sync {
+    /// The hand pose now (world).
+    fn hand_pose(&self) -> Isometry3<f64>;
+
+    /// Follows `trajectory` (time 0 = now) to its end, or stops where it is
+    /// when `cancel` fires.
+    fn follow<'a>(&'a self, trajectory: Trajectory, cancel: &'a CancellationToken) -> Motion<'a>;
+
+    /// Stops where it is, and anything it drives besides (a calibration
+    /// string).
+    fn halt(&self);
+
+    /// Moves in a straight line to `to` at `speed` m/s (and at most 0.5
+    /// rad/s, at least 50 ms).
+    fn move_to<'a>(
+        &'a self,
+        to: Isometry3<f64>,
+        speed: f64,
+        cancel: &'a CancellationToken,
+    ) -> Motion<'a> {
+        let from = self.hand_pose();
+        let d = (to.translation.vector - from.translation.vector).norm();
+        let angle = from.rotation.angle_to(&to.rotation);
+        let t = (d / speed.max(1e-6)).max(angle / 0.5).max(0.05);
+        self.follow(Trajectory::hold(from).then(to, t), cancel)
+    }
+}
+
+/// What a calibration job drives: a string that excites a joint, and the
+/// tracker that measures the link.
+pub trait CalibrationRig: Debug + Send + Sync {
+    /// The calibration string on `finger`'s tip for `duration` s from now,
+    /// with the tracker on `joint`'s link.
+    fn excite(&self, finger: usize, joint: usize, seed: u64, duration: f64);
+    /// Takes the string off `finger`.
+    fn stop_excitation(&self, finger: usize);
+    /// Tracker reports from now on, on the tracker's own clock (Unix origin).
+    fn tracker(&self) -> TrackerFeed;
+}
+
+impl Arm for SimRig {
+    fn hand_pose(&self) -> Isometry3<f64> {
+        SimRig::hand_pose(self)
+    }
+
+    fn follow<'a>(&'a self, trajectory: Trajectory, cancel: &'a CancellationToken) -> Motion<'a> {
+        Box::pin(SimRig::follow(self, trajectory, cancel))
+    }
+
+    fn halt(&self) {
+        SimRig::halt(self);
+    }
+}
+
+impl CalibrationRig for SimRig {
+    fn excite(&self, finger: usize, joint: usize, seed: u64, duration: f64) {
+        self.excite_for_calibration(finger, joint, seed, duration);
+    }
+
+    fn stop_excitation(&self, finger: usize) {
+        SimRig::stop_excitation(self, finger);
+    }
+
+    fn tracker(&self) -> TrackerFeed {
+        SimRig::tracker(self)
+    }
+}
+
+/// The instruments the daemon drives, whoever provides them.
+#[derive(Debug, Clone, Default)]
+pub struct Rig {
+    /// The arm, when the daemon moves the hand (`None`: the client does).
+    pub arm: Option<Arc<dyn Arm>>,
+    /// The calibration string and tracker (`None`: truth is posted).
+    pub calibration: Option<Arc<dyn CalibrationRig>>,
+    /// The simulator's rig, for what only the simulator has (`/v1/sim/arm`,
+    /// the simulated arm setting the hand pose).
+    pub sim: Option<Arc<SimRig>>,
+}
+
+impl Rig {
+    /// The simulator's arm, string and tracker.
+    pub fn simulated(rig: SimRig) -> Rig {
+        let rig = Arc::new(rig);
+        Rig {
+            arm: Some(rig.clone()),
+            calibration: Some(rig.clone()),
+            sim: Some(rig),
+        }
+    }
+
+    /// Nothing driven by the daemon: a real or replayed hand, whose arm
+    /// belongs to the client.
+    pub fn external() -> Rig {
+        Rig::default()
+    }
+
+    /// Stops the arm (and whatever it drives), if there is one.
+    pub fn halt(&self) {
+        if let Some(a) = &self.arm {
+            a.halt();
+        }
+    }
 }

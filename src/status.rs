@@ -7,7 +7,6 @@ use serde::Serialize;
 use crate::estimation::geometry::Pose;
 use crate::hand::device::fault_names;
 use crate::pipeline::ContactState;
-use crate::rig::Rig;
 use crate::state::State;
 use crate::store::{StoreError, on_blocking_thread};
 
@@ -140,9 +139,10 @@ pub async fn hand_status(s: &State) -> Result<HandStatus, StoreError> {
         state: format!("{:?}", a.state).to_lowercase(),
         faults: fault_names(a.faults),
     });
-    let hand_pose_age_s = match &s.rig {
-        Rig::Sim(_) => Some(0.0),
-        Rig::External => (pose_t > 0.0).then(|| (s.link.live.now() - pose_t).max(0.0)),
+    let hand_pose_age_s = if s.rig.sim.is_some() {
+        Some(0.0)
+    } else {
+        (pose_t > 0.0).then(|| (s.link.live.now() - pose_t).max(0.0))
     };
     Ok(HandStatus {
         state,

@@ -20,7 +20,7 @@ use serde_json::{Value, json};
 use super::AppState;
 use super::error::{ApiError, JsonBody, parse_value};
 use crate::estimation::geometry::Pose;
-use crate::rig::{Rig, SimRig};
+use crate::rig::SimRig;
 
 /// Most waypoints in one request.
 pub const MAX_WAYPOINTS: usize = 1000;
@@ -44,13 +44,12 @@ struct ArmRequest {
 }
 
 fn sim_rig(s: &AppState) -> Result<&SimRig, ApiError> {
-    match &s.rig {
-        Rig::Sim(r) => Ok(r),
-        Rig::External => Err(ApiError::conflict(
+    s.rig.sim.as_deref().ok_or_else(|| {
+        ApiError::conflict(
             "sim_only",
             "the arm belongs to the client on a real or replayed bus: report its pose with PUT /v1/hand/pose",
-        )),
-    }
+        )
+    })
 }
 
 fn arm_json(r: &SimRig) -> Value {

@@ -12,7 +12,6 @@ use crate::control::{self, ControlError};
 use crate::estimation::geometry::Pose;
 use crate::estimation::model::HandModel;
 use crate::link::LinkError;
-use crate::rig::Rig;
 use crate::status;
 
 pub async fn health(State(s): State<AppState>) -> Json<Value> {
@@ -126,7 +125,7 @@ pub async fn put_pose(
     };
     let pose: Pose = parse_value(body).map_err(ApiError::invalid)?;
     let iso = crate::compute::hand_isometry(&pose, "pose")?;
-    if matches!(s.rig, Rig::Sim(_)) {
+    if s.rig.sim.is_some() {
         return Err(ApiError::conflict(
             "conflict",
             "the simulated arm sets the hand pose; PUT /v1/hand/pose is for real arms (--can, --replay)",

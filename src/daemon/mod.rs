@@ -171,12 +171,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                 false,
                 shutdown.clone(),
             )?;
-            let rig = Rig::Sim(Arc::new(SimRig::new(
-                fw.clone(),
-                sim_pose_rx,
-                tracker_tx,
-                unix0,
-            )));
+            let rig = Rig::simulated(SimRig::new(fw.clone(), sim_pose_rx, tracker_tx, unix0));
             (link, rig, Some(fw), Some(truth_tx))
         }
         Source::Can(iface) => {
@@ -191,7 +186,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                 true,
                 shutdown.clone(),
             )?;
-            (link, Rig::External, None, None)
+            (link, Rig::external(), None, None)
         }
         Source::Replay { file, fast } if session_file(file)? => {
             let bytes =
@@ -215,7 +210,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
             };
             let feed = link::SessionFeed::new(events, speed);
             let (link, _) = link::spawn_session(*core, feed, pose_tx, shutdown.clone())?;
-            (link, Rig::External, None, None)
+            (link, Rig::external(), None, None)
         }
         Source::Replay { file, fast } => {
             let text = std::fs::read_to_string(file)
@@ -236,7 +231,7 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                 true,
                 shutdown.clone(),
             )?;
-            (link, Rig::External, None, None)
+            (link, Rig::external(), None, None)
         }
     };
     // Restore the active calibrations and the newest tares (a replayed

@@ -100,10 +100,10 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     let mut truth: Vec<TruthSample> = Vec::new();
     let started = tokio::time::Instant::now();
     let end = started + Duration::from_secs_f64(p.duration_s);
-    let rig = ctx.sim().ok();
+    let rig = ctx.calibration_rig();
     let mut feed = rig.as_ref().map(|r| r.tracker());
     if let Some(r) = &rig {
-        r.excite_for_calibration(
+        r.excite(
             p.finger,
             p.joint,
             ctx.services.seed ^ ctx.id as u64,

@@ -32,9 +32,9 @@ use crate::estimation::localize::{self, LocalizeOptions, Reading};
 use crate::estimation::model::{FaceRef, Finger, HandModel};
 use crate::estimation::surface::{ContactDetector, TraceOptions};
 use crate::link::Command;
+use crate::motion::Trajectory;
 use crate::pipeline::HeldContact;
 use crate::rig::Rig;
-use crate::sim::arm::Trajectory;
 
 const STANDOFF: f64 = 0.020;
 const APPROACH_SPEED: f64 = 0.005;
@@ -166,7 +166,7 @@ impl Params {
                 }
             }
         }
-        if matches!(rig, Rig::External) {
+        if rig.arm.is_none() {
             return Err(Refusal::conflict(
                 "needs_arm",
                 "localize jobs drive the arm, which only the simulated hand has in this daemon; \
@@ -190,7 +190,7 @@ fn faces(finger: &Finger, p: &Params) -> Vec<FaceRef> {
 }
 
 pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
-    let rig = ctx.sim()?;
+    let rig = ctx.arm()?;
     let finger = ctx.model.fingers[p.finger].clone();
     let n = finger.links.len();
     let active = ctx.on_store(|st| st.active_calibrations()).await?;

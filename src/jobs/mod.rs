@@ -35,7 +35,7 @@ use crate::estimation::calibration::TruthSample;
 use crate::estimation::model::HandModel;
 use crate::link::{LinkHandle, unix_now};
 use crate::pipeline::Estimate;
-use crate::rig::{Rig, SimRig};
+use crate::rig::{Arm, CalibrationRig, Rig};
 use crate::store::{JobError, JobRecord, JobStatus, JobUpdate, Store, StoreError};
 
 /// A job request (`POST /v1/jobs`).
@@ -64,7 +64,7 @@ impl JobRequest {
     /// a renewed lease).
     pub fn moves(&self, rig: &Rig) -> bool {
         match self {
-            JobRequest::Calibration(_) => matches!(rig, Rig::Sim(_)),
+            JobRequest::Calibration(_) => rig.calibration.is_some(),
             JobRequest::Tare(_) => false,
             _ => true,
         }
@@ -415,8 +415,8 @@ impl Jobs {
             req.lease_s()
                 .map_or(self.default_lease, Duration::from_secs_f64)
         });
-        let (truth_tx, truth_rx) = match (&req, &self.services.rig) {
-            (JobRequest::Calibration(_), Rig::External) => {
+        let (truth_tx, truth_rx) = match (&req, &self.services.rig.calibration) {
+            (JobRequest::Calibration(_), None) => {
                 let (tx, rx) = mpsc::channel(1);
                 (Some(tx), Some(rx))
             }
@@ -640,15 +640,19 @@ impl Ctx {
             .map_err(Stop::from)
     }
 
-    /// The simulated arm, or a failure naming what real hardware needs.
-    pub fn sim(&self) -> Result<Arc<SimRig>, Stop> {
-        match &self.services.rig {
-            Rig::Sim(s) => Ok(s.clone()),
-            Rig::External => Err(Stop::failed(
+    /// The arm the daemon drives, or a failure naming what it lacks.
+    pub fn arm(&self) -> Result<Arc<dyn Arm>, Stop> {
+        self.services.rig.arm.clone().ok_or_else(|| {
+            Stop::failed(
                 "needs_arm",
                 "this job drives the arm, which only the simulated hand has here",
-            )),
-        }
+            )
+        })
+    }
+
+    /// The calibration string and tracker, if the daemon drives them.
+    pub fn calibration_rig(&self) -> Option<Arc<dyn CalibrationRig>> {
+        self.services.rig.calibration.clone()
     }
 
     /// Reports progress (0..1), at most 5 times a second.
@@ -752,9 +756,7 @@ impl Ctx {
     /// Leaves the hand safe after a job: the arm halted, the string gone,
     /// the tendon released (motion jobs).
     async fn make_safe(&self, moved: bool) {
-        if let Rig::Sim(s) = &self.services.rig {
-            s.halt();
-        }
+        self.services.rig.halt();
         if moved {
             let snap = self.services.link.snapshot();
             if snap.host.enabled {

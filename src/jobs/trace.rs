@@ -26,8 +26,8 @@ use super::{Ctx, Done, Refusal, Stop, check_finger, check_vec};
 use crate::estimation::kinematics::forward;
 use crate::estimation::model::HandModel;
 use crate::estimation::surface::{self, TraceOptions, TraceSample, fit_circle, fit_cylinder};
+use crate::motion::Trajectory;
 use crate::rig::Rig;
-use crate::sim::arm::Trajectory;
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -122,7 +122,7 @@ impl Params {
         if !(self.sweep.is_finite() && (0.05..=1.5).contains(&self.sweep)) {
             return Err(Refusal::invalid("sweep must be between 0.05 and 1.5 rad"));
         }
-        if matches!(rig, Rig::External) {
+        if rig.arm.is_none() {
             return Err(Refusal::conflict(
                 "needs_arm",
                 "trace jobs drive the arm, which only the simulated hand has in this daemon; with a \
@@ -296,7 +296,7 @@ impl Frame {
 }
 
 pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
-    let rig = ctx.sim()?;
+    let rig = ctx.arm()?;
     let finger = ctx.model.fingers[p.finger].clone();
     let active = ctx.on_store(|st| st.active_calibrations()).await?;
     if !active.iter().any(|c| c.finger == p.finger && c.joint == 0) {
@@ -471,7 +471,7 @@ mod tests {
     #[test]
     fn bad_parameters_are_refused() {
         let m = HandModel::default_sdm();
-        let rig = Rig::External;
+        let rig = Rig::external();
         let mut p = params(0.07);
         p.depth = 0.2;
         assert!(p.validate(&m, &rig).is_err());

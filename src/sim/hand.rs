@@ -16,7 +16,6 @@
 use nalgebra::{Isometry3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use super::arm::Trajectory;
 use super::excitation::Excitation;
 use super::finger::{FingerState, Loads, SimError};
 use super::hall::{HallElectrical, JointSensors};
@@ -25,6 +24,7 @@ use super::scene::Scene;
 use super::tracker::{Tracker, TrackerConfig, TrackerReport};
 use crate::estimation::geometry::{Pose, Vec3, to_array};
 use crate::estimation::model::{Face, Finger, HandModel};
+use crate::motion::Trajectory;
 
 /// Tunables of the simulated hand, with the defaults the book states (docs:
 /// the simulator, noise and where it comes from).

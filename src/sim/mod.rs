@@ -16,7 +16,7 @@
 //! | [`finger`] | quasi-static flexures with one frictional contact |
 //! | [`hall`] | dipole-field hall sensors, ratiometric output, 16-bit ADC |
 //! | [`tracker`] | the magnetic tracker giving calibration truth |
-//! | [`arm`] | scripted hand trajectories with jitter |
+//! | [`arm`] | the simulated arm: it follows [`crate::motion`] trajectories, with seeded jitter |
 //! | [`excitation`] | the calibration string: sync pulse, random tip forces |
 //! | [`hand`] | the whole hand stepped on a virtual clock, with faults |
 //! | [`firmware`] | the hand's side of the CAN protocol: frames out, commands in, heartbeat watchdog |

@@ -25,7 +25,7 @@ use crate::estimation::kinematics::forward;
 use crate::estimation::localize::{self, LocalizeOptions, Reading};
 use crate::estimation::model::{Face, FaceRef, HandModel};
 use crate::estimation::surface::{ContactDetector, TraceOptions};
-use crate::sim::arm::Trajectory;
+use crate::motion::Trajectory;
 use crate::sim::hand::{SimConfig, SimHand, SimStep};
 use crate::sim::objects::{Object, Sphere};
 use crate::sim::scene::Scene;

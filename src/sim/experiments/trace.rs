@@ -23,7 +23,8 @@ use crate::estimation::model::HandModel;
 use crate::estimation::surface::{
     self, ShapeFit, TraceOptions, TraceSample, fit_circle, fit_cylinder,
 };
-use crate::sim::arm::{Jitter, Trajectory};
+use crate::motion::Trajectory;
+use crate::sim::arm::jitter;
 use crate::sim::hand::{SimConfig, SimHand};
 use crate::sim::objects::Object;
 use crate::sim::scene::Scene;
@@ -214,12 +215,5 @@ fn passes(
         }
         t = t.then(pose_at(a1, z, outside, centre, plan, tip), 0.4);
     }
-    t.with_jitter(Jitter::new(
-        seed,
-        8,
-        1.0,
-        8.0,
-        plan.jitter,
-        0.3f64.to_radians(),
-    ))
+    t.with_jitter(jitter(seed, 8, 1.0, 8.0, plan.jitter, 0.3f64.to_radians()))
 }
