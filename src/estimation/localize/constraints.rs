@@ -18,6 +18,14 @@
 //! (a, d) carried by that rotation changes by `δa = ω × a`,
 //! `δd = ω · (a × p_i)`. A torque also changes directly, `δτ_i = R_i K_i δθ_i`.
 //!
+//! A contact that rolls on a curved object (a pad rocked on a knob) is not
+//! one point: it stays at `o − ρ n` for the object's centre of curvature o
+//! and radius ρ, n the face's outward normal of the reading. Both rows are
+//! linear in (o, ρ): the face row `n · o − ρ = n · x_f` and the torque rows
+//! `τ_j · o − ρ τ_j · n = τ_j · p_j` (b = −1 and −τ_j · n; the pair rows
+//! hold no point). The noise of b is left out: it is ρ times a normal's
+//! error, against the lever times it in the rows themselves.
+//!
 //! Positions are relative to the localiser's reference origin.
 
 use nalgebra::{Matrix3, Vector3};
@@ -106,6 +114,10 @@ pub(super) struct Rows {
     pub joints: usize,
     pub a: [Vector3<f64>; MAX_ROWS],
     pub d: [f64; MAX_ROWS],
+    /// The coefficient of the rolling radius ρ (see [`super::information`]):
+    /// a contact rolling on a curved object of radius ρ about its centre o
+    /// is at `o − ρ n`, so the rows read `a · o + b ρ = d`.
+    pub b: [f64; MAX_ROWS],
     /// `Da[r][i]`: δa_r per δθ_i.
     pub da: [[Matrix3<f64>; MAX_LINKS]; MAX_ROWS],
     /// `Dd[r][i]`: δd_r = Dd · δθ_i.
@@ -119,6 +131,7 @@ impl Rows {
             joints,
             a: [Vector3::zeros(); MAX_ROWS],
             d: [0.0; MAX_ROWS],
+            b: [0.0; MAX_ROWS],
             da: [[Matrix3::zeros(); MAX_LINKS]; MAX_ROWS],
             dd: [[Vector3::zeros(); MAX_LINKS]; MAX_ROWS],
         }
@@ -156,11 +169,13 @@ pub(super) fn rows(frame: &ReadingFrame, g: &FaceGeom) -> Rows {
     on_plane[g.axis] = g.level;
     let xf = lf.rot * on_plane + lf.origin;
     rows.push_carried(frame, n, n.dot(&xf), link + 1);
+    rows.b[0] = -1.0;
     // Torque planes through each pivot: carried by the joints proximal to
     // j, plus the direct change of τ_j.
     for (j, jf) in frame.joints[..=link].iter().enumerate() {
         let r = rows.m;
         rows.push_carried(frame, jf.tau, jf.tau.dot(&jf.pivot), j);
+        rows.b[r] = -jf.tau.dot(&n);
         let rk = jf.rest * jf.stiffness;
         rows.da[r][j] = rk;
         rows.dd[r][j] = rk.tr_mul(&jf.pivot);

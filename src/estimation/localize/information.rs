@@ -26,6 +26,14 @@
 //! on the left; without forgetting, W + P = A and this is A⁻¹), and the
 //! residual `s − 2 gᵀx + xᵀ H x + |β|²` has about `m − 3` degrees of freedom
 //! and, for unit rows, a standard deviation of `√(2 Σ λ^2k rows)`.
+//!
+//! A rolling contact adds one unknown, the radius ρ of the object it rolls
+//! on (see [`super::constraints`]): the first three unknowns are then the
+//! object's centre of curvature o, each row gains `b_r ρ`, and ρ has the
+//! prior `ρ²/σ_ρ²` (ρ = 0 is a point fixed in the world, so that readings
+//! which do not show rolling give the point as before). The contact of the
+//! latest reading is `c = o − ρ n` (n its face normal), with the covariance
+//! `J Σ Jᵀ`, `J = (I, −n)`.
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -67,8 +75,9 @@ pub(super) struct Weighting {
     pub varying_share: f64,
 }
 
-/// Unknowns: the point and three bias coordinates per joint.
-const P: usize = 3 + 3 * MAX_LINKS;
+/// Unknowns: the point (or centre), three bias coordinates per joint and
+/// the rolling radius.
+const P: usize = 4 + 3 * MAX_LINKS;
 
 type Square = [[f64; P]; P];
 
@@ -79,8 +88,13 @@ const DISTAL_FLOOR: f64 = 1e-18;
 /// The accumulated information of one face hypothesis.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub(super) struct Information {
-    /// Unknowns in use: 3 + 3 · links.
+    /// Unknowns in use: 3 + 3 · links, and one more with rolling.
     p: usize,
+    /// Bias unknowns: 3 · links, from index 3.
+    biases: usize,
+    /// 1/σ_ρ² of the rolling radius (index `3 + biases`), when rolling is
+    /// modelled.
+    rolling_precision: Option<f64>,
     h: Square,
     g: [f64; P],
     s: f64,
@@ -135,10 +149,17 @@ impl Solution {
 }
 
 impl Information {
-    /// Empty information for a finger of `links` links (≤ MAX_LINKS).
-    pub fn new(links: usize) -> Information {
+    /// Empty information for a finger of `links` links (≤ MAX_LINKS); with
+    /// `rolling_sd` > 0 (m), the contact may roll on an object of radius
+    /// about that (the prior's 1σ).
+    pub fn new(links: usize, rolling_sd: f64) -> Information {
+        let biases = 3 * links.min(MAX_LINKS);
+        let rolling_precision =
+            (rolling_sd > 0.0 && rolling_sd.is_finite()).then(|| rolling_sd.powi(-2));
         Information {
-            p: 3 + 3 * links.min(MAX_LINKS),
+            p: 3 + biases + usize::from(rolling_precision.is_some()),
+            biases,
+            rolling_precision,
             h: [[0.0; P]; P],
             g: [0.0; P],
             s: 0.0,
@@ -261,6 +282,9 @@ impl Information {
             let mut h = [0.0; P];
             let a = Vector3::from_fn(|x, _| whiten(r, &|k| rows.a[k][x]));
             h[..3].copy_from_slice(a.as_slice());
+            if self.rolling_precision.is_some() {
+                h[3 + self.biases] = whiten(r, &|k| rows.b[k]);
+            }
             for i in 0..nj {
                 let j = Vector3::from_fn(|x, _| whiten(r, &|k| jac[k][i][x]));
                 for x in 0..3 {
@@ -306,15 +330,28 @@ impl Information {
         (q.max(0.0) / self.gw).sqrt()
     }
 
-    /// The point and its covariance; `None` while the information does not
-    /// fix all three coordinates (also when the correction for noisy
-    /// regressors takes away what looked like information: that was the
-    /// noise's own).
-    pub fn solve(&self) -> Option<Solution> {
+    /// The prior precision of unknown `i`: 1 for a bias, 1/σ_ρ² for the
+    /// rolling radius, none for the point.
+    fn prior(&self, i: usize) -> f64 {
+        if i < 3 {
+            0.0
+        } else if i < 3 + self.biases {
+            1.0
+        } else {
+            self.rolling_precision.unwrap_or(0.0)
+        }
+    }
+
+    /// The contact and its covariance, at the face normal `normal` (world)
+    /// of the latest reading when rolling is modelled; `None` while the
+    /// information does not fix all three coordinates (also when the
+    /// correction for noisy regressors takes away what looked like
+    /// information: that was the noise's own).
+    pub fn solve(&self, normal: &Vector3<f64>) -> Option<Solution> {
         let p = self.p;
         let mut a = self.h;
         for (i, row) in a.iter_mut().enumerate().take(p).skip(3) {
-            row[i] += 1.0;
+            row[i] += self.prior(i);
         }
         let mut rhs = self.g;
         for i in 0..3 {
@@ -333,19 +370,43 @@ impl Information {
         for i in 0..p {
             x[i] = (0..p).map(|j| inv[i][j] * rhs[j]).sum();
         }
-        let point = Vector3::new(x[0], x[1], x[2]);
-        // Covariance of the point: rows 0..3 of A⁻¹ (W + P) A⁻¹.
+        // The contact is the centre less ρ n (the point itself without
+        // rolling): J x with J = (I, −n) on (o, ρ).
+        let rho = self.rolling_precision.map(|_| 3 + self.biases);
+        let jrow = |i: usize| -> [f64; P] {
+            let mut j = [0.0; P];
+            j[i] = 1.0;
+            if let Some(r) = rho {
+                j[r] = -normal[i];
+            }
+            j
+        };
+        let point = Vector3::from_fn(|i, _| {
+            let j = jrow(i);
+            (0..p).map(|u| j[u] * x[u]).sum()
+        });
+        // Covariance of the contact: J A⁻¹ (W + P) A⁻¹ Jᵀ.
+        let left: Vec<[f64; P]> = (0..3)
+            .map(|i| {
+                let j = jrow(i);
+                let mut row = [0.0; P];
+                for (w, slot) in row.iter_mut().enumerate().take(p) {
+                    *slot = (0..p).map(|u| j[u] * inv[u][w]).sum();
+                }
+                row
+            })
+            .collect();
         let mut covariance = Matrix3::zeros();
         for i in 0..3 {
             for k in 0..3 {
                 let mut v = 0.0;
                 for u in 0..p {
-                    if inv[i][u] == 0.0 {
+                    if left[i][u] == 0.0 {
                         continue;
                     }
                     for w in 0..p {
-                        let mid = self.w[u][w] + if u == w && u >= 3 { 1.0 } else { 0.0 };
-                        v += inv[i][u] * mid * inv[w][k];
+                        let mid = self.w[u][w] + if u == w { self.prior(u) } else { 0.0 };
+                        v += left[i][u] * mid * left[k][w];
                     }
                 }
                 covariance[(i, k)] = v;
@@ -361,9 +422,7 @@ impl Information {
             ssr -= 2.0 * self.g[i] * x[i];
             let hx: f64 = (0..p).map(|j| self.h[i][j] * x[j]).sum();
             ssr += x[i] * hx;
-            if i >= 3 {
-                ssr += x[i] * x[i];
-            }
+            ssr += self.prior(i) * x[i] * x[i];
         }
         Some(Solution {
             point,

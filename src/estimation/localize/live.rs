@@ -37,6 +37,23 @@
 //! sums by λ (exponential forgetting, memory 1/(1 − λ) readings). Nothing
 //! is kept of a contact after it ends ([`LiveLocalizer::reset`]).
 //!
+//! # A contact that rolls
+//!
+//! A pad rocked on a rounded object rolls on it: the contact moves over
+//! the object by about its radius times the rocking angle (0.5–1 mm for a
+//! knob of 6 mm at ±5°), so no single world point satisfies every reading.
+//! On a sphere of centre o and radius ρ the contact of reading k is
+//! `o − ρ n_k` (n_k the face's outward normal), and every row stays linear
+//! in (o, ρ) (see [`super::constraints`]). Each hypothesis therefore keeps
+//! a second information form with ρ as a fourth unknown. The tests and the
+//! choice among hypotheses use the fixed point, as above; the reported
+//! point is the rolling contact of the latest reading where the readings
+//! show the rolling — where it lowers the weighted residual by more than
+//! [`ROLLING_EVIDENCE`] — and the fixed point otherwise. The face rows
+//! say little of ρ (they are tangent planes of the sphere, a
+//! second-order effect); the torque planes, which pass through the moving
+//! contact, show it.
+//!
 //! # Noise and the uncertainty
 //!
 //! The rows are weighted by their noise, derived from the deflections':
@@ -177,7 +194,21 @@ pub struct LiveOptions {
     /// The share of the systematic deflection error taken to vary from
     /// reading to reading (weighted like white noise).
     pub varying_share: f64,
+    /// The 1σ of the prior on the radius of the object the contact rolls on,
+    /// m; 0: the contact is a point fixed in the world.
+    #[serde(default = "default_rolling_sd")]
+    pub rolling_sd: f64,
 }
+
+fn default_rolling_sd() -> f64 {
+    DEFAULT_ROLLING_SD
+}
+
+/// 1 m: no preference among the radii of the objects a finger touches; the
+/// prior only keeps the information regular while the motion has not yet
+/// shown the radius (the rolling contact is reported only once it has, see
+/// [`ROLLING_EVIDENCE`]). A tighter prior would bias an exact answer.
+pub const DEFAULT_ROLLING_SD: f64 = 1.0;
 
 impl Default for LiveOptions {
     fn default() -> Self {
@@ -190,6 +221,7 @@ impl Default for LiveOptions {
             min_readings: DEFAULT_MIN_READINGS,
             max_friction: DEFAULT_MAX_FRICTION,
             varying_share: DEFAULT_VARYING_SHARE,
+            rolling_sd: DEFAULT_ROLLING_SD,
         }
     }
 }
@@ -223,6 +255,7 @@ impl LiveOptions {
             ("residual_tolerance", self.residual_tolerance),
             ("extent_tolerance", self.extent_tolerance),
             ("surface_noise", self.surface_noise),
+            ("rolling_sd", self.rolling_sd),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(name, v, "finite and ≥ 0");
@@ -295,6 +328,10 @@ pub struct Hypothesis {
     /// The force fit at the point in the latest reading (determined only).
     pub force: Option<ForceFit>,
     pub verdict: Verdict,
+    /// Where the readings say the contact rolls (see [`ROLLING_EVIDENCE`]):
+    /// the contact of the latest reading, world, m, and its 1-σ radius.
+    #[serde(default)]
+    pub rolling: Option<(Vector3<f64>, f64)>,
 }
 
 impl Hypothesis {
@@ -339,7 +376,10 @@ struct Track {
     /// of the face from it, m.
     centre: Vector3<f64>,
     half_diagonal: f64,
+    /// The rows of a point fixed in the world, which decide the tests.
     info: Information,
+    /// The same rows with the contact rolling on a curved object.
+    rolling: Information,
     /// Where the rows are whitened (relative): the last determined point,
     /// and its radius.
     weight_at: Option<WeightPoint>,
@@ -371,6 +411,12 @@ pub struct LiveLocalizer {
     #[serde(default)]
     loaded: Vec<bool>,
 }
+
+/// How much smaller (in noise units squared) the weighted residual of a
+/// rolling contact must be than that of a fixed point before the rolling
+/// contact is reported: 10.83, the 99.9th percentile of χ² with one degree
+/// of freedom (the radius is one more unknown).
+pub const ROLLING_EVIDENCE: f64 = 10.83;
 
 /// A joint is loaded when the Mahalanobis norm of its mean load, under its
 /// systematic error plus its white noise averaged over the readings, is at
@@ -409,7 +455,8 @@ impl LiveLocalizer {
                     links: finger.links.len(),
                     centre,
                     half_diagonal,
-                    info: Information::new(finger.links.len()),
+                    info: Information::new(finger.links.len(), 0.0),
+                    rolling: Information::new(finger.links.len(), opts.rolling_sd),
                     weight_at: None,
                     force_sum: Vector3::zeros(),
                     axis_sum: Vector3::zeros(),
@@ -425,6 +472,7 @@ impl LiveLocalizer {
                             undetermined: Some(None),
                             ..Verdict::default()
                         },
+                        rolling: None,
                     },
                 }
             })
@@ -454,7 +502,9 @@ impl LiveLocalizer {
         self.load_weight = 0.0;
         self.loaded.iter_mut().for_each(|l| *l = false);
         for t in &mut self.tracks {
-            t.info = Information::new(t.links);
+            t.info = Information::new(t.links, 0.0);
+            t.rolling = Information::new(t.links, self.opts.rolling_sd);
+            t.report.rolling = None;
             t.weight_at = None;
             t.force_sum = Vector3::zeros();
             t.axis_sum = Vector3::zeros();
@@ -530,6 +580,7 @@ impl LiveLocalizer {
                 .map(|(x, sd)| (x - origin, sd));
             t.update(&frame, noise, &load, &opts, readings, fixed);
             t.report.point = t.report.point.map(|p| p + origin);
+            t.report.rolling = t.report.rolling.map(|(p, r)| (p + origin, r));
         }
         self.status()
     }
@@ -604,8 +655,12 @@ impl LiveLocalizer {
         LiveStatus {
             readings: self.readings,
             best: best.and_then(|h| {
-                let point = h.point?;
-                let uncertainty = h.uncertainty?.hypot(0.5 * rival(&point, h.face));
+                // The contact as it rolls, where the readings show it.
+                let (point, radius) = match h.rolling {
+                    Some(r) => r,
+                    None => (h.point?, h.uncertainty?),
+                };
+                let uncertainty = radius.hypot(0.5 * rival(&point, h.face));
                 Some(LiveFix {
                     face: h.face,
                     point,
@@ -646,27 +701,32 @@ impl Track {
             .or(self.weight_at)
             .unwrap_or_else(|| (lf.rot * self.centre + lf.origin, self.half_diagonal));
         self.info.forget(opts.forgetting);
+        self.rolling.forget(opts.forgetting);
         self.force_sum *= opts.forgetting;
         self.axis_sum *= opts.forgetting;
         self.force_weight *= opts.forgetting;
         let rows = rows(frame, &self.geom);
+        let weighting = Weighting {
+            surface: opts.surface_noise,
+            at_sd,
+            varying_share: opts.varying_share,
+        };
         let face_sd = self
             .info
-            .add(
-                &rows,
-                &at,
-                noise,
-                &theta[link + 1..],
-                &Weighting {
-                    surface: opts.surface_noise,
-                    at_sd,
-                    varying_share: opts.varying_share,
-                },
-            )
+            .add(&rows, &at, noise, &theta[link + 1..], &weighting)
             .unwrap_or(0.0);
+        let normal = lf.rot * self.geom.normal;
         let report = &mut self.report;
         report.force = None;
-        let Some(sol) = self.info.solve() else {
+        report.rolling = None;
+        let rolled = if opts.rolling_sd > 0.0 {
+            self.rolling
+                .add(&rows, &at, noise, &theta[link + 1..], &weighting);
+            self.rolling.solve(&normal)
+        } else {
+            None
+        };
+        let Some(sol) = self.info.solve(&normal) else {
             report.point = None;
             report.uncertainty = None;
             report.residual = None;
@@ -696,6 +756,13 @@ impl Track {
         }
         self.weight_at = Some((sol.point, sol.radius));
         self.report.verdict = self.tests(frame, &sol, face_sd, opts);
+        // Rolling is reported where it explains the rows much better than
+        // a fixed point does (its one more unknown is worth its χ²₁).
+        if let Some(r) = rolled
+            && sol.ssr - r.ssr > ROLLING_EVIDENCE
+        {
+            self.report.rolling = Some((r.point, r.radius));
+        }
     }
 
     /// Extent, pressing and residual tests of a determined point.
@@ -815,7 +882,8 @@ pub fn point_uncertainty(
         return None;
     }
     let origin = *point;
-    let mut info = Information::new(n);
+    // A point found from a handful of readings: fixed, not rolling.
+    let mut info = Information::new(n, 0.0);
     for (r, f) in readings.iter().zip(faces) {
         let pose = forward(finger, &r.hand, &r.joints).ok()?;
         let load = r.load();
@@ -828,5 +896,5 @@ pub fn point_uncertainty(
         };
         info.add(&rows, &Vector3::zeros(), noise, &load[f.link + 1..], &w)?;
     }
-    info.solve().map(|s| s.radius)
+    info.solve(&Vector3::zeros()).map(|s| s.radius)
 }

@@ -514,3 +514,68 @@ fn the_friction_cone_by_hand() {
     assert!(within_cone(&pull, Some(&steep), &n, 0.9));
     assert!(!within_cone(&pull, Some(&steep), &n, 0.5));
 }
+
+/// A pad pressed on a sphere of 6 mm radius and rocked ±5°: the contact
+/// moves over the sphere (it stays at o − ρ n for the sphere's centre o and
+/// the pad's normal n), 0.5–1 mm over the motion. With the rolling model the
+/// reported point is the contact of the latest reading, exactly; a
+/// localiser of a point fixed in the world (`rolling_sd` 0) is a tenth of a
+/// millimetre or more off it, on either pad.
+#[test]
+fn a_contact_moving_over_a_sphere_is_followed() {
+    use crate::estimation::force::equilibrium_deflections;
+    use crate::estimation::kinematics::forward;
+    use nalgebra::{Isometry3, Translation3};
+    let f = default_finger("f");
+    let noise = weights_only(&f);
+    let radius = 0.006;
+    for link in 0..f.links.len() {
+        let face = FaceRef {
+            link,
+            face: f.links[link].pad,
+        };
+        let (q, n) = face_point(&f, face, 0.4, 0.6);
+        let axes = rocking_axes(&n);
+        let force_hand = press(&n, 0.2);
+        let outward = f.links[link].geometry.face_plane(face.face).0;
+        // A second of readings at 1 kHz, 1.25 cycles: the last one at the
+        // end of a swing, the contact farthest from its mean.
+        let readings: Vec<(Reading, Vector3<f64>)> = (0..1000)
+            .map(|k| {
+                let rot = rocking_rotation(&base(), axes, ROCK, k as f64 / 800.0);
+                let force = rot * force_hand;
+                // The pad's normal at this orientation and load (the hand's
+                // position does not change either).
+                let turned = Isometry3::from_parts(Translation3::identity(), rot);
+                let joints = equilibrium_deflections(&f, &turned, link, &q, &force).unwrap();
+                let pose = forward(&f, &turned, &joints).unwrap();
+                let c = OBJECT - pose.link_rotation(link) * outward * radius;
+                (contact_reading(&f, link, &q, &c, &rot, &force).unwrap(), c)
+            })
+            .collect();
+        let first = readings[0].1;
+        let moved = readings
+            .iter()
+            .map(|(_, c)| (c - first).norm())
+            .fold(0.0, f64::max);
+        assert!(moved > 4e-4, "the contact moves {moved} m");
+        for rolling_sd in [LiveOptions::default().rolling_sd, 0.0] {
+            let opts = LiveOptions {
+                rolling_sd,
+                ..LiveOptions::default()
+            };
+            let mut loc = LiveLocalizer::new(&f, Some(&[face]), opts).unwrap();
+            let mut status = None;
+            for (r, _) in &readings {
+                status = Some(loc.update(&f, r, &noise));
+            }
+            let best = status.unwrap().best.expect("a point");
+            let err = (best.point - readings[readings.len() - 1].1).norm();
+            if rolling_sd > 0.0 {
+                assert!(err < 1e-6, "link {link}, rolling: {err:e} m");
+            } else {
+                assert!(err > 1e-4, "link {link}, fixed point: {err:e} m");
+            }
+        }
+    }
+}
