@@ -95,8 +95,9 @@ pub async fn recover(s: &State) -> Result<(), ControlError> {
 
 /// A new hand model, while no job is queued or running: checked (it must
 /// make a pipeline), stored, given to the link and to the state; the active
-/// calibrations of joints it still has are sent again.
-pub async fn set_model(s: &State, model: HandModel) -> Result<(), ControlError> {
+/// calibrations of joints it still has are sent again. Returns the model as
+/// stored.
+pub async fn set_model(s: &State, model: HandModel) -> Result<serde_json::Value, ControlError> {
     if s.jobs.busy()? {
         return Err(ControlError::Busy);
     }
@@ -104,6 +105,7 @@ pub async fn set_model(s: &State, model: HandModel) -> Result<(), ControlError> 
         .map_err(|e| ControlError::InvalidModel(e.to_string()))?;
     let stored =
         serde_json::to_value(&model).map_err(|e| ControlError::InvalidModel(e.to_string()))?;
+    let value = stored.clone();
     on_blocking_thread(&s.store, move |st| st.set_setting("model", &stored)).await?;
     *s.model
         .write()
@@ -111,7 +113,7 @@ pub async fn set_model(s: &State, model: HandModel) -> Result<(), ControlError> 
     s.link.send(Command::Model(model.clone())).await?;
     let active = on_blocking_thread(&s.store, |st| st.active_calibrations()).await?;
     apply_calibrations(&s.link, &model, &active).await?;
-    Ok(())
+    Ok(value)
 }
 
 /// Sends the stored calibrations that fit `model` to the link; one that

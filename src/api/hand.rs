@@ -165,9 +165,7 @@ pub async fn put_model(
 ) -> Result<Json<Value>, ApiError> {
     let model =
         HandModel::from_json(&body.to_string()).map_err(|e| ApiError::invalid(e.to_string()))?;
-    let value = serde_json::to_value(&model).map_err(|e| ApiError::invalid(e.to_string()))?;
-    control::set_model(&s, model).await?;
-    Ok(Json(value))
+    Ok(Json(control::set_model(&s, model).await?))
 }
 
 /// `GET /v1/estimates/latest`: the newest estimate of every finger, aged

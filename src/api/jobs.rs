@@ -12,7 +12,7 @@ use super::error::{Id, JsonBody, Query, on_store};
 use super::{ApiError, AppState, parse_value};
 use crate::estimation::calibration::TruthSample;
 use crate::jobs::{Refusal, SubmitError};
-use crate::store::{JobFilter, JobStatus};
+use crate::store::{JobFilter, JobRecord, JobStatus};
 
 fn refusal(r: Refusal) -> ApiError {
     if r.conflict {
@@ -89,7 +89,8 @@ pub async fn get_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value
     Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)))
 }
 
-pub async fn cancel_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+/// Job `id`, unless it has ended (409 `job_finished`) or does not exist.
+fn unfinished_job(s: &AppState, id: i64) -> Result<JobRecord, ApiError> {
     let j = s
         .store
         .job(id)?
@@ -100,6 +101,11 @@ pub async fn cancel_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Va
             format!("job {id} has already {}", j.status.as_str()),
         ));
     }
+    Ok(j)
+}
+
+pub async fn cancel_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+    unfinished_job(&s, id)?;
     s.jobs.cancel(id, "cancelled by a client")?;
     // A running job stops within a few milliseconds; report its end.
     let until = tokio::time::Instant::now() + std::time::Duration::from_secs(2);
@@ -116,16 +122,7 @@ pub async fn cancel_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Va
 }
 
 pub async fn renew_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
-    let j = s
-        .store
-        .job(id)?
-        .ok_or_else(|| ApiError::not_found("job", id))?;
-    if j.status.is_final() {
-        return Err(ApiError::conflict(
-            "job_finished",
-            format!("job {id} has already {}", j.status.as_str()),
-        ));
-    }
+    let j = unfinished_job(&s, id)?;
     s.jobs.renew(id);
     Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)))
 }

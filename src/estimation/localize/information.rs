@@ -386,16 +386,14 @@ impl Information {
             (0..p).map(|u| j[u] * x[u]).sum()
         });
         // Covariance of the contact: J A⁻¹ (W + P) A⁻¹ Jᵀ.
-        let left: Vec<[f64; P]> = (0..3)
-            .map(|i| {
-                let j = jrow(i);
-                let mut row = [0.0; P];
-                for (w, slot) in row.iter_mut().enumerate().take(p) {
-                    *slot = (0..p).map(|u| j[u] * inv[u][w]).sum();
-                }
-                row
-            })
-            .collect();
+        let left: [[f64; P]; 3] = std::array::from_fn(|i| {
+            let j = jrow(i);
+            let mut row = [0.0; P];
+            for (w, slot) in row.iter_mut().enumerate().take(p) {
+                *slot = (0..p).map(|u| j[u] * inv[u][w]).sum();
+            }
+            row
+        });
         let mut covariance = Matrix3::zeros();
         for i in 0..3 {
             for k in 0..3 {

@@ -719,13 +719,10 @@ impl Track {
         let report = &mut self.report;
         report.force = None;
         report.rolling = None;
-        let rolled = if opts.rolling_sd > 0.0 {
+        if opts.rolling_sd > 0.0 {
             self.rolling
                 .add(&rows, &at, noise, &theta[link + 1..], &weighting);
-            self.rolling.solve(&normal)
-        } else {
-            None
-        };
+        }
         let Some(sol) = self.info.solve(&normal) else {
             report.point = None;
             report.uncertainty = None;
@@ -758,7 +755,8 @@ impl Track {
         self.report.verdict = self.tests(frame, &sol, face_sd, opts);
         // Rolling is reported where it explains the rows much better than
         // a fixed point does (its one more unknown is worth its χ²₁).
-        if let Some(r) = rolled
+        if opts.rolling_sd > 0.0
+            && let Some(r) = self.rolling.solve(&normal)
             && sol.ssr - r.ssr > ROLLING_EVIDENCE
         {
             self.report.rolling = Some((r.point, r.radius));
