@@ -122,6 +122,9 @@ pub(super) struct Rows {
     pub da: [[Matrix3<f64>; MAX_LINKS]; MAX_ROWS],
     /// `Dd[r][i]`: δd_r = Dd · δθ_i.
     pub dd: [[Vector3<f64>; MAX_LINKS]; MAX_ROWS],
+    /// `Db[r][i]`: δb_r = Db · δθ_i (the rolling coefficient of a torque
+    /// plane, `−τ · n`, moves with both).
+    pub db: [[Vector3<f64>; MAX_LINKS]; MAX_ROWS],
 }
 
 impl Rows {
@@ -134,6 +137,7 @@ impl Rows {
             b: [0.0; MAX_ROWS],
             da: [[Matrix3::zeros(); MAX_LINKS]; MAX_ROWS],
             dd: [[Vector3::zeros(); MAX_LINKS]; MAX_ROWS],
+            db: [[Vector3::zeros(); MAX_LINKS]; MAX_ROWS],
         }
     }
 
@@ -179,6 +183,10 @@ pub(super) fn rows(frame: &ReadingFrame, g: &FaceGeom) -> Rows {
         let rk = jf.rest * jf.stiffness;
         rows.da[r][j] = rk;
         rows.dd[r][j] = rk.tr_mul(&jf.pivot);
+        // δb = −(δτ · n + τ · δn), δn the face row's δa.
+        for i in 0..=link {
+            rows.db[r][i] = -(rows.da[r][i].tr_mul(&n) + rows.da[0][i].tr_mul(&jf.tau));
+        }
     }
     // Torque differences across each pair of joints (no c).
     for j in 1..=link {

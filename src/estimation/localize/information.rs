@@ -35,7 +35,7 @@
 //! latest reading is `c = o − ρ n` (n its face normal), with the covariance
 //! `J Σ Jᵀ`, `J = (I, −n)`.
 
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Matrix4, Matrix4x3, Vector3, Vector4};
 
 use super::constraints::{MAX_LINKS, MAX_ROWS, Rows};
 
@@ -102,8 +102,10 @@ pub(super) struct Information {
     /// Σ λ^2k rows: the spread of the residual under forgetting.
     m2: f64,
     w: Square,
-    ea: Matrix3<f64>,
-    eb: Vector3<f64>,
+    /// The expected noise terms of the normal equations on (c, ρ): ρ's
+    /// coefficient is as noisy as the torque planes it comes from.
+    ea: Matrix4<f64>,
+    eb: Vector4<f64>,
     /// Unweighted face planes (for the geometric residual): Σ n nᵀ, Σ n d,
     /// Σ d², Σ 1.
     gn: Matrix3<f64>,
@@ -166,8 +168,8 @@ impl Information {
             m: 0.0,
             m2: 0.0,
             w: [[0.0; P]; P],
-            ea: Matrix3::zeros(),
-            eb: Vector3::zeros(),
+            ea: Matrix4::zeros(),
+            eb: Vector4::zeros(),
             gn: Matrix3::zeros(),
             gb: Vector3::zeros(),
             gs: 0.0,
@@ -290,7 +292,17 @@ impl Information {
                 for x in 0..3 {
                     h[3 + 3 * i + x] = -j[x] * sys[i][x];
                 }
-                let da = nalgebra::Matrix3::from_fn(|x, y| whiten(r, &|k| rows.da[k][i][(x, y)]));
+                // δ(a, b) per δθ_i, whitened (b only with rolling).
+                let rolling = self.rolling_precision.is_some();
+                let da = Matrix4x3::from_fn(|x, y| {
+                    if x < 3 {
+                        whiten(r, &|k| rows.da[k][i][(x, y)])
+                    } else if rolling {
+                        whiten(r, &|k| rows.db[k][i][y])
+                    } else {
+                        0.0
+                    }
+                });
                 let dd = Vector3::from_fn(|x, _| whiten(r, &|k| rows.dd[k][i][x]));
                 self.ea += da * Matrix3::from_diagonal(&white[i]) * da.transpose();
                 self.eb += da * dd.component_mul(&white[i]);
@@ -354,11 +366,21 @@ impl Information {
             row[i] += self.prior(i);
         }
         let mut rhs = self.g;
-        for i in 0..3 {
-            for j in 0..3 {
-                a[i][j] -= self.ea[(i, j)];
+        // The corrections on (c, ρ): indices 0..3 and, with rolling, ρ's.
+        let at = |i: usize| {
+            if i < 3 {
+                Some(i)
+            } else {
+                self.rolling_precision.map(|_| 3 + self.biases)
             }
-            rhs[i] -= self.eb[i];
+        };
+        for u in 0..4 {
+            let Some(i) = at(u) else { continue };
+            for v in 0..4 {
+                let Some(j) = at(v) else { continue };
+                a[i][j] -= self.ea[(u, v)];
+            }
+            rhs[i] -= self.eb[u];
         }
         // The point's block must be well posed on its own scale.
         let scale = (0..3).map(|i| a[i][i]).fold(0.0, f64::max);

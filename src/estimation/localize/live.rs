@@ -54,6 +54,16 @@
 //! second-order effect); the torque planes, which pass through the moving
 //! contact, show it.
 //!
+//! Rolling that the readings do not show beyond doubt is not excluded by
+//! them either: a rocking of a few degrees on a small knob moves the
+//! contact by a few tenths of a millimetre, as much as the error of the
+//! point after a second of readings, while lowering the residual by less
+//! than the evidence asks. So where the fixed point is reported, its
+//! radius is `√(r² + |c_roll − c|²)`: it reaches the rolling contact of the
+//! latest reading as well. In the simulator (distal pad, presses on knobs
+//! of 3–8 mm) this took the share of errors within twice the radius from
+//! 34–55 % to 87–96 %.
+//!
 //! # Noise and the uncertainty
 //!
 //! The rows are weighted by their noise, derived from the deflections':
@@ -755,11 +765,17 @@ impl Track {
         self.report.verdict = self.tests(frame, &sol, face_sd, opts);
         // Rolling is reported where it explains the rows much better than
         // a fixed point does (its one more unknown is worth its χ²₁).
+        // Otherwise the fixed point is reported, and its radius reaches the
+        // rolling contact too: the readings do not exclude the rolling,
+        // they only do not show it beyond doubt.
         if opts.rolling_sd > 0.0
             && let Some(r) = self.rolling.solve(&normal)
-            && sol.ssr - r.ssr > ROLLING_EVIDENCE
         {
-            self.report.rolling = Some((r.point, r.radius));
+            if sol.ssr - r.ssr > ROLLING_EVIDENCE {
+                self.report.rolling = Some((r.point, r.radius));
+            } else {
+                self.report.uncertainty = Some(sol.radius.hypot((r.point - sol.point).norm()));
+            }
         }
     }
 

@@ -515,44 +515,68 @@ fn the_friction_cone_by_hand() {
     assert!(!within_cone(&pull, Some(&steep), &n, 0.5));
 }
 
+/// A second of readings at 1 kHz, 1.25 cycles of ±5° rocking, of the pad
+/// of `link` pressed on a sphere of `radius` (centre `OBJECT`): the last
+/// one at the end of a swing, the contact farthest from its mean. Each
+/// with its true contact, o − ρ n for the pad's normal n of that reading.
+fn rolling_readings(
+    f: &Finger,
+    link: usize,
+    radius: f64,
+) -> (FaceRef, Vec<(Reading, Vector3<f64>)>) {
+    use crate::estimation::force::equilibrium_deflections;
+    use crate::estimation::kinematics::forward;
+    use nalgebra::{Isometry3, Translation3};
+    let face = FaceRef {
+        link,
+        face: f.links[link].pad,
+    };
+    let (q, n) = face_point(f, face, 0.4, 0.6);
+    let axes = rocking_axes(&n);
+    let force_hand = press(&n, 0.2);
+    let outward = f.links[link].geometry.face_plane(face.face).0;
+    let readings = (0..1000)
+        .map(|k| {
+            let rot = rocking_rotation(&base(), axes, ROCK, k as f64 / 800.0);
+            let force = rot * force_hand;
+            // The pad's normal at this orientation and load (the hand's
+            // position does not change either).
+            let turned = Isometry3::from_parts(Translation3::identity(), rot);
+            let joints = equilibrium_deflections(f, &turned, link, &q, &force).unwrap();
+            let pose = forward(f, &turned, &joints).unwrap();
+            let c = OBJECT - pose.link_rotation(link) * outward * radius;
+            (contact_reading(f, link, &q, &c, &rot, &force).unwrap(), c)
+        })
+        .collect();
+    (face, readings)
+}
+
+fn last_status(
+    f: &Finger,
+    face: FaceRef,
+    readings: &[(Reading, Vector3<f64>)],
+    noise: &[JointNoise],
+    opts: LiveOptions,
+) -> LiveStatus {
+    let mut loc = LiveLocalizer::new(f, Some(&[face]), opts).unwrap();
+    let mut status = None;
+    for (r, _) in readings {
+        status = Some(loc.update(f, r, noise));
+    }
+    status.unwrap()
+}
+
 /// A pad pressed on a sphere of 6 mm radius and rocked ±5°: the contact
-/// moves over the sphere (it stays at o − ρ n for the sphere's centre o and
-/// the pad's normal n), 0.5–1 mm over the motion. With the rolling model the
-/// reported point is the contact of the latest reading, exactly; a
+/// moves over the sphere, 0.5–1 mm over the motion. With the rolling model
+/// the reported point is the contact of the latest reading, exactly; a
 /// localiser of a point fixed in the world (`rolling_sd` 0) is a tenth of a
 /// millimetre or more off it, on either pad.
 #[test]
 fn a_contact_moving_over_a_sphere_is_followed() {
-    use crate::estimation::force::equilibrium_deflections;
-    use crate::estimation::kinematics::forward;
-    use nalgebra::{Isometry3, Translation3};
     let f = default_finger("f");
     let noise = weights_only(&f);
-    let radius = 0.006;
     for link in 0..f.links.len() {
-        let face = FaceRef {
-            link,
-            face: f.links[link].pad,
-        };
-        let (q, n) = face_point(&f, face, 0.4, 0.6);
-        let axes = rocking_axes(&n);
-        let force_hand = press(&n, 0.2);
-        let outward = f.links[link].geometry.face_plane(face.face).0;
-        // A second of readings at 1 kHz, 1.25 cycles: the last one at the
-        // end of a swing, the contact farthest from its mean.
-        let readings: Vec<(Reading, Vector3<f64>)> = (0..1000)
-            .map(|k| {
-                let rot = rocking_rotation(&base(), axes, ROCK, k as f64 / 800.0);
-                let force = rot * force_hand;
-                // The pad's normal at this orientation and load (the hand's
-                // position does not change either).
-                let turned = Isometry3::from_parts(Translation3::identity(), rot);
-                let joints = equilibrium_deflections(&f, &turned, link, &q, &force).unwrap();
-                let pose = forward(&f, &turned, &joints).unwrap();
-                let c = OBJECT - pose.link_rotation(link) * outward * radius;
-                (contact_reading(&f, link, &q, &c, &rot, &force).unwrap(), c)
-            })
-            .collect();
+        let (face, readings) = rolling_readings(&f, link, 0.006);
         let first = readings[0].1;
         let moved = readings
             .iter()
@@ -564,12 +588,9 @@ fn a_contact_moving_over_a_sphere_is_followed() {
                 rolling_sd,
                 ..LiveOptions::default()
             };
-            let mut loc = LiveLocalizer::new(&f, Some(&[face]), opts).unwrap();
-            let mut status = None;
-            for (r, _) in &readings {
-                status = Some(loc.update(&f, r, &noise));
-            }
-            let best = status.unwrap().best.expect("a point");
+            let best = last_status(&f, face, &readings, &noise, opts)
+                .best
+                .expect("a point");
             let err = (best.point - readings[readings.len() - 1].1).norm();
             if rolling_sd > 0.0 {
                 assert!(err < 1e-6, "link {link}, rolling: {err:e} m");
@@ -578,4 +599,51 @@ fn a_contact_moving_over_a_sphere_is_followed() {
             }
         }
     }
+}
+
+/// A rolling the readings do not show beyond doubt: a pad pressed on a
+/// knob of 6 mm rocked ±5° (the contact moves 0.5 mm) with the sensors'
+/// white noise. Where the fixed point is reported, its radius reaches the
+/// rolling contact's too: wider than the fixed point's own radius (the
+/// localiser without the rolling model), by more than half in most cases,
+/// and covering the error at least as often.
+#[test]
+fn an_unshown_rolling_widens_the_uncertainty() {
+    let f = default_finger("f");
+    let noise = vec![JointNoise::white(ANGLE_NOISE); f.links.len()];
+    let (mut widened, mut cases) = (0, 0);
+    let (mut covered_with, mut covered_without) = (0, 0);
+    for seed in 0..4 {
+        let mut rng = SimRng::new(seed);
+        for link in 0..f.links.len() {
+            let (face, mut readings) = rolling_readings(&f, link, 0.006);
+            for (r, _) in readings.iter_mut() {
+                with_noise(std::slice::from_mut(r), &mut rng, ANGLE_NOISE);
+            }
+            let truth = readings[readings.len() - 1].1;
+            let fixed_only = LiveOptions {
+                rolling_sd: 0.0,
+                ..LiveOptions::default()
+            };
+            let with = last_status(&f, face, &readings, &noise, LiveOptions::default());
+            let without = last_status(&f, face, &readings, &noise, fixed_only);
+            let (with, without) = (with.best.expect("a point"), without.best.expect("a point"));
+            cases += 1;
+            assert!(
+                with.uncertainty >= without.uncertainty,
+                "seed {seed}, link {link}: {} < {}",
+                with.uncertainty,
+                without.uncertainty
+            );
+            widened += usize::from(with.uncertainty > 1.5 * without.uncertainty);
+            covered_with += usize::from((with.point - truth).norm() <= 2.0 * with.uncertainty);
+            covered_without +=
+                usize::from((without.point - truth).norm() <= 2.0 * without.uncertainty);
+        }
+    }
+    assert!(2 * widened > cases, "widened in {widened} of {cases}");
+    assert!(
+        covered_with >= covered_without,
+        "covered {covered_with} with the rolling model, {covered_without} without"
+    );
 }
