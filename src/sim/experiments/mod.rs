@@ -14,12 +14,27 @@ use crate::estimation::calibration::CalibrationError;
 use crate::sim::finger::SimError;
 
 /// Why an experiment could not be completed.
+///
+/// The message carries the cause's own (no `source`, so that a printed
+/// chain does not repeat it).
 #[derive(Debug, thiserror::Error)]
 pub enum ExperimentError {
     #[error("simulation: {0}")]
-    Sim(#[from] SimError),
+    Sim(SimError),
     #[error("calibration: {0}")]
-    Calibration(#[from] CalibrationError),
+    Calibration(CalibrationError),
     #[error("{0}")]
     Estimation(String),
+}
+
+impl From<SimError> for ExperimentError {
+    fn from(e: SimError) -> Self {
+        ExperimentError::Sim(e)
+    }
+}
+
+impl From<CalibrationError> for ExperimentError {
+    fn from(e: CalibrationError) -> Self {
+        ExperimentError::Calibration(e)
+    }
 }
