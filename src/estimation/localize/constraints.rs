@@ -23,8 +23,8 @@
 //! and radius ρ, n the face's outward normal of the reading. Both rows are
 //! linear in (o, ρ): the face row `n · o − ρ = n · x_f` and the torque rows
 //! `τ_j · o − ρ τ_j · n = τ_j · p_j` (b = −1 and −τ_j · n; the pair rows
-//! hold no point). The noise of b is left out: it is ρ times a normal's
-//! error, against the lever times it in the rows themselves.
+//! hold no point). b of a torque row is as noisy as the row:
+//! `δb = −(δτ · n + τ · δn)`, δn the face row's δa (`Db`).
 //!
 //! Positions are relative to the localiser's reference origin.
 

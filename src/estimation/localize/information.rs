@@ -22,7 +22,7 @@
 //!
 //! with k the reading's age. With the prior `|β|²` (P = diag(0, I)) the
 //! estimate solves `(H + P − E_A) x = g − E_b` (the corrections on the c
-//! block), its covariance is the sandwich `A⁻¹ (W + P) A⁻¹` (A the matrix
+//! block, and with rolling below on (c, ρ)), its covariance is the sandwich `A⁻¹ (W + P) A⁻¹` (A the matrix
 //! on the left; without forgetting, W + P = A and this is A⁻¹), and the
 //! residual `s − 2 gᵀx + xᵀ H x + |β|²` has about `m − 3` degrees of freedom
 //! and, for unit rows, a standard deviation of `√(2 Σ λ^2k rows)`.
@@ -33,7 +33,11 @@
 //! prior `ρ²/σ_ρ²` (ρ = 0 is a point fixed in the world, so that readings
 //! which do not show rolling give the point as before). The contact of the
 //! latest reading is `c = o − ρ n` (n its face normal), with the covariance
-//! `J Σ Jᵀ`, `J = (I, −n)`.
+//! `J Σ Jᵀ`, `J = (I, −n)`. ρ's coefficient in a torque plane, `−τ · n`,
+//! is as noisy as the plane, so the correction for noisy regressors covers
+//! it too: applied to o alone, it took away the information that tells ρ
+//! from o's offset along the normal, and the matrix was seldom positive
+//! definite.
 
 use nalgebra::{Matrix3, Matrix4, Matrix4x3, Vector3, Vector4};
 
@@ -287,13 +291,13 @@ impl Information {
             if self.rolling_precision.is_some() {
                 h[3 + self.biases] = whiten(r, &|k| rows.b[k]);
             }
+            let rolling = self.rolling_precision.is_some();
             for i in 0..nj {
                 let j = Vector3::from_fn(|x, _| whiten(r, &|k| jac[k][i][x]));
                 for x in 0..3 {
                     h[3 + 3 * i + x] = -j[x] * sys[i][x];
                 }
                 // δ(a, b) per δθ_i, whitened (b only with rolling).
-                let rolling = self.rolling_precision.is_some();
                 let da = Matrix4x3::from_fn(|x, y| {
                     if x < 3 {
                         whiten(r, &|k| rows.da[k][i][(x, y)])
@@ -366,14 +370,9 @@ impl Information {
             row[i] += self.prior(i);
         }
         let mut rhs = self.g;
+        let rho = self.rolling_precision.map(|_| 3 + self.biases);
         // The corrections on (c, ρ): indices 0..3 and, with rolling, ρ's.
-        let at = |i: usize| {
-            if i < 3 {
-                Some(i)
-            } else {
-                self.rolling_precision.map(|_| 3 + self.biases)
-            }
-        };
+        let at = |i: usize| if i < 3 { Some(i) } else { rho };
         for u in 0..4 {
             let Some(i) = at(u) else { continue };
             for v in 0..4 {
@@ -394,7 +393,6 @@ impl Information {
         }
         // The contact is the centre less ρ n (the point itself without
         // rolling): J x with J = (I, −n) on (o, ρ).
-        let rho = self.rolling_precision.map(|_| 3 + self.biases);
         let jrow = |i: usize| -> [f64; P] {
             let mut j = [0.0; P];
             j[i] = 1.0;

@@ -61,8 +61,9 @@
 //! than the evidence asks. So where the fixed point is reported, its
 //! radius is `√(r² + |c_roll − c|²)`: it reaches the rolling contact of the
 //! latest reading as well. In the simulator (distal pad, presses on knobs
-//! of 3–8 mm) this took the share of errors within twice the radius from
-//! 34–55 % to 87–96 %.
+//! of 3–8 mm, three seeds) this and the rolling form's noise correction
+//! (see [`super::information`]) took the share of errors within twice the
+//! radius from 34–52 % to 72–92 %.
 //!
 //! # Noise and the uncertainty
 //!
@@ -329,7 +330,8 @@ pub struct Hypothesis {
     pub face: FaceRef,
     /// The least-squares point, world, m (`None` while not solvable).
     pub point: Option<Vector3<f64>>,
-    /// 1-σ radius, m.
+    /// 1-σ radius, m; where the contact may roll unseen, it reaches the
+    /// rolling contact too (see the module doc).
     pub uncertainty: Option<f64>,
     /// RMS residual of all rows in units of their noise.
     pub residual: Option<f64>,

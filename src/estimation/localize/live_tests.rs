@@ -517,13 +517,14 @@ fn the_friction_cone_by_hand() {
 
 /// A second of readings at 1 kHz, 1.25 cycles of ±5° rocking, of the pad
 /// of `link` pressed on a sphere of `radius` (centre `OBJECT`): the last
-/// one at the end of a swing, the contact farthest from its mean. Each
-/// with its true contact, o − ρ n for the pad's normal n of that reading.
+/// one at the end of a swing, the contact farthest from its mean. With
+/// each reading's true contact, o − ρ n for the pad's normal n of that
+/// reading.
 fn rolling_readings(
     f: &Finger,
     link: usize,
     radius: f64,
-) -> (FaceRef, Vec<(Reading, Vector3<f64>)>) {
+) -> (FaceRef, Vec<Reading>, Vec<Vector3<f64>>) {
     use crate::estimation::force::equilibrium_deflections;
     use crate::estimation::kinematics::forward;
     use nalgebra::{Isometry3, Translation3};
@@ -535,7 +536,7 @@ fn rolling_readings(
     let axes = rocking_axes(&n);
     let force_hand = press(&n, 0.2);
     let outward = f.links[link].geometry.face_plane(face.face).0;
-    let readings = (0..1000)
+    let (readings, contacts) = (0..1000)
         .map(|k| {
             let rot = rocking_rotation(&base(), axes, ROCK, k as f64 / 800.0);
             let force = rot * force_hand;
@@ -547,23 +548,20 @@ fn rolling_readings(
             let c = OBJECT - pose.link_rotation(link) * outward * radius;
             (contact_reading(f, link, &q, &c, &rot, &force).unwrap(), c)
         })
-        .collect();
-    (face, readings)
+        .unzip();
+    (face, readings, contacts)
 }
 
+/// A localiser of `face` alone after `readings`.
 fn last_status(
     f: &Finger,
     face: FaceRef,
-    readings: &[(Reading, Vector3<f64>)],
+    readings: &[Reading],
     noise: &[JointNoise],
     opts: LiveOptions,
 ) -> LiveStatus {
     let mut loc = LiveLocalizer::new(f, Some(&[face]), opts).unwrap();
-    let mut status = None;
-    for (r, _) in readings {
-        status = Some(loc.update(f, r, noise));
-    }
-    status.unwrap()
+    feed(&mut loc, f, readings, noise)
 }
 
 /// A pad pressed on a sphere of 6 mm radius and rocked ±5°: the contact
@@ -576,11 +574,11 @@ fn a_contact_moving_over_a_sphere_is_followed() {
     let f = default_finger("f");
     let noise = weights_only(&f);
     for link in 0..f.links.len() {
-        let (face, readings) = rolling_readings(&f, link, 0.006);
-        let first = readings[0].1;
-        let moved = readings
+        let (face, readings, contacts) = rolling_readings(&f, link, 0.006);
+        let first = contacts[0];
+        let moved = contacts
             .iter()
-            .map(|(_, c)| (c - first).norm())
+            .map(|c| (c - first).norm())
             .fold(0.0, f64::max);
         assert!(moved > 4e-4, "the contact moves {moved} m");
         for rolling_sd in [LiveOptions::default().rolling_sd, 0.0] {
@@ -591,7 +589,7 @@ fn a_contact_moving_over_a_sphere_is_followed() {
             let best = last_status(&f, face, &readings, &noise, opts)
                 .best
                 .expect("a point");
-            let err = (best.point - readings[readings.len() - 1].1).norm();
+            let err = (best.point - contacts[contacts.len() - 1]).norm();
             if rolling_sd > 0.0 {
                 assert!(err < 1e-6, "link {link}, rolling: {err:e} m");
             } else {
@@ -616,11 +614,9 @@ fn an_unshown_rolling_widens_the_uncertainty() {
     for seed in 0..4 {
         let mut rng = SimRng::new(seed);
         for link in 0..f.links.len() {
-            let (face, mut readings) = rolling_readings(&f, link, 0.006);
-            for (r, _) in readings.iter_mut() {
-                with_noise(std::slice::from_mut(r), &mut rng, ANGLE_NOISE);
-            }
-            let truth = readings[readings.len() - 1].1;
+            let (face, mut readings, contacts) = rolling_readings(&f, link, 0.006);
+            with_noise(&mut readings, &mut rng, ANGLE_NOISE);
+            let truth = contacts[contacts.len() - 1];
             let fixed_only = LiveOptions {
                 rolling_sd: 0.0,
                 ..LiveOptions::default()
