@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
-"""The layering of src/: every top-level module uses only the modules listed
-above it in the layout list of src/lib.rs, and inside every module no two
-submodules import each other in a circle. Test code (files with "test" in
+"""The layering of src/ and crates/handd-core/src: every top-level module uses
+only the modules listed above it in the layout list of src/lib.rs (the core
+crate's modules head that list, and src/lib.rs re-exports them), and inside
+every module no two submodules import each other in a circle. Test code (files with "test" in
 their name, and everything after a file's first #[cfg(test)]) and comments
 are left out: tests may use the simulator as a fixture.
 
-    python3 scripts/module_layers.py [--self-test] [--root src]
+    python3 scripts/module_layers.py [--self-test] [--root src --root crates/handd-core/src]
 
 Exits 1 naming every import that breaks the order and every circle.
 """
@@ -164,14 +165,26 @@ def self_test():
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--root", default="src")
+    ap.add_argument("--root", action="append", help="a crate's source folder; the first one's lib.rs holds the layout list")
     ap.add_argument("--self-test", action="store_true")
     a = ap.parse_args()
     if a.self_test:
         self_test()
-    order = layer_order(os.path.join(a.root, "lib.rs"))
-    mods, edges = top_level_edges(a.root)
-    found = problems(order, mods, edges, inner_edges(a.root))
+    roots = a.root or ["src", os.path.join("crates", "handd-core", "src")]
+    order = layer_order(os.path.join(roots[0], "lib.rs"))
+    mods, edges, inner = set(), collections.defaultdict(set), {}
+    for root in roots:
+        m, e = top_level_edges(root)
+        mods |= m
+        for k, v in e.items():
+            edges[k] |= v
+        inner.update({f"{root}: {k}": v for k, v in inner_edges(root).items()})
+    found = problems(order, mods, edges, inner)
+    # The core crate's own list must be the head of the whole list, in order.
+    for root in roots[1:]:
+        own = layer_order(os.path.join(root, "lib.rs"))
+        if own != order[: len(own)]:
+            found.append(f"the layout list of {root}/lib.rs is not the head of {roots[0]}/lib.rs's")
     for p in found:
         print("module_layers:", p)
     if found:

@@ -3,7 +3,9 @@
 //! # Layout
 //!
 //! The parts of the daemon, one folder each (the book in `docs/` describes
-//! them from the outside):
+//! them from the outside). The first eight, from [`bus`] to [`sim`], are the
+//! `handd-core` crate (`crates/handd-core`: no HTTP server, no database),
+//! re-exported here under the same names; the rest are this crate.
 //!
 //! - [`bus`] — the project's CAN frame type and the candump log format; the
 //!   bus backends build on them.
@@ -18,13 +20,12 @@
 //! - [`config`] — the daemon's configuration (TOML file, command line,
 //!   defaults), pure so that its file format can be fuzzed without the
 //!   daemon; re-exported as `daemon::config`.
-//! - [`json`] — JSON parsing that names the offending field.
-//!
 //! - [`motion`] — hand trajectories over time, pure: what jobs plan and
 //!   arms follow.
 //! - [`pipeline`] — samples to estimates at the sensor rate: calibrated
 //!   deflections, contact, contact point, force.
 //! - [`sim`] — the physically based simulated hand.
+//! - [`json`] — JSON parsing that names the offending field.
 //! - [`session`] — the events the live estimates are computed from (samples,
 //!   actuator reports, poses, calibrations, tares, the model) and the state
 //!   they change, pure; a session recording stores them and `handd replay`
@@ -67,34 +68,28 @@
 //! rotations on the wire are `{x, y, z, w}` quaternions; joint deflections are
 //! rotation vectors in the joint's rest frame.
 
+pub use handd_core::{bus, compute, config, estimation, hand, motion, pipeline, sim};
+
 #[cfg(feature = "daemon")]
 pub mod api;
-pub mod bus;
-pub mod compute;
-pub mod config;
 #[cfg(feature = "daemon")]
 pub mod control;
 #[cfg(feature = "daemon")]
 pub mod daemon;
 #[cfg(feature = "daemon")]
 pub mod dashboard;
-pub mod estimation;
 pub mod export;
-pub mod hand;
 #[cfg(feature = "daemon")]
 pub mod jobs;
 #[cfg(feature = "daemon")]
 pub mod json;
 #[cfg(feature = "daemon")]
 pub mod link;
-pub mod motion;
-pub mod pipeline;
 #[cfg(feature = "daemon")]
 pub mod recording;
 #[cfg(feature = "daemon")]
 pub mod rig;
 pub mod session;
-pub mod sim;
 #[cfg(feature = "daemon")]
 pub mod state;
 #[cfg(feature = "daemon")]

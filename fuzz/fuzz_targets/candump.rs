@@ -2,7 +2,7 @@
 //! line it accepts must format and parse back to the same entry.
 #![no_main]
 
-use handd::bus::candump::{format_line, parse_line, parse_log};
+use handd_core::bus::candump::{format_line, parse_line, parse_log};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|input: &[u8]| {

@@ -3,7 +3,7 @@
 //! panic, and a settled configuration must satisfy those checks.
 #![no_main]
 
-use handd::config::{Config, FileConfig, Overrides, Source};
+use handd_core::config::{Config, FileConfig, Overrides, Source};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|input: &[u8]| {

@@ -2,8 +2,8 @@
 //! message it decodes must survive encode → decode unchanged.
 #![no_main]
 
-use handd::bus::CanFrame;
-use handd::hand::protocol::{decode, encode};
+use handd_core::bus::CanFrame;
+use handd_core::hand::protocol::{decode, encode};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|input: &[u8]| {

@@ -4,7 +4,7 @@
 //! both formats.
 #![no_main]
 
-use handd::estimation::model::HandModel;
+use handd_core::estimation::model::HandModel;
 use libfuzzer_sys::fuzz_target;
 
 fn round_trips(m: &HandModel) {

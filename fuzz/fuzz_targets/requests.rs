@@ -8,11 +8,11 @@
 //! reach the compute functions as given, as they do over HTTP.
 #![no_main]
 
-use handd::compute::{
+use handd_core::compute::{
     ForceRequest, LocalizeRequest, TraceRequest, calibration, calibration_request, force, localize,
     trace,
 };
-use handd::estimation::model::HandModel;
+use handd_core::estimation::model::HandModel;
 use libfuzzer_sys::fuzz_target;
 use serde_json::Value;
 

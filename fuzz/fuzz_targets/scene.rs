@@ -3,7 +3,7 @@
 //! survive serialise → parse unchanged.
 #![no_main]
 
-use handd::sim::scene::Scene;
+use handd_core::sim::scene::Scene;
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|input: &[u8]| {

@@ -75,7 +75,7 @@ pub(crate) fn pick_finger(model: &HandModel, index: usize) -> Result<&Finger, Co
 
 /// A hand pose from the wire, rejecting non-finite numbers and quaternions
 /// that are not unit within 1e-3.
-pub(crate) fn hand_isometry(pose: &Pose, field: &str) -> Result<Isometry3<f64>, ComputeError> {
+pub fn hand_isometry(pose: &Pose, field: &str) -> Result<Isometry3<f64>, ComputeError> {
     if !pose.is_valid(1e-3) {
         return Err(ComputeError::invalid(format!(
             "{field}: position must be finite and orientation a unit quaternion"

@@ -158,7 +158,7 @@ mod tests {
     use crate::estimation::model::HandModel;
     use nalgebra::Vector3;
 
-    const DEFAULT_TOML: &str = include_str!("../../scenes/default.toml");
+    const DEFAULT_TOML: &str = include_str!("../../../../scenes/default.toml");
 
     #[test]
     fn default_file_parses_to_default_scene() {
