@@ -3,7 +3,8 @@
 only the modules listed above it in the layout list of src/lib.rs (the core
 crate's modules head that list, and src/lib.rs re-exports them), and inside
 every module no two submodules import each other in a circle. Test code (files with "test" in
-their name, and everything after a file's first #[cfg(test)]) and comments
+their name or under a tests/ folder, and everything after a file's first
+#[cfg(test)]) and comments
 are left out: tests may use the simulator as a fixture.
 
     python3 scripts/module_layers.py [--self-test] [--root src --root crates/handd-core/src]
@@ -24,6 +25,11 @@ def code(path):
     if cut >= 0:
         src = src[:cut]
     return "\n".join(l for l in src.split("\n") if not l.lstrip().startswith("//"))
+
+
+def is_test(parts):
+    """A path (its components) of test code: a file or folder named for tests."""
+    return any("test" in p for p in parts)
 
 
 def names_in_groups(src, prefix):
@@ -49,9 +55,9 @@ def top_level_edges(root):
     edges = collections.defaultdict(set)
     for dp, _, fs in os.walk(root):
         for f in fs:
-            if not f.endswith(".rs") or "test" in f:
-                continue
             rel = os.path.relpath(os.path.join(dp, f), root).split(os.sep)
+            if not f.endswith(".rs") or is_test(rel):
+                continue
             top = rel[0][:-3] if rel[0].endswith(".rs") else rel[0]
             if top not in mods:
                 continue
@@ -68,8 +74,9 @@ def inner_edges(root):
     out = {}
     for base, dirs, files in os.walk(root):
         rel = os.path.relpath(base, root)
-        if rel == ".":
+        if rel == "." or is_test(rel.split(os.sep)):
             continue
+        dirs[:] = [d for d in dirs if not is_test([d])]
         path = "crate::" + rel.replace(os.sep, "::")
         subs = {f[:-3] for f in files if f.endswith(".rs") and f != "mod.rs"} | set(dirs)
         edges = collections.defaultdict(set)
@@ -90,7 +97,7 @@ def inner_edges(root):
         for d in dirs:
             for b2, _, fs2 in os.walk(os.path.join(base, d)):
                 for f in fs2:
-                    if f.endswith(".rs") and "test" not in f:
+                    if f.endswith(".rs") and not is_test(os.path.relpath(os.path.join(b2, f), base).split(os.sep)):
                         own = b2 == os.path.join(base, d) and f == "mod.rs"
                         add(d, code(os.path.join(b2, f)), own)
         out[path] = edges

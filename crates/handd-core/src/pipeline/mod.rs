@@ -93,8 +93,6 @@ impl JointCalibration {
 }
 
 #[cfg(test)]
-mod tendon_tests;
-#[cfg(test)]
 mod tests;
 
 /// Host-clock gap after which the sample clock is re-anchored (the 16-bit

@@ -39,7 +39,6 @@
 use nalgebra::{DVector, Isometry3, Matrix3, Vector3};
 
 #[cfg(test)]
-#[path = "finger_tests.rs"]
 mod tests;
 
 use super::newton::{self, NewtonError};

@@ -56,8 +56,6 @@ mod evaluate;
 mod information;
 mod intersect;
 pub mod live;
-#[cfg(test)]
-mod live_tests;
 mod prepared;
 mod recording;
 mod report;

@@ -4,6 +4,8 @@
 //! then translated so that the contact lands on one fixed object point in
 //! world (a translation does not change the deflections).
 
+mod live;
+
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 use super::*;

@@ -1,13 +1,15 @@
 //! Tests of the recursive localiser on synthetic contacts: readings in
-//! exact static equilibrium ([`super::synth`], through the independent
+//! exact static equilibrium ([`crate::estimation::localize::synth`], through the independent
 //! forward model `equilibrium_deflections`), with seeded Gaussian noise
 //! where it says so. Expectations are the synthetic truth.
 
 use nalgebra::{UnitQuaternion, Vector3};
 
-use super::live::{JointNoise, LiveLocalizer, LiveOptions, LiveStatus, within_cone};
-use super::synth::{contact_reading, rocking_readings, rocking_rotation};
-use super::{ANGLE_NOISE, Reading};
+use crate::estimation::localize::live::{
+    JointNoise, LiveLocalizer, LiveOptions, LiveStatus, within_cone,
+};
+use crate::estimation::localize::synth::{contact_reading, rocking_readings, rocking_rotation};
+use crate::estimation::localize::{ANGLE_NOISE, Reading};
 use crate::estimation::model::{Face, FaceRef, Finger, default_finger};
 use crate::sim::rng::SimRng;
 

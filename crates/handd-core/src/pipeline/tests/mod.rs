@@ -1,3 +1,8 @@
+//! Unit tests of the per-sample pipeline; the tendon model's, against the
+//! simulated hand, are in `tendon`.
+
+mod tendon;
+
 use nalgebra::{Isometry3, Vector3};
 
 use super::*;

@@ -7,11 +7,11 @@
 
 use nalgebra::Vector3;
 
-use super::*;
 use crate::estimation::geometry::{Pose, Quat};
 use crate::estimation::kinematics::forward;
 use crate::estimation::model::HandModel;
 use crate::hand::protocol::{ActuatorCommand, Message, decode, encode};
+use crate::pipeline::*;
 use crate::sim::firmware::Firmware;
 use crate::sim::hand::{SimConfig, SimHand, SimTruth};
 use crate::sim::objects::{Object, Sphere};
