@@ -2,6 +2,8 @@
 //! directory, waiting for "listening", and a small JSON client.
 #![allow(dead_code)]
 
+pub mod api;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -156,13 +158,8 @@ pub struct InProcess {
 
 /// Starts [`InProcess`] with `cli` (give it `data_dir`; the listen address
 /// is a free loopback port).
-pub async fn in_process(mut cli: handd::config::Overrides) -> InProcess {
-    use handd::config::{Config, FileConfig};
-    cli.listen = Some("127.0.0.1:0".parse().expect("a socket address"));
-    let config = Config::settle(cli, FileConfig::default()).expect("the config settles");
-    let state = handd::daemon::start(config)
-        .await
-        .expect("the daemon starts");
+pub async fn in_process(cli: handd::config::Overrides) -> InProcess {
+    let state = started(cli).await;
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
         .await
         .expect("a loopback port");
@@ -179,4 +176,15 @@ pub async fn in_process(mut cli: handd::config::Overrides) -> InProcess {
         addr,
         server,
     }
+}
+
+/// A daemon started in this process with `cli` (give it `data_dir`) and
+/// not served: drive it through `handd::api::router`.
+pub async fn started(mut cli: handd::config::Overrides) -> std::sync::Arc<handd::state::State> {
+    use handd::config::{Config, FileConfig};
+    cli.listen = Some("127.0.0.1:0".parse().expect("a socket address"));
+    let config = Config::settle(cli, FileConfig::default()).expect("the config settles");
+    handd::daemon::start(config)
+        .await
+        .expect("the daemon starts")
 }
