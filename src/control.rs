@@ -98,7 +98,7 @@ pub async fn recover(s: &State) -> Result<(), ControlError> {
 /// calibrations of joints it still has are sent again. Returns the model as
 /// stored.
 pub async fn set_model(s: &State, model: HandModel) -> Result<serde_json::Value, ControlError> {
-    if s.jobs.busy()? {
+    if s.jobs.busy().await? {
         return Err(ControlError::Busy);
     }
     Pipeline::new(model.clone(), PipelineConfig::default())

@@ -105,9 +105,8 @@ pub async fn activate_calibration(
     State(s): State<AppState>,
     Id(id): Id,
 ) -> Result<Json<Value>, ApiError> {
-    let c = s
-        .store
-        .calibration(id)?
+    let c = on_store(&s, move |st| st.calibration(id))
+        .await?
         .ok_or_else(|| ApiError::not_found("calibration", id))?;
     let model = s.model();
     let links = model.fingers.get(c.finger).map(|f| f.links.len());

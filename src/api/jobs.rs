@@ -31,7 +31,7 @@ pub async fn create_job(
             "the body must be a JSON object with a \"kind\"",
         ));
     }
-    let rec = s.jobs.submit(body).map_err(|e| match e {
+    let rec = s.jobs.submit(body).await.map_err(|e| match e {
         SubmitError::Refused(r) => refusal(r),
         SubmitError::Store(e) => ApiError::from(e),
     })?;
@@ -90,10 +90,9 @@ pub async fn get_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value
 }
 
 /// Job `id`, unless it has ended (409 `job_finished`) or does not exist.
-fn unfinished_job(s: &AppState, id: i64) -> Result<JobRecord, ApiError> {
-    let j = s
-        .store
-        .job(id)?
+async fn unfinished_job(s: &AppState, id: i64) -> Result<JobRecord, ApiError> {
+    let j = on_store(s, move |st| st.job(id))
+        .await?
         .ok_or_else(|| ApiError::not_found("job", id))?;
     if j.status.is_final() {
         return Err(ApiError::conflict(
@@ -105,14 +104,13 @@ fn unfinished_job(s: &AppState, id: i64) -> Result<JobRecord, ApiError> {
 }
 
 pub async fn cancel_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
-    unfinished_job(&s, id)?;
-    s.jobs.cancel(id, "cancelled by a client")?;
+    unfinished_job(&s, id).await?;
+    s.jobs.cancel(id, "cancelled by a client").await?;
     // A running job stops within a few milliseconds; report its end.
     let until = tokio::time::Instant::now() + std::time::Duration::from_secs(2);
     loop {
-        let j = s
-            .store
-            .job(id)?
+        let j = on_store(&s, move |st| st.job(id))
+            .await?
             .ok_or_else(|| ApiError::not_found("job", id))?;
         if j.status.is_final() || tokio::time::Instant::now() >= until {
             return Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)));
@@ -122,7 +120,7 @@ pub async fn cancel_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Va
 }
 
 pub async fn renew_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
-    let j = unfinished_job(&s, id)?;
+    let j = unfinished_job(&s, id).await?;
     s.jobs.renew(id);
     Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)))
 }
@@ -148,16 +146,7 @@ pub async fn post_truth(
     {
         return Err(ApiError::invalid("truth times and angles must be finite"));
     }
-    let j = s
-        .store
-        .job(id)?
-        .ok_or_else(|| ApiError::not_found("job", id))?;
-    if j.status.is_final() {
-        return Err(ApiError::conflict(
-            "job_finished",
-            format!("job {id} has already {}", j.status.as_str()),
-        ));
-    }
+    let j = unfinished_job(&s, id).await?;
     s.jobs.post_truth(id, t.truth).map_err(refusal)?;
     Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)))
 }

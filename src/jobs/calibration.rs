@@ -33,7 +33,7 @@ use crate::estimation::calibration::{
 use crate::estimation::model::HandModel;
 use crate::link::{Command, unix_now};
 use crate::pipeline::{JointCalibration, sensor_indices};
-use crate::store::{CalibrationSource, NewCalibration};
+use crate::store::{CalibrationSource, NewCalibration, on_blocking_thread};
 
 /// How long a hardware calibration job waits for its tracker data.
 const TRUTH_TIMEOUT: Duration = Duration::from_secs(600);
@@ -110,7 +110,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
             p.duration_s,
         );
     }
-    ctx.progress(0.0, "recording");
+    ctx.progress(0.0, "recording").await;
     loop {
         tokio::select! {
             e = ctx.next_estimate(&mut estimates, p.finger) => {
@@ -128,16 +128,17 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
             () = tokio::time::sleep_until(end) => break,
         }
         let done = started.elapsed().as_secs_f64() / p.duration_s;
-        ctx.progress(0.9 * done, "recording");
+        ctx.progress(0.9 * done, "recording").await;
     }
     if let Some(r) = &rig {
         r.stop_excitation(p.finger);
     }
     if rig.is_none() {
-        ctx.progress(0.9, "waiting for tracker data at POST /v1/jobs/{id}/truth");
+        ctx.progress(0.9, "waiting for tracker data at POST /v1/jobs/{id}/truth")
+            .await;
         truth = ctx.posted_truth(TRUTH_TIMEOUT).await?;
     }
-    ctx.progress(0.95, "fitting");
+    ctx.progress(0.95, "fitting").await;
     let known_offset = if p.joint > 0 {
         base_joint_offset(ctx, p.finger).await?
     } else {
@@ -184,31 +185,31 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
             })
             .await;
     }
-    ctx.note("done");
-    let stored =
-        ctx.services
-            .store
-            .finish_calibration_job(ctx.id, &new, activate, unix_now(), |rec| {
-                json!({
-                    "calibration_id": rec.id,
-                    "activated": activate,
-                    "report": report,
-                })
-            });
+    ctx.note("done").await;
+    let id = ctx.id;
+    let stored = on_blocking_thread(&ctx.services.store, move |st| {
+        st.finish_calibration_job(id, &new, activate, unix_now(), |rec| {
+            json!({
+                "calibration_id": rec.id,
+                "activated": activate,
+                "report": report,
+            })
+        })
+    })
+    .await;
     let rec = match stored {
         Ok((rec, _)) => rec,
         Err(e) => {
             if activate {
-                let previous = ctx
-                    .services
-                    .store
-                    .active_calibrations()
-                    .ok()
-                    .and_then(|all| {
-                        all.into_iter()
-                            .find(|c| c.finger == p.finger && c.joint == p.joint)
-                    })
-                    .and_then(|c| JointCalibration::try_from(&c).ok());
+                let previous =
+                    on_blocking_thread(&ctx.services.store, |st| st.active_calibrations())
+                        .await
+                        .ok()
+                        .and_then(|all| {
+                            all.into_iter()
+                                .find(|c| c.finger == p.finger && c.joint == p.joint)
+                        })
+                        .and_then(|c| JointCalibration::try_from(&c).ok());
                 let _ = link
                     .send(Command::Calibration {
                         finger: p.finger,

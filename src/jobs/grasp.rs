@@ -87,7 +87,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     let fingers = ctx.model.fingers.len();
     let mut in_contact = vec![false; fingers];
     let reason;
-    ctx.progress(0.0, "closing");
+    ctx.progress(0.0, "closing").await;
     loop {
         position = (position + p.speed * step.as_secs_f64()).min(position_max);
         link.setpoint(Setpoint::PositionUm((position * 1e6).round() as i32))
@@ -118,9 +118,9 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
             reason = "position_limit";
             break;
         }
-        ctx.progress(0.5 * position / position_max, "closing");
+        ctx.progress(0.5 * position / position_max, "closing").await;
     }
-    ctx.progress(0.5, "holding");
+    ctx.progress(0.5, "holding").await;
     ctx.sleep(Duration::from_secs_f64(p.hold_s)).await?;
     let snap = link.snapshot();
     let contacts: Vec<usize> = (0..fingers).filter(|&f| in_contact[f]).collect();

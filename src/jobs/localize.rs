@@ -234,7 +234,8 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         Translation3::from(hand.translation.vector + (point - dir * STANDOFF - centre)),
         hand.rotation,
     );
-    ctx.progress(0.0, "moving around the target to the start of the approach");
+    ctx.progress(0.0, "moving around the target to the start of the approach")
+        .await;
     let cancel = ctx.cancel.clone();
     let corners = finger_corners(&finger, &hand);
     for waypoint in transit(&hand, &start, &dir, &point, &corners) {
@@ -243,7 +244,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     ctx.sleep(Duration::from_millis(300)).await?;
 
     // Approach until contact.
-    ctx.progress(0.2, "approaching");
+    ctx.progress(0.2, "approaching").await;
     let opts = TraceOptions {
         thresholds: [1.5f64.to_radians(); 3],
         ..TraceOptions::default()
@@ -305,13 +306,14 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         ctx.progress(
             0.3 + 0.6 * k as f64 / holds.len() as f64,
             &format!("reading {} of {}", k + 1, holds.len()),
-        );
+        )
+        .await;
         rig.move_to(*target, 0.005, &cancel).await?;
         let (reading, outside) = hold_and_read(ctx, &mut rx, p.finger, n).await?;
         readings.push(reading);
         out_of_range.push(outside);
     }
-    ctx.progress(0.95, "localising");
+    ctx.progress(0.95, "localising").await;
     let face_refs = faces(&finger, &p);
     let loc = localize::localize(
         &finger,

@@ -243,20 +243,34 @@ impl Jobs {
     }
 
     /// Whether any job is queued or running.
-    pub fn busy(&self) -> Result<bool, StoreError> {
+    pub async fn busy(&self) -> Result<bool, StoreError> {
         if self.running().is_some() {
             return Ok(true);
         }
-        let queued = self.services.store.jobs(&crate::store::JobFilter {
-            status: Some(JobStatus::Queued),
-            kind: None,
-            limit: Some(1),
-        })?;
+        let queued = self
+            .on_store(|st| {
+                st.jobs(&crate::store::JobFilter {
+                    status: Some(JobStatus::Queued),
+                    kind: None,
+                    limit: Some(1),
+                })
+            })
+            .await?;
         Ok(!queued.is_empty())
     }
 
+    /// Runs `f` on the store on a blocking thread (SQLite blocks; the async
+    /// workers serve the streams and the API meanwhile).
+    async fn on_store<T, F>(&self, f: F) -> Result<T, StoreError>
+    where
+        T: Send + 'static,
+        F: FnOnce(&Store) -> Result<T, StoreError> + Send + 'static,
+    {
+        crate::store::on_blocking_thread(&self.services.store, f).await
+    }
+
     /// Validates, stores and queues a job.
-    pub fn submit(&self, body: Value) -> Result<JobRecord, SubmitError> {
+    pub async fn submit(&self, body: Value) -> Result<JobRecord, SubmitError> {
         let req: JobRequest = crate::json::parse_value(body.clone())
             .map_err(|m| SubmitError::Refused(Refusal::invalid(m)))?;
         let model = self
@@ -291,10 +305,10 @@ impl Jobs {
                 )));
             }
         }
+        let kind = req.kind();
         let rec = self
-            .services
-            .store
-            .insert_job(req.kind(), &body, unix_now())
+            .on_store(move |st| st.insert_job(kind, &body, unix_now()))
+            .await
             .map_err(SubmitError::Store)?;
         let _ = self.events.send(JobEvent { job: rec.clone() });
         self.queue.send(rec.id).map_err(|_| {
@@ -304,29 +318,26 @@ impl Jobs {
     }
 
     /// Cancels a queued or running job.
-    pub fn cancel(&self, id: i64, reason: &str) -> Result<Option<JobRecord>, StoreError> {
+    pub async fn cancel(&self, id: i64, reason: &str) -> Result<Option<JobRecord>, StoreError> {
         if let Some(r) = self.running().filter(|r| r.id == id) {
             r.reason
                 .lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner)
                 .get_or_insert_with(|| reason.to_string());
             r.cancel.cancel();
-            return self.services.store.job(id);
+            return self.on_store(move |st| st.job(id)).await;
         }
-        let Some(job) = self.services.store.job(id)? else {
+        let Some(job) = self.on_store(move |st| st.job(id)).await? else {
             return Ok(None);
         };
         if job.status == JobStatus::Queued {
-            let now = unix_now();
-            let rec = self.services.store.update_job(
-                id,
-                &JobUpdate {
-                    status: Some(JobStatus::Cancelled),
-                    message: Some(Some(reason.to_string())),
-                    finished_at: Some(now),
-                    ..JobUpdate::default()
-                },
-            )?;
+            let u = JobUpdate {
+                status: Some(JobStatus::Cancelled),
+                message: Some(Some(reason.to_string())),
+                finished_at: Some(unix_now()),
+                ..JobUpdate::default()
+            };
+            let rec = self.on_store(move |st| st.update_job(id, &u)).await?;
             let _ = self.events.send(JobEvent { job: rec.clone() });
             return Ok(Some(rec));
         }
@@ -396,8 +407,7 @@ impl Jobs {
     }
 
     async fn run_one(&self, id: i64, shutdown: &CancellationToken) -> Result<(), StoreError> {
-        let store = &self.services.store;
-        let Some(job) = store.job(id)? else {
+        let Some(job) = self.on_store(move |st| st.job(id)).await? else {
             return Ok(());
         };
         if job.status != JobStatus::Queued {
@@ -406,7 +416,8 @@ impl Jobs {
         let req: JobRequest = match crate::json::parse_value(job.params.clone()) {
             Ok(r) => r,
             Err(m) => {
-                self.finish(id, Err(Stop::failed("invalid_request", m)), None)?;
+                self.finish(id, Err(Stop::failed("invalid_request", m)), None)
+                    .await?;
                 return Ok(());
             }
         };
@@ -436,14 +447,12 @@ impl Jobs {
             .running
             .lock()
             .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(running.clone());
-        let rec = store.update_job(
-            id,
-            &JobUpdate {
-                status: Some(JobStatus::Running),
-                started_at: Some(unix_now()),
-                ..JobUpdate::default()
-            },
-        )?;
+        let started = JobUpdate {
+            status: Some(JobStatus::Running),
+            started_at: Some(unix_now()),
+            ..JobUpdate::default()
+        };
+        let rec = self.on_store(move |st| st.update_job(id, &started)).await?;
         let _ = self.events.send(JobEvent { job: rec });
         let watchdog = lease.map(|_| tokio::spawn(lease_watchdog(running.clone())));
         let actuator_watch = moves.then(|| {
@@ -495,8 +504,8 @@ impl Jobs {
         // A calibration job stores its calibration and result together.
         let r = match outcome {
             Ok(Done::Stored) => Ok(()),
-            Ok(Done::Result(v)) => self.finish(id, Ok(v), None),
-            Err(stop) => self.finish(id, Err(stop), reason),
+            Ok(Done::Result(v)) => self.finish(id, Ok(v), None).await,
+            Err(stop) => self.finish(id, Err(stop), reason).await,
         };
         *self
             .running
@@ -505,7 +514,7 @@ impl Jobs {
         r
     }
 
-    fn finish(
+    async fn finish(
         &self,
         id: i64,
         outcome: Result<Value, Stop>,
@@ -539,7 +548,7 @@ impl Jobs {
                 ..JobUpdate::default()
             },
         };
-        let rec = self.services.store.update_job(id, &u)?;
+        let rec = self.on_store(move |st| st.update_job(id, &u)).await?;
         tracing::info!(job = id, kind = %rec.kind, status = rec.status.as_str(), "job finished");
         let _ = self.events.send(JobEvent { job: rec });
         Ok(())
@@ -656,7 +665,7 @@ impl Ctx {
     }
 
     /// Reports progress (0..1), at most 5 times a second.
-    pub fn progress(&mut self, p: f64, message: &str) {
+    pub async fn progress(&mut self, p: f64, message: &str) {
         let now = Instant::now();
         if self
             .last_progress
@@ -665,14 +674,19 @@ impl Ctx {
             return;
         }
         self.last_progress = Some(now);
-        match self.services.store.update_job(
+        let (id, u) = (
             self.id,
-            &JobUpdate {
+            JobUpdate {
                 progress: Some(p.clamp(0.0, 1.0)),
                 message: Some(Some(message.to_string())),
                 ..JobUpdate::default()
             },
-        ) {
+        );
+        match crate::store::on_blocking_thread(&self.services.store, move |st| {
+            st.update_job(id, &u)
+        })
+        .await
+        {
             Ok(rec) => {
                 let _ = self.events.send(JobEvent { job: rec });
             }
@@ -681,16 +695,15 @@ impl Ctx {
     }
 
     /// Sets the job's message now (not throttled).
-    pub fn note(&mut self, message: &str) {
+    pub async fn note(&mut self, message: &str) {
         self.last_progress = None;
-        let p = self
-            .services
-            .store
-            .job(self.id)
+        let id = self.id;
+        let p = crate::store::on_blocking_thread(&self.services.store, move |st| st.job(id))
+            .await
             .ok()
             .flatten()
             .map_or(0.0, |j| j.progress);
-        self.progress(p, message);
+        self.progress(p, message).await;
     }
 
     /// Waits `d`, or stops on cancellation.

@@ -64,7 +64,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     let mut m: Vec<Moments> = vec![Moments::default(); ctx.model.fingers.len()];
     let mut rx = ctx.estimates();
     let end = tokio::time::Instant::now() + Duration::from_secs_f64(p.duration_s);
-    ctx.progress(0.0, "recording rest voltages");
+    ctx.progress(0.0, "recording rest voltages").await;
     loop {
         let e = tokio::select! {
             r = rx.recv() => match r {

@@ -316,12 +316,13 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         .ok_or_else(|| Stop::failed("invalid_request", "the finger has no tip"))?;
     let plan = Plan::new(&p, &tip, &rig.hand_pose());
     let cancel = ctx.cancel.clone();
-    ctx.progress(0.0, "moving around the target to the first pass");
+    ctx.progress(0.0, "moving around the target to the first pass")
+        .await;
     rig.follow(plan.approach(&rig.hand_pose()), &cancel).await?;
     ctx.sleep(std::time::Duration::from_millis(300)).await?;
     // Find the surface: probe radially until the finger feels it, so that
     // the passes keep their depth whatever the error of the guess.
-    ctx.progress(0.05, "probing for the surface");
+    ctx.progress(0.05, "probing for the surface").await;
     let detect = TraceOptions {
         thresholds: [crate::pipeline::LIVE_THRESHOLD_DEG.to_radians(); 3],
         ..TraceOptions::default()
@@ -362,7 +363,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     let total = trajectory.duration();
     let mut samples: Vec<TraceSample> = Vec::with_capacity((total * 1000.0) as usize + 16);
     let started = tokio::time::Instant::now();
-    ctx.progress(0.1, "tracing");
+    ctx.progress(0.1, "tracing").await;
     rx = rx.resubscribe();
     let follow = rig.follow(trajectory, &cancel);
     tokio::pin!(follow);
@@ -381,9 +382,10 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         ctx.progress(
             0.1 + 0.85 * started.elapsed().as_secs_f64() / total.max(1e-3),
             "tracing",
-        );
+        )
+        .await;
     }
-    ctx.progress(0.95, "fitting");
+    ctx.progress(0.95, "fitting").await;
     let opts = TraceOptions {
         thresholds: p.thresholds,
         ..TraceOptions::default()

@@ -13,9 +13,9 @@
 //! matrices and free-form JSON as TEXT. Non-finite numbers are refused, not
 //! stored as null. The API is synchronous and short; async callers use
 //! [`on_blocking_thread`] (the HTTP handlers through `api::error::on_store`,
-//! jobs through `jobs::Ctx::on_store`; a job's progress and state updates and the
-//! recorder's bookkeeping still call it directly). It must not panic: every
-//! failure is a [`StoreError`].
+//! the job runner and its jobs through it too; the recorder's bookkeeping
+//! still calls it directly). It must not panic: every failure is a
+//! [`StoreError`].
 
 mod recordings;
 mod schema;
