@@ -5,7 +5,7 @@
 use serde::Serialize;
 
 use crate::estimation::geometry::Pose;
-use crate::hand::device::fault_names;
+use crate::hand::device::{BusHealth, NodeHealth, fault_names};
 use crate::pipeline::ContactState;
 use crate::state::State;
 use crate::store::{StoreError, on_blocking_thread};
@@ -14,7 +14,7 @@ use crate::store::{StoreError, on_blocking_thread};
 const SAMPLE_RATE_HZ: f64 = 1000.0;
 
 /// The whole status (`Hand` in `openapi.yaml`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct HandStatus {
     /// `estopped`, `fault`, or the hand's own state (`disabled`, `enabled`,
     /// …); `unknown` before it has said.
@@ -36,17 +36,11 @@ pub struct HandStatus {
     pub sample_rate_hz: f64,
 }
 
-/// The bus's counters.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// The bus's counters: the device view's, then the link's.
+#[derive(Debug, Clone, Serialize)]
 pub struct BusStatus {
-    pub frames: u64,
-    pub error_frames: u64,
-    pub undecodable: u64,
-    pub unknown_id: u64,
-    pub sync_gaps: u64,
-    pub silent: bool,
-    pub silent_events: u64,
-    pub recoveries: u64,
+    #[serde(flatten)]
+    pub health: BusHealth,
     pub bus_off_events: u64,
     /// The interface's failure, while it lasts.
     pub error: Option<String>,
@@ -55,15 +49,13 @@ pub struct BusStatus {
 }
 
 /// One finger's node and estimates.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, Serialize)]
 pub struct FingerStatus {
     pub index: usize,
     pub name: String,
-    pub link_health: f64,
-    pub frames: u64,
-    pub gaps: u64,
-    pub stale: bool,
-    pub stale_events: u64,
+    /// The node's link state.
+    #[serde(flatten)]
+    pub node: NodeHealth,
     /// The active calibration's id per joint, `None` where uncalibrated.
     pub calibrations: Vec<Option<i64>>,
     /// Whether the newest estimate is in contact.
@@ -97,7 +89,7 @@ pub async fn hand_status(s: &State) -> Result<HandStatus, StoreError> {
         .iter()
         .enumerate()
         .map(|(i, f)| {
-            let n = snap.device.nodes.get(i).cloned().unwrap_or_default();
+            let node = snap.device.nodes.get(i).cloned().unwrap_or_default();
             let calibrations = (0..f.links.len())
                 .map(|j| {
                     active
@@ -110,11 +102,7 @@ pub async fn hand_status(s: &State) -> Result<HandStatus, StoreError> {
             FingerStatus {
                 index: i,
                 name: f.name.clone(),
-                link_health: n.link_health,
-                frames: n.frames,
-                gaps: n.gaps,
-                stale: n.stale,
-                stale_events: n.stale_events,
+                node,
                 calibrations,
                 contact: newest.is_some_and(|e| e.contact == ContactState::Contact),
                 stuck_sensors: newest.map_or_else(Vec::new, |e| e.quality.stuck_sensors.clone()),
@@ -131,7 +119,6 @@ pub async fn hand_status(s: &State) -> Result<HandStatus, StoreError> {
             .clone()
             .unwrap_or_else(|| "unknown".to_string())
     };
-    let bus = &snap.device.bus;
     let actuator = snap.actuator.map(|a| ActuatorStatus {
         position: f64::from(a.position_um) * 1e-6,
         current: f64::from(a.current_ma) * 1e-3,
@@ -150,14 +137,7 @@ pub async fn hand_status(s: &State) -> Result<HandStatus, StoreError> {
         enabled: snap.host.enabled,
         source: s.config.source.name(),
         bus: BusStatus {
-            frames: bus.frames,
-            error_frames: bus.error_frames,
-            undecodable: bus.undecodable,
-            unknown_id: bus.unknown_id,
-            sync_gaps: bus.sync_gaps,
-            silent: bus.silent,
-            silent_events: bus.silent_events,
-            recoveries: bus.recoveries,
+            health: snap.device.bus.clone(),
             bus_off_events: snap.bus_off_events,
             error: snap.bus_error.clone(),
             ended: snap.ended,
@@ -168,4 +148,72 @@ pub async fn hand_status(s: &State) -> Result<HandStatus, StoreError> {
         hand_pose_age_s,
         sample_rate_hz: SAMPLE_RATE_HZ,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn keys(v: &serde_json::Value) -> Vec<&str> {
+        v.as_object()
+            .map(|m| m.keys().map(String::as_str).collect())
+            .unwrap_or_default()
+    }
+
+    #[test]
+    fn the_bus_keys_come_in_their_order() {
+        let bus = BusStatus {
+            health: BusHealth::default(),
+            bus_off_events: 0,
+            error: None,
+            ended: false,
+        };
+        let v = serde_json::to_value(bus).expect("serialises");
+        assert_eq!(
+            keys(&v),
+            [
+                "frames",
+                "error_frames",
+                "undecodable",
+                "unknown_id",
+                "sync_gaps",
+                "silent",
+                "silent_events",
+                "recoveries",
+                "bus_off_events",
+                "error",
+                "ended",
+            ]
+        );
+        assert_eq!(v["error"], serde_json::Value::Null);
+    }
+
+    #[test]
+    fn the_finger_keys_come_in_their_order() {
+        let finger = FingerStatus {
+            index: 1,
+            name: "index".into(),
+            node: NodeHealth::default(),
+            calibrations: vec![Some(3), None],
+            contact: false,
+            stuck_sensors: vec![],
+        };
+        let v = serde_json::to_value(finger).expect("serialises");
+        assert_eq!(
+            keys(&v),
+            [
+                "index",
+                "name",
+                "link_health",
+                "frames",
+                "gaps",
+                "stale",
+                "stale_events",
+                "calibrations",
+                "contact",
+                "stuck_sensors",
+            ]
+        );
+        assert_eq!(v["calibrations"], serde_json::json!([3, null]));
+    }
 }
