@@ -14,8 +14,7 @@ use axum::Json;
 use axum::extract::State;
 use axum::http::StatusCode;
 use nalgebra::Isometry3;
-use serde::Deserialize;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 
 use super::AppState;
 use super::error::{ApiError, JsonBody, parse_value};
@@ -52,23 +51,34 @@ fn sim_rig(s: &AppState) -> Result<&SimRig, ApiError> {
     })
 }
 
-fn arm_json(r: &SimRig) -> Value {
-    json!({
-        "pose": Pose::from_isometry(&r.hand_pose()),
-        "moving": r.client_moving(),
-    })
+/// The body of `GET /v1/sim/arm` and of `POST /v1/sim/arm`'s 202.
+#[derive(Debug, Serialize)]
+pub struct ArmState {
+    /// The hand's pose now.
+    pub pose: Pose,
+    /// Whether a client's motion is under way.
+    pub moving: bool,
+}
+
+impl ArmState {
+    fn of(r: &SimRig) -> ArmState {
+        ArmState {
+            pose: Pose::from_isometry(&r.hand_pose()),
+            moving: r.client_moving(),
+        }
+    }
 }
 
 /// `GET /v1/sim/arm`.
-pub async fn get_arm(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
-    sim_rig(&s).map(|r| Json(arm_json(r)))
+pub async fn get_arm(State(s): State<AppState>) -> Result<Json<ArmState>, ApiError> {
+    sim_rig(&s).map(|r| Json(ArmState::of(r)))
 }
 
 /// `POST /v1/sim/arm`.
 pub async fn post_arm(
     State(s): State<AppState>,
     JsonBody(body): JsonBody,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+) -> Result<(StatusCode, Json<ArmState>), ApiError> {
     let req: ArmRequest = parse_value(body).map_err(ApiError::invalid)?;
     let rig = sim_rig(&s)?;
     let waypoints = validate(&req)?;
@@ -92,8 +102,10 @@ pub async fn post_arm(
         ));
     }
     rig.drive(&waypoints);
-    let mut out = arm_json(rig);
-    out["moving"] = json!(true);
+    let out = ArmState {
+        moving: true,
+        ..ArmState::of(rig)
+    };
     Ok((StatusCode::ACCEPTED, Json(out)))
 }
 

@@ -4,18 +4,27 @@ use axum::Json;
 use axum::extract::State;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use serde_json::{Value, json};
+use serde::Serialize;
+use serde_json::Value;
 
 use super::error::{Id, JsonBody, on_store};
 use super::{ApiError, AppState};
 use crate::compute;
 use crate::link::{Command, unix_now};
 use crate::pipeline::JointCalibration;
-use crate::store::{CalibrationSource, NewCalibration};
+use crate::store::{CalibrationRecord, CalibrationSource, NewCalibration};
 
-pub async fn list_calibrations(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
-    let all = on_store(&s, |st| st.calibrations()).await?;
-    Ok(Json(json!({"calibrations": all})))
+/// The body of `GET /v1/calibrations`.
+#[derive(Debug, Serialize)]
+pub struct CalibrationList {
+    pub calibrations: Vec<CalibrationRecord>,
+}
+
+pub async fn list_calibrations(
+    State(s): State<AppState>,
+) -> Result<Json<CalibrationList>, ApiError> {
+    let calibrations = on_store(&s, |st| st.calibrations()).await?;
+    Ok(Json(CalibrationList { calibrations }))
 }
 
 pub async fn get_calibration(

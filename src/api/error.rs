@@ -5,8 +5,9 @@ use axum::extract::{FromRequest, FromRequestParts, Request};
 use axum::http::request::Parts;
 use axum::http::{StatusCode, header};
 use axum::response::{IntoResponse, Response};
+use serde::Serialize;
 use serde::de::DeserializeOwned;
-use serde_json::{Value, json};
+use serde_json::Value;
 
 use crate::compute::ComputeError;
 use crate::store::StoreError;
@@ -45,9 +46,27 @@ impl ApiError {
     }
 }
 
+/// The body of an error response.
+#[derive(Debug, Serialize)]
+pub struct ErrorBody<'a> {
+    pub error: ErrorDetail<'a>,
+}
+
+/// What went wrong: a stable code and a message for people.
+#[derive(Debug, Serialize)]
+pub struct ErrorDetail<'a> {
+    pub code: &'a str,
+    pub message: &'a str,
+}
+
 impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
-        let body = json!({"error": {"code": self.code, "message": self.message}});
+        let body = ErrorBody {
+            error: ErrorDetail {
+                code: &self.code,
+                message: &self.message,
+            },
+        };
         (self.status, axum::Json(body)).into_response()
     }
 }
@@ -217,4 +236,22 @@ where
     crate::store::on_blocking_thread(&s.store, f)
         .await
         .map_err(ApiError::from)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[tokio::test]
+    async fn an_error_body_is_code_then_message() {
+        let r = ApiError::conflict("busy", "a job runs").into_response();
+        assert_eq!(r.status(), StatusCode::CONFLICT);
+        let bytes = axum::body::to_bytes(r.into_body(), 1024)
+            .await
+            .expect("a body");
+        assert_eq!(
+            std::str::from_utf8(&bytes).expect("UTF-8"),
+            r#"{"error":{"code":"busy","message":"a job runs"}}"#
+        );
+    }
 }

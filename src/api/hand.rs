@@ -4,7 +4,8 @@
 use axum::Json;
 use axum::extract::State;
 use axum::http::StatusCode;
-use serde_json::{Value, json};
+use serde::Serialize;
+use serde_json::Value;
 
 use super::error::JsonBody;
 use super::{ApiError, AppState, parse_value};
@@ -12,15 +13,40 @@ use crate::control::{self, ControlError};
 use crate::estimation::geometry::Pose;
 use crate::estimation::model::HandModel;
 use crate::link::LinkError;
+use crate::pipeline::Estimate;
 use crate::status;
 
-pub async fn health(State(s): State<AppState>) -> Json<Value> {
-    Json(json!({
-        "status": "ok",
-        "version": env!("CARGO_PKG_VERSION"),
-        "uptime_s": s.started.elapsed().as_secs_f64(),
-        "source": s.config.source.name(),
-    }))
+/// The body of `GET /v1/health`.
+#[derive(Debug, Serialize)]
+pub struct Health {
+    /// Always `ok`.
+    pub status: &'static str,
+    pub version: &'static str,
+    pub uptime_s: f64,
+    /// `sim`, `can` or `replay`.
+    pub source: &'static str,
+}
+
+/// The body of `PUT /v1/hand/pose` (and of the stream's `publish`).
+#[derive(Debug, Serialize)]
+pub struct HandPose {
+    pub hand_pose: Pose,
+}
+
+/// The body of `GET /v1/estimates/latest`: one per finger, `None` before
+/// its first.
+#[derive(Debug, Serialize)]
+pub struct LatestEstimates {
+    pub estimates: Vec<Option<Estimate>>,
+}
+
+pub async fn health(State(s): State<AppState>) -> Json<Health> {
+    Json(Health {
+        status: "ok",
+        version: env!("CARGO_PKG_VERSION"),
+        uptime_s: s.started.elapsed().as_secs_f64(),
+        source: s.config.source.name(),
+    })
 }
 
 /// The body of `GET /v1/hand` and of the hand actions' answers.
@@ -114,7 +140,7 @@ pub const POSE_CLOCK_WINDOW_S: f64 = 60.0;
 pub async fn put_pose(
     State(s): State<AppState>,
     JsonBody(mut body): JsonBody,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Json<HandPose>, ApiError> {
     // `t`, when given, is when the arm was at the pose (Unix s, the
     // daemon's clock); the rest is the pose.
     let t = match body.as_object_mut().and_then(|o| o.remove("t")) {
@@ -152,7 +178,9 @@ pub async fn put_pose(
         }
         newer
     });
-    Ok(Json(json!({"hand_pose": Pose::from_isometry(&iso)})))
+    Ok(Json(HandPose {
+        hand_pose: Pose::from_isometry(&iso),
+    }))
 }
 
 pub async fn get_model(State(s): State<AppState>) -> Json<Value> {
@@ -170,15 +198,15 @@ pub async fn put_model(
 
 /// `GET /v1/estimates/latest`: the newest estimate of every finger, aged
 /// to now and marked stale while its finger's node is silent.
-pub async fn latest_estimates(State(s): State<AppState>) -> Json<Value> {
+pub async fn latest_estimates(State(s): State<AppState>) -> Json<LatestEstimates> {
     let latest = s.link.latest();
     let snap = s.link.snapshot();
     let now = s.link.live.now();
-    let estimates: Vec<Value> = latest
+    let estimates = latest
         .iter()
         .enumerate()
         .map(|(i, e)| {
-            let Some(e) = e else { return Value::Null };
+            let e = e.as_ref()?;
             let silent = snap.device.nodes.get(i).is_some_and(|n| n.stale);
             let mut e = if silent {
                 e.gone_stale(now)
@@ -186,8 +214,8 @@ pub async fn latest_estimates(State(s): State<AppState>) -> Json<Value> {
                 (**e).clone()
             };
             e.age_s = (now - e.t).max(0.0);
-            serde_json::to_value(&e).unwrap_or(Value::Null)
+            Some(e)
         })
         .collect();
-    Json(json!({ "estimates": estimates }))
+    Json(LatestEstimates { estimates })
 }

@@ -5,14 +5,27 @@ use axum::Json;
 use axum::extract::State;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use serde::Deserialize;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 use super::error::{Id, JsonBody, Query, on_store};
 use super::{ApiError, AppState, parse_value};
 use crate::estimation::calibration::TruthSample;
 use crate::jobs::{Refusal, SubmitError};
 use crate::store::{JobFilter, JobRecord, JobStatus};
+
+/// The body of `POST /v1/jobs`'s 202.
+#[derive(Debug, Serialize)]
+pub struct JobAccepted {
+    pub id: i64,
+    pub status: JobStatus,
+}
+
+/// The body of `GET /v1/jobs`.
+#[derive(Debug, Serialize)]
+pub struct JobList {
+    pub jobs: Vec<JobRecord>,
+}
 
 fn refusal(r: Refusal) -> ApiError {
     if r.conflict {
@@ -37,7 +50,10 @@ pub async fn create_job(
     })?;
     let mut r = (
         StatusCode::ACCEPTED,
-        Json(json!({"id": rec.id, "status": rec.status})),
+        Json(JobAccepted {
+            id: rec.id,
+            status: rec.status,
+        }),
     )
         .into_response();
     if let Ok(v) = HeaderValue::from_str(&format!("/v1/jobs/{}", rec.id)) {
@@ -62,7 +78,7 @@ const KINDS: [&str; 5] = ["calibration", "tare", "trace", "localize", "grasp"];
 pub async fn list_jobs(
     State(s): State<AppState>,
     Query(q): Query<JobQuery>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Json<JobList>, ApiError> {
     if let Some(k) = &q.kind {
         if !KINDS.contains(&k.as_str()) {
             return Err(ApiError::invalid(format!("kind must be one of {KINDS:?}")));
@@ -77,7 +93,7 @@ pub async fn list_jobs(
         limit: q.limit,
     };
     let jobs = on_store(&s, move |st| st.jobs(&filter)).await?;
-    Ok(Json(json!({"jobs": jobs})))
+    Ok(Json(JobList { jobs }))
 }
 
 pub async fn get_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {

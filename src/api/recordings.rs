@@ -6,8 +6,8 @@ use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use axum::{Json, Router};
-use serde::Deserialize;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 use super::error::{Id, JsonBody};
 use super::{ApiError, AppState, parse_value};
@@ -53,6 +53,16 @@ struct StartBody {
     duration_s: Option<f64>,
 }
 
+/// The body of `GET /v1/recordings`.
+#[derive(Debug, Serialize)]
+pub struct RecordingList {
+    /// Newest first.
+    pub recordings: Vec<RecordingRecord>,
+    /// How many are running, of at most `max_running`.
+    pub running: usize,
+    pub max_running: usize,
+}
+
 fn record(r: &RecordingRecord) -> Value {
     serde_json::to_value(r).unwrap_or(Value::Null)
 }
@@ -76,13 +86,13 @@ async fn create(State(s): State<AppState>, JsonBody(body): JsonBody) -> Result<R
 }
 
 /// `GET /v1/recordings` → `{"recordings": [...]}`, newest first.
-async fn list(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
-    let all = s.recordings.list()?;
-    Ok(Json(json!({
-        "recordings": all.iter().map(record).collect::<Vec<_>>(),
-        "running": s.recordings.running(),
-        "max_running": MAX_ACTIVE,
-    })))
+async fn list(State(s): State<AppState>) -> Result<Json<RecordingList>, ApiError> {
+    let recordings = s.recordings.list()?;
+    Ok(Json(RecordingList {
+        recordings,
+        running: s.recordings.running(),
+        max_running: MAX_ACTIVE,
+    }))
 }
 
 async fn one(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {

@@ -20,8 +20,7 @@
 use axum::Json;
 use axum::extract::State;
 use axum::http::StatusCode;
-use serde::Deserialize;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
 
 use super::AppState;
 use super::error::{ApiError, JsonBody, parse_value};
@@ -56,11 +55,35 @@ enum FaultRequest {
     },
 }
 
+/// The fault injected, as `POST /v1/sim/faults` answers it.
+#[derive(Debug, Clone, Copy, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Injected {
+    Silent { finger: usize },
+    Stuck { finger: usize, sensor: usize },
+    BusOff,
+    Corrupt { probability: f64 },
+    Drop { probability: f64 },
+}
+
+/// The body of `POST /v1/sim/faults`'s 202.
+#[derive(Debug, Serialize)]
+pub struct FaultAnswer {
+    #[serde(flatten)]
+    pub fault: Injected,
+    pub duration_s: f64,
+    /// When it started and ends, Unix s (the estimates' clock).
+    pub from: f64,
+    pub to: f64,
+    /// When it started on the hand's own clock, s.
+    pub hand_from_t: f64,
+}
+
 /// `POST /v1/sim/faults`.
 pub async fn inject(
     State(s): State<AppState>,
     JsonBody(body): JsonBody,
-) -> Result<(StatusCode, Json<Value>), ApiError> {
+) -> Result<(StatusCode, Json<FaultAnswer>), ApiError> {
     let req: FaultRequest = parse_value(body).map_err(ApiError::invalid)?;
     let Some(fw) = s.sim.clone() else {
         return Err(ApiError::conflict(
@@ -95,7 +118,7 @@ pub async fn inject(
                     )));
                 }
                 faults.silent.push((finger, w));
-                json!({"kind": "silent", "finger": finger})
+                Injected::Silent { finger }
             }
             FaultRequest::Stuck { finger, sensor, .. } => {
                 let Some(f) = model.fingers.get(finger) else {
@@ -110,11 +133,11 @@ pub async fn inject(
                     )));
                 }
                 faults.stuck.push((finger, sensor, w));
-                json!({"kind": "stuck", "finger": finger, "sensor": sensor})
+                Injected::Stuck { finger, sensor }
             }
             FaultRequest::BusOff { .. } => {
                 faults.bus_off.push(w);
-                json!({"kind": "bus_off"})
+                Injected::BusOff
             }
             FaultRequest::Corrupt { probability, .. } | FaultRequest::Drop { probability, .. }
                 if !(0.0..=1.0).contains(&probability) =>
@@ -123,11 +146,11 @@ pub async fn inject(
             }
             FaultRequest::Corrupt { probability, .. } => {
                 faults.corrupt_probability = probability;
-                json!({"kind": "corrupt", "probability": probability})
+                Injected::Corrupt { probability }
             }
             FaultRequest::Drop { probability, .. } => {
                 faults.drop_probability = probability;
-                json!({"kind": "drop", "probability": probability})
+                Injected::Drop { probability }
             }
         };
         // Old windows need not pile up.
@@ -136,10 +159,10 @@ pub async fn inject(
         faults.stuck.retain(|(_, _, w)| w.to > from - 60.0);
         (from, kind)
     };
-    if matches!(kind["kind"].as_str(), Some("corrupt" | "drop")) {
+    if matches!(kind, Injected::Corrupt { .. } | Injected::Drop { .. }) {
         // Probabilities have no window: end them after the duration.
         let fw = fw.clone();
-        let corrupt = kind["kind"] == "corrupt";
+        let corrupt = matches!(kind, Injected::Corrupt { .. });
         tokio::spawn(async move {
             tokio::time::sleep(std::time::Duration::from_secs_f64(d)).await;
             let mut g = lock(&fw);
@@ -152,11 +175,57 @@ pub async fn inject(
         });
     }
     let now = crate::link::unix_now();
-    let mut out = kind;
-    out["duration_s"] = json!(d);
-    // Unix time (the estimates' clock) and the hand's own clock.
-    out["from"] = json!(now);
-    out["to"] = json!(now + d);
-    out["hand_from_t"] = json!(from);
+    let out = FaultAnswer {
+        fault: kind,
+        duration_s: d,
+        from: now,
+        to: now + d,
+        hand_from_t: from,
+    };
     Ok((StatusCode::ACCEPTED, Json(out)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn text(fault: Injected) -> String {
+        serde_json::to_string(&FaultAnswer {
+            fault,
+            duration_s: 0.5,
+            from: 10.0,
+            to: 10.5,
+            hand_from_t: 2.0,
+        })
+        .expect("serialises")
+    }
+
+    #[test]
+    fn a_fault_answer_is_its_kind_then_its_window() {
+        let window = r#""duration_s":0.5,"from":10.0,"to":10.5,"hand_from_t":2.0}"#;
+        for (fault, head) in [
+            (
+                Injected::Silent { finger: 2 },
+                r#"{"kind":"silent","finger":2,"#,
+            ),
+            (
+                Injected::Stuck {
+                    finger: 1,
+                    sensor: 3,
+                },
+                r#"{"kind":"stuck","finger":1,"sensor":3,"#,
+            ),
+            (Injected::BusOff, r#"{"kind":"bus_off","#),
+            (
+                Injected::Corrupt { probability: 0.25 },
+                r#"{"kind":"corrupt","probability":0.25,"#,
+            ),
+            (
+                Injected::Drop { probability: 1.0 },
+                r#"{"kind":"drop","probability":1.0,"#,
+            ),
+        ] {
+            assert_eq!(text(fault), format!("{head}{window}"));
+        }
+    }
 }

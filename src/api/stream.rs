@@ -20,8 +20,8 @@ use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{IntoResponse, Response};
 use futures_util::stream::Stream;
-use serde::Deserialize;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
 use tokio::time::Instant;
 
 use super::AppState;
@@ -67,18 +67,17 @@ async fn run_session(
     s: &AppState,
 ) {
     let mut sub = Subscription::new(s.hub.clone());
-    let hello = json!({
-        "op": "hello",
-        "version": env!("CARGO_PKG_VERSION"),
-        "topics": Topic::STREAMED
+    let hello = Reply::Hello {
+        version: env!("CARGO_PKG_VERSION"),
+        topics: Topic::STREAMED
             .iter()
             .filter(|t| **t != Topic::SimTruth || s.hub.has_sim_truth())
             .map(|t| t.name())
-            .collect::<Vec<_>>(),
-        "fingers": s.hub.fingers(),
-        "rate_hz": s.hub.sample_rate_hz(),
-    });
-    if send(socket, hello.to_string()).await.is_err() {
+            .collect(),
+        fingers: s.hub.fingers(),
+        rate_hz: s.hub.sample_rate_hz(),
+    };
+    if send(socket, hello.to_text()).await.is_err() {
         return;
     }
     let mut ping = tokio::time::interval_at(Instant::now() + PING_PERIOD, PING_PERIOD);
@@ -111,7 +110,7 @@ async fn run_session(
                     Message::Text(t) => {
                         let reply = handle(s, &mut sub, t.as_str()).await;
                         // A publish or a command is a use of the session too.
-                        let used = reply.as_ref().is_some_and(|r| r["op"] == "ok");
+                        let used = matches!(reply, Some(Reply::Ok { .. }));
                         unused.follow(!sub.is_empty(), used);
                         reply
                     }
@@ -120,7 +119,7 @@ async fn run_session(
                     Message::Ping(_) | Message::Pong(_) => None,
                 };
                 if let Some(r) = reply
-                    && send(socket, r.to_string()).await.is_err()
+                    && send(socket, r.to_text()).await.is_err()
                 {
                     return;
                 }
@@ -149,6 +148,53 @@ async fn run_session(
 
 async fn send(socket: &mut Sender, text: String) -> Result<(), ()> {
     ws::send(socket, [Message::Text(text.into())], "stream").await
+}
+
+/// A message of the server's own (`api/schemas/server/`), not a topic's:
+/// `op` first, then the fields in order, then the client's `id` when its
+/// message had one.
+#[derive(Debug, Serialize)]
+#[serde(tag = "op", rename_all = "snake_case")]
+enum Reply {
+    Hello {
+        version: &'static str,
+        topics: Vec<&'static str>,
+        fingers: usize,
+        rate_hz: f64,
+    },
+    Subscribed {
+        topics: Vec<&'static str>,
+        fingers: Vec<usize>,
+        rate_hz: f64,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        id: Option<Value>,
+    },
+    Unsubscribed {
+        topics: Vec<&'static str>,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        id: Option<Value>,
+    },
+    Ok {
+        request: &'static str,
+        data: Value,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        id: Option<Value>,
+    },
+    Error {
+        /// The op answered, when the message named one.
+        request: Option<String>,
+        code: String,
+        message: String,
+        #[serde(skip_serializing_if = "Option::is_none")]
+        id: Option<Value>,
+    },
+}
+
+impl Reply {
+    fn to_text(&self) -> String {
+        // Only string keys and JSON values: it cannot fail.
+        serde_json::to_string(self).unwrap_or_default()
+    }
 }
 
 /// What a client may send.
@@ -184,7 +230,7 @@ enum ClientOp {
 }
 
 /// The answer to one client message, if any.
-async fn handle(s: &AppState, sub: &mut Subscription, text: &str) -> Option<Value> {
+async fn handle(s: &AppState, sub: &mut Subscription, text: &str) -> Option<Reply> {
     let v: Value = match serde_json::from_str(text) {
         Ok(v) => v,
         Err(e) => {
@@ -223,28 +269,22 @@ async fn handle(s: &AppState, sub: &mut Subscription, text: &str) -> Option<Valu
                 topics,
                 fingers,
                 rate_hz,
-            }) => with_id(
-                json!({
-                    "op": "subscribed",
-                    "topics": topics.iter().map(|t| t.name()).collect::<Vec<_>>(),
-                    "fingers": fingers,
-                    "rate_hz": rate_hz,
-                }),
+            }) => Reply::Subscribed {
+                topics: topics.iter().map(|t| t.name()).collect(),
+                fingers,
+                rate_hz,
                 id,
-            ),
+            },
             Err(m) => error_op(id, Some("subscribe"), "invalid_request", m),
         },
         ClientOp::Unsubscribe { id, topics } => {
             match streamed_topics(topics.as_deref().unwrap_or(&[]), true) {
                 Ok(t) => {
                     let gone = sub.unsubscribe(&t);
-                    with_id(
-                        json!({
-                            "op": "unsubscribed",
-                            "topics": gone.iter().map(|t| t.name()).collect::<Vec<_>>(),
-                        }),
+                    Reply::Unsubscribed {
+                        topics: gone.iter().map(|t| t.name()).collect(),
                         id,
-                    )
+                    }
                 }
                 Err(m) => error_op(id, Some("unsubscribe"), "invalid_request", m),
             }
@@ -297,18 +337,21 @@ fn streamed_topics(names: &[String], sim: bool) -> Result<Vec<Topic>, String> {
         .collect()
 }
 
-fn answer(id: Option<Value>, request: &str, r: Result<axum::Json<Value>, ApiError>) -> Value {
+/// A handler's answer to a `publish` or `command`, as the stream's `ok`
+/// (the body the HTTP endpoint answers) or `error`.
+fn answer<T: Serialize>(
+    id: Option<Value>,
+    request: &'static str,
+    r: Result<axum::Json<T>, ApiError>,
+) -> Reply {
     match r {
-        Ok(axum::Json(data)) => with_id(json!({"op": "ok", "request": request, "data": data}), id),
+        Ok(axum::Json(data)) => Reply::Ok {
+            request,
+            data: serde_json::to_value(data).unwrap_or(Value::Null),
+            id,
+        },
         Err(e) => error_op(id, Some(request), &e.code, e.message),
     }
-}
-
-fn with_id(mut v: Value, id: Option<Value>) -> Value {
-    if let Some(id) = id {
-        v["id"] = id;
-    }
-    v
 }
 
 fn error_op(
@@ -316,11 +359,13 @@ fn error_op(
     request: Option<&str>,
     code: &str,
     message: impl Into<String>,
-) -> Value {
-    with_id(
-        json!({"op": "error", "request": request, "code": code, "message": message.into()}),
+) -> Reply {
+    Reply::Error {
+        request: request.map(str::to_string),
+        code: code.to_string(),
+        message: message.into(),
         id,
-    )
+    }
 }
 
 /// The query of `GET /v1/estimates/stream`.
@@ -434,4 +479,58 @@ fn sse_event(message: &str) -> Event {
         .and_then(|(_, r)| r.split(',').next())
         .unwrap_or("");
     e.event(topic).id(seq)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replies_are_op_first_and_id_last_when_given() {
+        let hello = Reply::Hello {
+            version: "1.2.3",
+            topics: vec!["estimate", "status"],
+            fingers: 3,
+            rate_hz: 1000.0,
+        };
+        assert_eq!(
+            hello.to_text(),
+            r#"{"op":"hello","version":"1.2.3","topics":["estimate","status"],"fingers":3,"rate_hz":1000.0}"#
+        );
+        let subscribed = Reply::Subscribed {
+            topics: vec!["joints"],
+            fingers: vec![0, 2],
+            rate_hz: 50.0,
+            id: Some(Value::from(7)),
+        };
+        assert_eq!(
+            subscribed.to_text(),
+            r#"{"op":"subscribed","topics":["joints"],"fingers":[0,2],"rate_hz":50.0,"id":7}"#
+        );
+        let gone = Reply::Unsubscribed {
+            topics: vec![],
+            id: None,
+        };
+        assert_eq!(gone.to_text(), r#"{"op":"unsubscribed","topics":[]}"#);
+        let ok = answer(
+            Some(Value::from("a")),
+            "publish",
+            Ok(axum::Json(serde_json::json!({"x": 1}))),
+        );
+        assert_eq!(
+            ok.to_text(),
+            r#"{"op":"ok","request":"publish","data":{"x":1},"id":"a"}"#
+        );
+        // No op named: `request` is null, not absent; an id of null stays.
+        let e = error_op(Some(Value::Null), None, "invalid_request", "not JSON");
+        assert_eq!(
+            e.to_text(),
+            r#"{"op":"error","request":null,"code":"invalid_request","message":"not JSON","id":null}"#
+        );
+        let refused = answer::<Value>(None, "command", Err(ApiError::invalid("no")));
+        assert_eq!(
+            refused.to_text(),
+            r#"{"op":"error","request":"command","code":"invalid_request","message":"no"}"#
+        );
+    }
 }
