@@ -54,13 +54,10 @@ pub async fn require_token(State(state): State<AppState>, req: Request, next: Ne
 }
 
 /// The routes a browser reaches without being able to set a header: the
-/// WebSocket upgrades and the event stream.
+/// WebSocket upgrades and the event stream (the stream routes of the route
+/// table).
 fn takes_query_token(method: &Method, path: &str) -> bool {
-    method == Method::GET
-        && matches!(
-            path,
-            "/v1/stream" | "/v1/estimates/stream" | super::foxglove::PATH
-        )
+    super::is_stream(method.as_str(), path)
 }
 
 fn unauthorized(message: &str) -> Response {

@@ -22,13 +22,11 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::atomic::Ordering;
 use std::sync::{Arc, PoisonError, RwLock};
 
-use axum::Router;
 use axum::extract::State;
 use axum::extract::ws::rejection::WebSocketUpgradeRejection;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use axum::routing::get;
 use tokio::sync::broadcast::{self, error::RecvError, error::TryRecvError};
 use tokio::time::Instant;
 
@@ -49,12 +47,8 @@ pub const PATH: &str = "/foxglove";
 /// Most payload bytes gathered before one flush to the socket.
 const MAX_FLUSH_BYTES: usize = 256 * 1024;
 
-/// `GET /foxglove`, to merge into the API router (outside its timeout).
-pub fn routes() -> Router<AppState> {
-    Router::new().route(PATH, get(foxglove))
-}
-
-async fn foxglove(
+/// `GET /foxglove` (a stream route: outside the request timeout).
+pub async fn foxglove(
     State(s): State<AppState>,
     peer: MaybePeer,
     ws: Result<WebSocketUpgrade, WebSocketUpgradeRejection>,

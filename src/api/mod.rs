@@ -49,7 +49,6 @@ use axum::Router;
 use axum::extract::DefaultBodyLimit;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post};
 use tower_http::catch_panic::CatchPanicLayer;
 use tower_http::timeout::TimeoutLayer;
 
@@ -57,51 +56,109 @@ use crate::config::SMALL_BODY;
 use crate::state::State;
 pub use error::{ApiError, parse_value};
 
-/// Every route served, as `(method, path)` in OpenAPI's path syntax; the
-/// route-drift test checks it against `openapi.yaml` and the router.
-pub const ROUTES: &[(&str, &str)] = &[
-    ("get", "/v1/health"),
-    ("get", "/v1/hand"),
-    ("post", "/v1/hand/enable"),
-    ("post", "/v1/hand/disable"),
-    ("post", "/v1/hand/estop"),
-    ("post", "/v1/hand/recover"),
-    ("put", "/v1/hand/pose"),
-    ("get", "/v1/model"),
-    ("put", "/v1/model"),
-    ("get", "/v1/model/urdf"),
-    ("get", "/v1/calibrations"),
-    ("post", "/v1/calibrations"),
-    ("get", "/v1/calibrations/{id}"),
-    ("post", "/v1/calibrations/{id}/activate"),
-    ("get", "/v1/jobs"),
-    ("post", "/v1/jobs"),
-    ("get", "/v1/jobs/{id}"),
-    ("post", "/v1/jobs/{id}/cancel"),
-    ("post", "/v1/jobs/{id}/renew"),
-    ("post", "/v1/jobs/{id}/truth"),
-    ("get", "/v1/estimates/latest"),
-    ("get", "/v1/recordings"),
-    ("post", "/v1/recordings"),
-    ("get", "/v1/recordings/{id}"),
-    ("post", "/v1/recordings/{id}/stop"),
-    ("get", "/v1/recordings/{id}/file"),
-    ("get", "/v1/estimates/stream"),
-    ("get", "/v1/stream"),
-    ("get", "/foxglove"),
-    ("post", "/v1/compute/calibration"),
-    ("post", "/v1/compute/force"),
-    ("post", "/v1/compute/localize"),
-    ("post", "/v1/compute/trace"),
-    ("post", "/v1/sim/faults"),
-    ("get", "/v1/sim/arm"),
-    ("post", "/v1/sim/arm"),
-    ("get", "/"),
-    ("get", "/dashboard/{file}"),
-    ("get", "/metrics"),
-    ("get", "/openapi.yaml"),
-    ("get", "/docs"),
-];
+/// How a route is served.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Serving {
+    /// A body of at most `SMALL_BODY`, within the request timeout.
+    Small,
+    /// A body of at most the configured `max_body` (a compute body, an
+    /// uploaded recording), within the request timeout.
+    Large,
+    /// Long-lived (a WebSocket or an event stream): a small body, no
+    /// request timeout; a browser opens it, so the token may come as a
+    /// query parameter.
+    Stream,
+    /// The Swagger UI's page (and its assets below it), within the request
+    /// timeout.
+    Docs,
+}
+
+/// The route table, written once: `ROUTES` and `ROUTE_SERVING` for the
+/// checks and the token rule, and the routes [`router`] serves.
+macro_rules! route_table {
+    ($( $method:ident $path:expr => $serving:ident $(($handler:expr))?; )*) => {
+        /// Every route served, as `(method, path)` in OpenAPI's path syntax,
+        /// in the order of the table the router is built from; the
+        /// route-drift test checks it against `openapi.yaml` and the router.
+        pub const ROUTES: &[(&str, &str)] = &[$((stringify!($method), $path)),*];
+
+        /// How each route of [`ROUTES`] is served, in the same order.
+        pub const ROUTE_SERVING: &[Serving] = &[$(Serving::$serving),*];
+
+        /// Each route with its handler, by how it is served (the docs are
+        /// the Swagger UI's router, merged on their own).
+        fn routed() -> [Router<AppState>; 3] {
+            let [mut small, mut large, mut streams] =
+                [Router::new(), Router::new(), Router::new()];
+            $($(
+                let r = axum::routing::$method($handler);
+                match Serving::$serving {
+                    Serving::Small => small = small.route($path, r),
+                    Serving::Large => large = large.route($path, r),
+                    Serving::Stream => streams = streams.route($path, r),
+                    Serving::Docs => unreachable!("the docs have no handler here"),
+                }
+            )?)*
+            [small, large, streams]
+        }
+    };
+}
+
+route_table! {
+    get "/v1/health" => Small(hand::health);
+    get "/v1/hand" => Small(hand::get_hand);
+    post "/v1/hand/enable" => Small(hand::enable);
+    post "/v1/hand/disable" => Small(hand::disable);
+    post "/v1/hand/estop" => Small(hand::estop);
+    post "/v1/hand/recover" => Small(hand::recover);
+    put "/v1/hand/pose" => Small(hand::put_pose);
+    get "/v1/model" => Small(hand::get_model);
+    put "/v1/model" => Small(hand::put_model);
+    get "/v1/model/urdf" => Small(model_export::get_urdf);
+    // An uploaded recording is as large as a compute body.
+    get "/v1/calibrations" => Large(calibrations::list_calibrations);
+    post "/v1/calibrations" => Large(calibrations::create_calibration);
+    get "/v1/calibrations/{id}" => Small(calibrations::get_calibration);
+    post "/v1/calibrations/{id}/activate" => Small(calibrations::activate_calibration);
+    get "/v1/jobs" => Small(jobs::list_jobs);
+    post "/v1/jobs" => Small(jobs::create_job);
+    get "/v1/jobs/{id}" => Small(jobs::get_job);
+    post "/v1/jobs/{id}/cancel" => Small(jobs::cancel_job);
+    post "/v1/jobs/{id}/renew" => Small(jobs::renew_job);
+    post "/v1/jobs/{id}/truth" => Small(jobs::post_truth);
+    get "/v1/estimates/latest" => Small(hand::latest_estimates);
+    get "/v1/recordings" => Small(recordings::list);
+    post "/v1/recordings" => Small(recordings::create);
+    get "/v1/recordings/{id}" => Small(recordings::one);
+    post "/v1/recordings/{id}/stop" => Small(recordings::stop);
+    get "/v1/recordings/{id}/file" => Small(recordings::file);
+    get "/v1/estimates/stream" => Stream(stream::sse);
+    get "/v1/stream" => Stream(stream::stream);
+    get foxglove::PATH => Stream(foxglove::foxglove);
+    post "/v1/compute/calibration" => Large(compute::calibration);
+    post "/v1/compute/force" => Large(compute::force);
+    post "/v1/compute/localize" => Large(compute::localize);
+    post "/v1/compute/trace" => Large(compute::trace);
+    post "/v1/sim/faults" => Small(sim::inject);
+    get "/v1/sim/arm" => Small(arm::get_arm);
+    post "/v1/sim/arm" => Small(arm::post_arm);
+    get "/" => Small(dashboard::index);
+    get "/dashboard/{file}" => Small(dashboard::file);
+    get "/metrics" => Small(metrics::metrics);
+    get "/openapi.yaml" => Small(openapi);
+    get DOCS_PATH => Docs;
+}
+
+/// Where the Swagger UI is served.
+const DOCS_PATH: &str = "/docs";
+
+/// Whether `method` `path` is a long-lived stream of [`ROUTES`].
+pub fn is_stream(method: &str, path: &str) -> bool {
+    ROUTES
+        .iter()
+        .zip(ROUTE_SERVING)
+        .any(|(&(m, p), &s)| s == Serving::Stream && m.eq_ignore_ascii_case(method) && p == path)
+}
 
 /// The OpenAPI document, as served.
 pub const OPENAPI_YAML: &str = include_str!("../../openapi.yaml");
@@ -113,66 +170,22 @@ pub type AppState = Arc<State>;
 
 /// The whole API.
 pub fn router(state: AppState) -> Router {
-    let big = state.config.max_body;
+    let [small_routes, large_routes, stream_routes] = routed();
     let small = DefaultBodyLimit::max(SMALL_BODY);
-    let large = DefaultBodyLimit::max(big);
-    let api = Router::new()
-        .route("/v1/health", get(hand::health))
-        .route("/v1/hand", get(hand::get_hand))
-        .route("/v1/hand/enable", post(hand::enable))
-        .route("/v1/hand/disable", post(hand::disable))
-        .route("/v1/hand/estop", post(hand::estop))
-        .route("/v1/hand/recover", post(hand::recover))
-        .route("/v1/hand/pose", axum::routing::put(hand::put_pose))
-        .route("/v1/model", get(hand::get_model).put(hand::put_model))
-        .route("/v1/model/urdf", get(model_export::get_urdf))
-        .route("/v1/estimates/latest", get(hand::latest_estimates))
-        .route("/v1/calibrations/{id}", get(calibrations::get_calibration))
-        .route(
-            "/v1/calibrations/{id}/activate",
-            post(calibrations::activate_calibration),
-        )
-        .route("/v1/jobs", get(jobs::list_jobs).post(jobs::create_job))
-        .route("/v1/jobs/{id}", get(jobs::get_job))
-        .route("/v1/jobs/{id}/cancel", post(jobs::cancel_job))
-        .route("/v1/jobs/{id}/renew", post(jobs::renew_job))
-        .route("/v1/jobs/{id}/truth", post(jobs::post_truth))
-        .route("/v1/sim/faults", post(sim::inject))
-        .route("/v1/sim/arm", get(arm::get_arm).post(arm::post_arm))
-        .route("/", get(dashboard::index))
-        .route("/dashboard/{file}", get(dashboard::file))
-        .route("/metrics", get(metrics::metrics))
-        .route("/openapi.yaml", get(openapi))
-        .layer(small);
-    let compute = Router::new()
-        .route("/v1/compute/calibration", post(compute::calibration))
-        .route("/v1/compute/force", post(compute::force))
-        .route("/v1/compute/localize", post(compute::localize))
-        .route("/v1/compute/trace", post(compute::trace))
-        // An uploaded recording is as large as a compute body.
-        .route(
-            "/v1/calibrations",
-            get(calibrations::list_calibrations).post(calibrations::create_calibration),
-        )
-        .layer(large);
-    let docs: Router<AppState> = utoipa_swagger_ui::SwaggerUi::new("/docs")
+    let large = DefaultBodyLimit::max(state.config.max_body);
+    let docs: Router<AppState> = utoipa_swagger_ui::SwaggerUi::new(DOCS_PATH)
         .config(utoipa_swagger_ui::Config::from("/openapi.yaml"))
         .into();
-    // Streams are long-lived: no request timeout on them.
-    let streams = Router::new()
-        .route("/v1/stream", get(stream::stream))
-        .route("/v1/estimates/stream", get(stream::sse))
-        .merge(foxglove::routes())
-        .layer(small);
     let timed = Router::new()
-        .merge(api)
-        .merge(compute)
-        .merge(recordings::routes())
+        .merge(small_routes.layer(small))
+        .merge(large_routes.layer(large))
         .merge(docs)
         .layer(TimeoutLayer::with_status_code(
             StatusCode::REQUEST_TIMEOUT,
             REQUEST_TIMEOUT,
         ));
+    // Streams are long-lived: no request timeout on them.
+    let streams = stream_routes.layer(small);
     Router::new()
         .merge(timed)
         .merge(streams)

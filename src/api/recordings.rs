@@ -1,29 +1,17 @@
 //! `/v1/recordings*`: start, list, stop and download recordings of the bus
 //! (candump) and of the estimates (MCAP); see [`crate::recording`].
 
-use axum::extract::{DefaultBodyLimit, State};
+use axum::Json;
+use axum::extract::State;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post};
-use axum::{Json, Router};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use super::error::{Id, JsonBody};
 use super::{ApiError, AppState, parse_value};
-use crate::config::SMALL_BODY;
 use crate::recording::{MAX_ACTIVE, MAX_DURATION_S, RecordingError};
 use crate::store::{RecordingKind, RecordingRecord};
-
-/// The recordings routes, merged into the API router.
-pub fn routes() -> Router<AppState> {
-    Router::new()
-        .route("/v1/recordings", get(list).post(create))
-        .route("/v1/recordings/{id}", get(one))
-        .route("/v1/recordings/{id}/stop", post(stop))
-        .route("/v1/recordings/{id}/file", get(file))
-        .layer(DefaultBodyLimit::max(SMALL_BODY))
-}
 
 impl From<RecordingError> for ApiError {
     fn from(e: RecordingError) -> ApiError {
@@ -68,7 +56,10 @@ fn record(r: &RecordingRecord) -> Value {
 }
 
 /// `POST /v1/recordings` → 201 and the record.
-async fn create(State(s): State<AppState>, JsonBody(body): JsonBody) -> Result<Response, ApiError> {
+pub async fn create(
+    State(s): State<AppState>,
+    JsonBody(body): JsonBody,
+) -> Result<Response, ApiError> {
     let b: StartBody = parse_value(body).map_err(ApiError::invalid)?;
     if let Some(d) = b.duration_s {
         if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
@@ -86,7 +77,7 @@ async fn create(State(s): State<AppState>, JsonBody(body): JsonBody) -> Result<R
 }
 
 /// `GET /v1/recordings` → `{"recordings": [...]}`, newest first.
-async fn list(State(s): State<AppState>) -> Result<Json<RecordingList>, ApiError> {
+pub async fn list(State(s): State<AppState>) -> Result<Json<RecordingList>, ApiError> {
     let recordings = s.recordings.list()?;
     Ok(Json(RecordingList {
         recordings,
@@ -95,18 +86,18 @@ async fn list(State(s): State<AppState>) -> Result<Json<RecordingList>, ApiError
     }))
 }
 
-async fn one(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+pub async fn one(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
     Ok(Json(record(&s.recordings.get(id)?)))
 }
 
 /// `POST /v1/recordings/{id}/stop` → the final record, once the file is
 /// complete.
-async fn stop(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+pub async fn stop(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
     Ok(Json(record(&s.recordings.stop(id).await?)))
 }
 
 /// `GET /v1/recordings/{id}/file`: the file, streamed.
-async fn file(State(s): State<AppState>, Id(id): Id) -> Result<Response, ApiError> {
+pub async fn file(State(s): State<AppState>, Id(id): Id) -> Result<Response, ApiError> {
     let (rec, path) = s.recordings.file(id)?;
     let f = tokio::fs::File::open(&path).await.map_err(|e| {
         ApiError::new(
