@@ -5,14 +5,27 @@ use axum::Json;
 use axum::extract::State;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use serde::Deserialize;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 use super::error::{Id, JsonBody, Query, on_store};
 use super::{ApiError, AppState, parse_value};
 use crate::estimation::calibration::TruthSample;
 use crate::jobs::{Refusal, SubmitError};
 use crate::store::{JobFilter, JobRecord, JobStatus};
+
+/// The body of `POST /v1/jobs`'s 202.
+#[derive(Debug, Serialize)]
+pub struct JobAccepted {
+    pub id: i64,
+    pub status: JobStatus,
+}
+
+/// The body of `GET /v1/jobs`.
+#[derive(Debug, Serialize)]
+pub struct JobList {
+    pub jobs: Vec<JobRecord>,
+}
 
 fn refusal(r: Refusal) -> ApiError {
     if r.conflict {
@@ -31,13 +44,16 @@ pub async fn create_job(
             "the body must be a JSON object with a \"kind\"",
         ));
     }
-    let rec = s.jobs.submit(body).map_err(|e| match e {
+    let rec = s.jobs.submit(body).await.map_err(|e| match e {
         SubmitError::Refused(r) => refusal(r),
         SubmitError::Store(e) => ApiError::from(e),
     })?;
     let mut r = (
         StatusCode::ACCEPTED,
-        Json(json!({"id": rec.id, "status": rec.status})),
+        Json(JobAccepted {
+            id: rec.id,
+            status: rec.status,
+        }),
     )
         .into_response();
     if let Ok(v) = HeaderValue::from_str(&format!("/v1/jobs/{}", rec.id)) {
@@ -62,7 +78,7 @@ const KINDS: [&str; 5] = ["calibration", "tare", "trace", "localize", "grasp"];
 pub async fn list_jobs(
     State(s): State<AppState>,
     Query(q): Query<JobQuery>,
-) -> Result<Json<Value>, ApiError> {
+) -> Result<Json<JobList>, ApiError> {
     if let Some(k) = &q.kind {
         if !KINDS.contains(&k.as_str()) {
             return Err(ApiError::invalid(format!("kind must be one of {KINDS:?}")));
@@ -77,7 +93,7 @@ pub async fn list_jobs(
         limit: q.limit,
     };
     let jobs = on_store(&s, move |st| st.jobs(&filter)).await?;
-    Ok(Json(json!({"jobs": jobs})))
+    Ok(Json(JobList { jobs }))
 }
 
 pub async fn get_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
@@ -90,10 +106,9 @@ pub async fn get_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value
 }
 
 /// Job `id`, unless it has ended (409 `job_finished`) or does not exist.
-fn unfinished_job(s: &AppState, id: i64) -> Result<JobRecord, ApiError> {
-    let j = s
-        .store
-        .job(id)?
+async fn unfinished_job(s: &AppState, id: i64) -> Result<JobRecord, ApiError> {
+    let j = on_store(s, move |st| st.job(id))
+        .await?
         .ok_or_else(|| ApiError::not_found("job", id))?;
     if j.status.is_final() {
         return Err(ApiError::conflict(
@@ -105,14 +120,13 @@ fn unfinished_job(s: &AppState, id: i64) -> Result<JobRecord, ApiError> {
 }
 
 pub async fn cancel_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
-    unfinished_job(&s, id)?;
-    s.jobs.cancel(id, "cancelled by a client")?;
+    unfinished_job(&s, id).await?;
+    s.jobs.cancel(id, "cancelled by a client").await?;
     // A running job stops within a few milliseconds; report its end.
     let until = tokio::time::Instant::now() + std::time::Duration::from_secs(2);
     loop {
-        let j = s
-            .store
-            .job(id)?
+        let j = on_store(&s, move |st| st.job(id))
+            .await?
             .ok_or_else(|| ApiError::not_found("job", id))?;
         if j.status.is_final() || tokio::time::Instant::now() >= until {
             return Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)));
@@ -122,7 +136,7 @@ pub async fn cancel_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Va
 }
 
 pub async fn renew_job(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
-    let j = unfinished_job(&s, id)?;
+    let j = unfinished_job(&s, id).await?;
     s.jobs.renew(id);
     Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)))
 }
@@ -148,16 +162,7 @@ pub async fn post_truth(
     {
         return Err(ApiError::invalid("truth times and angles must be finite"));
     }
-    let j = s
-        .store
-        .job(id)?
-        .ok_or_else(|| ApiError::not_found("job", id))?;
-    if j.status.is_final() {
-        return Err(ApiError::conflict(
-            "job_finished",
-            format!("job {id} has already {}", j.status.as_str()),
-        ));
-    }
+    let j = unfinished_job(&s, id).await?;
     s.jobs.post_truth(id, t.truth).map_err(refusal)?;
     Ok(Json(serde_json::to_value(j).unwrap_or(Value::Null)))
 }

@@ -1,29 +1,17 @@
 //! `/v1/recordings*`: start, list, stop and download recordings of the bus
 //! (candump) and of the estimates (MCAP); see [`crate::recording`].
 
-use axum::extract::{DefaultBodyLimit, State};
+use axum::Json;
+use axum::extract::State;
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::response::{IntoResponse, Response};
-use axum::routing::{get, post};
-use axum::{Json, Router};
-use serde::Deserialize;
-use serde_json::{Value, json};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
 
 use super::error::{Id, JsonBody};
 use super::{ApiError, AppState, parse_value};
-use crate::config::SMALL_BODY;
 use crate::recording::{MAX_ACTIVE, MAX_DURATION_S, RecordingError};
 use crate::store::{RecordingKind, RecordingRecord};
-
-/// The recordings routes, merged into the API router.
-pub fn routes() -> Router<AppState> {
-    Router::new()
-        .route("/v1/recordings", get(list).post(create))
-        .route("/v1/recordings/{id}", get(one))
-        .route("/v1/recordings/{id}/stop", post(stop))
-        .route("/v1/recordings/{id}/file", get(file))
-        .layer(DefaultBodyLimit::max(SMALL_BODY))
-}
 
 impl From<RecordingError> for ApiError {
     fn from(e: RecordingError) -> ApiError {
@@ -53,12 +41,25 @@ struct StartBody {
     duration_s: Option<f64>,
 }
 
+/// The body of `GET /v1/recordings`.
+#[derive(Debug, Serialize)]
+pub struct RecordingList {
+    /// Newest first.
+    pub recordings: Vec<RecordingRecord>,
+    /// How many are running, of at most `max_running`.
+    pub running: usize,
+    pub max_running: usize,
+}
+
 fn record(r: &RecordingRecord) -> Value {
     serde_json::to_value(r).unwrap_or(Value::Null)
 }
 
 /// `POST /v1/recordings` → 201 and the record.
-async fn create(State(s): State<AppState>, JsonBody(body): JsonBody) -> Result<Response, ApiError> {
+pub async fn create(
+    State(s): State<AppState>,
+    JsonBody(body): JsonBody,
+) -> Result<Response, ApiError> {
     let b: StartBody = parse_value(body).map_err(ApiError::invalid)?;
     if let Some(d) = b.duration_s {
         if !(d.is_finite() && d > 0.0 && d <= MAX_DURATION_S) {
@@ -76,27 +77,27 @@ async fn create(State(s): State<AppState>, JsonBody(body): JsonBody) -> Result<R
 }
 
 /// `GET /v1/recordings` → `{"recordings": [...]}`, newest first.
-async fn list(State(s): State<AppState>) -> Result<Json<Value>, ApiError> {
-    let all = s.recordings.list()?;
-    Ok(Json(json!({
-        "recordings": all.iter().map(record).collect::<Vec<_>>(),
-        "running": s.recordings.running(),
-        "max_running": MAX_ACTIVE,
-    })))
+pub async fn list(State(s): State<AppState>) -> Result<Json<RecordingList>, ApiError> {
+    let recordings = s.recordings.list()?;
+    Ok(Json(RecordingList {
+        recordings,
+        running: s.recordings.running(),
+        max_running: MAX_ACTIVE,
+    }))
 }
 
-async fn one(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+pub async fn one(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
     Ok(Json(record(&s.recordings.get(id)?)))
 }
 
 /// `POST /v1/recordings/{id}/stop` → the final record, once the file is
 /// complete.
-async fn stop(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
+pub async fn stop(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
     Ok(Json(record(&s.recordings.stop(id).await?)))
 }
 
 /// `GET /v1/recordings/{id}/file`: the file, streamed.
-async fn file(State(s): State<AppState>, Id(id): Id) -> Result<Response, ApiError> {
+pub async fn file(State(s): State<AppState>, Id(id): Id) -> Result<Response, ApiError> {
     let (rec, path) = s.recordings.file(id)?;
     let f = tokio::fs::File::open(&path).await.map_err(|e| {
         ApiError::new(
