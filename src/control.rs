@@ -81,9 +81,15 @@ pub async fn estop(s: &State) -> Result<(), ControlError> {
     Ok(())
 }
 
-/// Clears an e-stop or a fault; the hand is then disabled. The state comes
+/// Clears an e-stop or a fault, and restarts a simulated hand whose
+/// simulation stopped; the hand is then disabled. The state comes
 /// with the 100 Hz status, the cleared fault with the 10 Hz heartbeat.
 pub async fn recover(s: &State) -> Result<(), ControlError> {
+    // A simulated hand whose simulation failed is power-cycled first (a
+    // running one is left alone), so that it hears the recover.
+    if let Some(sim) = &s.rig.sim {
+        sim.restart_hand();
+    }
     s.link.send(Command::Recover).await?;
     wait_for(400, 5, || {
         let d = s.link.snapshot().device;

@@ -37,6 +37,9 @@ pub struct SimRig {
     /// (`POST /v1/sim/arm`) ends; `None` when no such motion is under way
     /// (a job's motion or a halt replaces it).
     client_motion_until: Arc<std::sync::Mutex<Option<f64>>>,
+    /// Asks the simulated hand's node to restart after its simulation
+    /// failed (`None`: nothing runs it that could restart).
+    restart: Option<Arc<watch::Sender<u64>>>,
 }
 
 /// Why a motion stopped early.
@@ -59,7 +62,24 @@ impl SimRig {
             tracker,
             unix0,
             client_motion_until: Arc::default(),
+            restart: None,
         }
+    }
+
+    /// The rig whose [`SimRig::restart_hand`] reaches the node through
+    /// `restart` (see `sim::node::run_restartable`).
+    pub fn restarted_by(mut self, restart: watch::Sender<u64>) -> SimRig {
+        self.restart = Some(Arc::new(restart));
+        self
+    }
+
+    /// Restarts the simulated hand if its simulation failed (a hand that
+    /// runs is not touched). Returns whether anything can restart it.
+    pub fn restart_hand(&self) -> bool {
+        self.restart.as_ref().is_some_and(|r| {
+            r.send_modify(|g| *g = g.wrapping_add(1));
+            true
+        })
     }
 
     fn client_motion(&self) -> std::sync::MutexGuard<'_, Option<f64>> {

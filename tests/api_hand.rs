@@ -443,3 +443,65 @@ async fn an_estop_answers_the_hand_in_the_estopped_state() {
     );
     let _ = d.post("/v1/hand/recover").await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_simulated_hand_whose_simulation_stopped_is_restarted_by_recover() {
+    use handd::sim::node::lock;
+    use nalgebra::{Isometry3, Translation3};
+
+    let d = Api::start("sim-restart").await;
+    d.enable().await;
+    // The physics made strict (failures not released), and the arm jumped
+    // in 1 ms so that the fingers lie deep inside the scene's cylinder
+    // (axis at x = 0.30 m, radius 63.5 mm): the solve fails and the
+    // simulated hand stops, as a hand whose firmware crashed.
+    let fw = d.state.sim.clone().expect("the simulated hand");
+    let start = {
+        let mut fw = lock(&fw);
+        let hand = fw.hand_mut();
+        hand.set_lenient(false);
+        let start = hand.hand_pose();
+        let inside = Isometry3::from_parts(Translation3::new(0.26, 0.0, 0.10), start.rotation);
+        hand.set_trajectory(handd::motion::Trajectory::hold(start).then(inside, 0.001));
+        start
+    };
+    let silent = d
+        .hand_until(Duration::from_secs(2), |h| h["bus"]["silent"] == true)
+        .await;
+    assert!(
+        silent.is_some(),
+        "the bus goes silent when the simulation stops"
+    );
+    let stopped_at = lock(&fw).hand().time();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    assert_eq!(lock(&fw).hand().time(), stopped_at, "it stays stopped");
+    assert_eq!(lock(&fw).power_cycles, 0);
+
+    // The arm back out, then recover: the hand is power-cycled and talks
+    // again, disabled (not enabled as before the crash), its bus not silent.
+    {
+        let mut fw = lock(&fw);
+        let hand = fw.hand_mut();
+        hand.set_trajectory(handd::motion::Trajectory::hold(start));
+        hand.set_lenient(true);
+    }
+    let a = d.post("/v1/hand/recover").await;
+    assert_eq!(a.status, 200, "recover: {}", a.body);
+    let back = d
+        .hand_until(Duration::from_secs(2), |h| {
+            h["bus"]["silent"] == false && h["state"] == "disabled"
+        })
+        .await;
+    let back = back.expect("the hand is back, disabled, within 2 s");
+    assert_eq!(back["enabled"], false, "{back}");
+    assert!(lock(&fw).hand().time() > stopped_at);
+    assert_eq!(lock(&fw).power_cycles, 1);
+    let m = d.get("/metrics").await;
+    assert!(
+        m.body.contains("handd_sim_power_cycles_total 1"),
+        "the restart is counted: {}",
+        m.body
+    );
+    // It moves again once enabled.
+    d.enable().await;
+}

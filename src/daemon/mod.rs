@@ -152,13 +152,17 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
             }
             let node_fw = fw.clone();
             let stop = shutdown.clone();
+            // A simulation that fails leaves the hand silent, as a crashed
+            // hand would be, until `recover` restarts it.
+            let (restart_tx, restart_rx) = watch::channel(0u64);
             link::spawn_dedicated("handd-sim-hand", async move {
+                let stopped = |e: &crate::sim::node::NodeError| {
+                    tracing::error!(error = %e, "the simulated hand stopped; recover restarts it");
+                };
                 tokio::select! {
                     () = stop.cancelled() => {}
-                    r = crate::sim::node::run_shared(node_fw, node_end, taps) => {
-                        if let Err(e) = r {
-                            tracing::error!(error = %e, "the simulated hand stopped");
-                        }
+                    e = crate::sim::node::run_restartable(node_fw, node_end, taps, restart_rx, stopped) => {
+                        tracing::error!(error = %e, "the simulated hand stopped for good");
                     }
                 }
             });
@@ -171,7 +175,9 @@ pub async fn start(config: Config) -> Result<Arc<State>> {
                 false,
                 shutdown.clone(),
             )?;
-            let rig = Rig::simulated(SimRig::new(fw.clone(), sim_pose_rx, tracker_tx, unix0));
+            let rig = Rig::simulated(
+                SimRig::new(fw.clone(), sim_pose_rx, tracker_tx, unix0).restarted_by(restart_tx),
+            );
             (link, rig, Some(fw), Some(truth_tx))
         }
         Source::Can(iface) => {

@@ -282,12 +282,21 @@ struct SimFigures(SharedFirmware);
 
 impl Collector for SimFigures {
     fn encode(&self, mut enc: DescriptorEncoder) -> Result<(), std::fmt::Error> {
-        let failures = crate::sim::node::lock(&self.0).hand().solver_failures();
+        let (failures, power_cycles) = {
+            let fw = crate::sim::node::lock(&self.0);
+            (fw.hand().solver_failures(), fw.power_cycles)
+        };
         one(
             &mut enc,
             "handd_sim_solver_failures",
             "Simulator steps whose contact could not be settled: the finger was released to rest (the simulated hand goes on).",
             ConstCounter::new(failures),
+        )?;
+        one(
+            &mut enc,
+            "handd_sim_power_cycles",
+            "Times the simulated hand was restarted by recover after its simulation stopped.",
+            ConstCounter::new(power_cycles),
         )
     }
 }

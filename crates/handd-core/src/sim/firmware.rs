@@ -72,6 +72,8 @@ pub struct Firmware {
     pub ignored_frames: u64,
     /// Host frames lost while the hand was off the bus.
     pub lost_frames: u64,
+    /// Times the hand was power-cycled after its simulation stopped.
+    pub power_cycles: u64,
 }
 
 /// What the simulator knew during one tick, and the SYNC counter of the
@@ -105,6 +107,7 @@ impl Firmware {
             last_truth: None,
             ignored_frames: 0,
             lost_frames: 0,
+            power_cycles: 0,
         }
     }
 
@@ -181,6 +184,18 @@ impl Firmware {
         self.actuator.setpoint = Setpoint::Disabled;
         self.actuator.tension = 0.0;
         self.actuator.current = 0.0;
+    }
+
+    /// The hand switched off and on again, after its simulation stopped:
+    /// disabled without a fault, the motor off at its home position, no
+    /// host heartbeat seen yet, every finger back at rest. Its clocks (the
+    /// simulator's time, the SYNC counter) go on from where they stopped.
+    pub fn power_cycle(&mut self) {
+        self.stop(DeviceState::Disabled, FaultCode::None);
+        self.actuator.position = 0.0;
+        self.last_host_heartbeat = None;
+        self.hand.reseat();
+        self.power_cycles += 1;
     }
 
     /// The machine that runs the simulator stalled: its ticks are late and
@@ -386,6 +401,52 @@ mod tests {
         assert_eq!(fw.state(), DeviceState::Enabled);
         // 0.5 A × 20 N/A.
         assert!((fw.tension() - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_power_cycle_leaves_the_hand_disabled_unpowered_and_at_rest() {
+        let mut fw = firmware();
+        heartbeat(&mut fw);
+        fw.receive(&encode(&Message::ActuatorCommand(
+            ActuatorCommand::current_from_a(0.5, true, 1),
+        )));
+        for _ in 0..50 {
+            fw.tick().unwrap();
+        }
+        assert_eq!(fw.state(), DeviceState::Enabled);
+        let flexion = |fw: &mut Firmware| {
+            let j = fw.take_truth().unwrap().truth.fingers[0].joints[0];
+            j.iter().map(|v| v * v).sum::<f64>().sqrt()
+        };
+        let flexed = flexion(&mut fw);
+        assert!(flexed > 1e-3, "10 N of tension flexes the finger: {flexed}");
+        let (t, sync) = (fw.hand().time(), fw.sync_counter);
+        fw.power_cycle();
+        assert_eq!(fw.state(), DeviceState::Disabled);
+        assert_eq!(fw.fault, FaultCode::None);
+        assert_eq!(fw.tension(), 0.0);
+        assert_eq!(fw.tendon_position(), 0.0);
+        // Not enabled again by the old command's heartbeat: a new one is due.
+        fw.receive(&encode(&Message::ActuatorCommand(
+            ActuatorCommand::current_from_a(0.5, true, 2),
+        )));
+        fw.tick().unwrap();
+        assert_eq!(
+            fw.state(),
+            DeviceState::Disabled,
+            "no heartbeat since the restart"
+        );
+        assert!(
+            (fw.hand().time() - (t + 0.001)).abs() < 1e-12,
+            "the clock goes on"
+        );
+        assert_eq!(fw.sync_counter, sync.wrapping_add(1));
+        // One step from rest without tension or contact: still at rest.
+        let after = flexion(&mut fw);
+        assert!(
+            after < flexed / 100.0,
+            "{after} after a restart, {flexed} before"
+        );
     }
 
     #[test]

@@ -253,6 +253,14 @@ impl SimHand {
     /// step (and, where even the rest pose cannot be settled, steps it once
     /// free of the objects), so the hand never stops; each is counted in
     /// [`SimHand::solver_failures`].
+    /// Every finger back at rest, out of any contact (the next step seats
+    /// it on whatever it touches).
+    pub fn reseat(&mut self) {
+        for (state, finger) in self.fingers.iter_mut().zip(&self.model.fingers) {
+            *state = FingerState::at_rest(finger);
+        }
+    }
+
     pub fn set_lenient(&mut self, lenient: bool) {
         self.lenient = lenient;
     }

@@ -91,24 +91,60 @@ pub fn lock(fw: &SharedFirmware) -> std::sync::MutexGuard<'_, Firmware> {
 }
 
 /// As [`run`], forever, on firmware shared with the caller; the arm pose
-/// and tracker reports go to `taps`.
+/// and tracker reports go to `taps`. Returns only when the simulation or
+/// the bus fails.
 pub async fn run_shared<B: Bus>(
     firmware: SharedFirmware,
     mut bus: B,
     taps: NodeTaps,
 ) -> Result<(), NodeError> {
-    let rate = lock(&firmware).hand().rate_hz();
+    Err(serve(&firmware, &mut bus, &taps).await)
+}
+
+/// As [`run_shared`], but a hand whose simulation failed is not gone: it
+/// stays silent (as a real hand that crashed would) until `restart`
+/// changes, then is power-cycled ([`Firmware::power_cycle`]) and runs
+/// again. `stopped` hears of every stop. Returns when the bus fails
+/// (nothing to restart on) or when no one can ask for a restart any more.
+pub async fn run_restartable<B: Bus>(
+    firmware: SharedFirmware,
+    mut bus: B,
+    taps: NodeTaps,
+    mut restart: tokio::sync::watch::Receiver<u64>,
+    mut stopped: impl FnMut(&NodeError),
+) -> NodeError {
+    loop {
+        let e = serve(&firmware, &mut bus, &taps).await;
+        stopped(&e);
+        if matches!(e, NodeError::Bus(_)) {
+            return e;
+        }
+        // Only a request made after the stop restarts the hand.
+        restart.borrow_and_update();
+        if restart.changed().await.is_err() {
+            return e;
+        }
+        lock(&firmware).power_cycle();
+    }
+}
+
+/// The node's loop; it ends only with why it stopped.
+async fn serve<B: Bus>(firmware: &SharedFirmware, bus: &mut B, taps: &NodeTaps) -> NodeError {
+    let rate = lock(firmware).hand().rate_hz();
     let mut clock = interval(Duration::from_secs_f64(1.0 / rate));
     clock.set_missed_tick_behavior(MissedTickBehavior::Burst);
     loop {
         let due = clock.tick().await;
         let stalled = due.elapsed() > STALL;
         let (frames, pose, report, truth) = {
-            let mut fw = lock(&firmware);
+            let mut fw = lock(firmware);
             if stalled {
                 fw.forgive_stall();
             }
-            let frames = fw.tick()?;
+            let frames = match fw.tick() {
+                Ok(f) => f,
+                Err(e) => return e.into(),
+            };
             let hand = fw.hand();
             let pose = (hand.time(), hand.hand_pose());
             (frames, pose, fw.take_tracker(), fw.take_truth())
@@ -122,18 +158,126 @@ pub async fn run_shared<B: Bus>(
             let _ = taps.tracker.send(r);
         }
         for frame in frames {
-            bus.send(frame).await?;
+            if let Err(e) = bus.send(frame).await {
+                return e.into();
+            }
         }
         loop {
             tokio::select! {
                 biased;
                 r = bus.recv() => match r {
-                    Ok(rx) => lock(&firmware).receive(&rx.frame),
+                    Ok(rx) => lock(firmware).receive(&rx.frame),
                     Err(BusError::Lagged { .. }) => continue,
-                    Err(e) => return Err(e.into()),
+                    Err(e) => return e.into(),
                 },
                 () = tokio::task::yield_now() => break,
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+
+    use nalgebra::{Isometry3, Translation3};
+    use tokio::sync::{broadcast, watch};
+
+    use super::*;
+    use crate::bus::InProcessBus;
+    use crate::estimation::geometry::Quat;
+    use crate::estimation::model::HandModel;
+    use crate::motion::Trajectory;
+    use crate::sim::hand::{SimConfig, SimHand};
+    use crate::sim::objects::{Cuboid, Object};
+    use crate::sim::scene::Scene;
+
+    /// Frames that reach the host within `ms` milliseconds.
+    async fn frames_within(host: &mut crate::bus::Endpoint, ms: u64) -> usize {
+        let end = tokio::time::Instant::now() + Duration::from_millis(ms);
+        let mut n = 0;
+        while let Ok(r) = tokio::time::timeout_at(end, host.recv()).await {
+            if r.is_ok() {
+                n += 1;
+            }
+        }
+        n
+    }
+
+    #[tokio::test(start_paused = true)]
+    async fn a_failed_simulation_stays_silent_until_restarted_then_runs_again() {
+        // A strict simulator (failures not released) whose arm jumps the
+        // hand into a block that swallows the fingers: the solve fails.
+        let scene = Scene {
+            objects: vec![Object::Cuboid(Cuboid {
+                name: None,
+                friction: None,
+                center: [0.4, 0.0, 0.1],
+                size: [0.2, 0.2, 0.2],
+                orientation: Quat::IDENTITY,
+            })],
+            ..Scene::default_scene()
+        };
+        let hand = SimHand::new(HandModel::default_sdm(), scene, SimConfig::default());
+        let start = hand.hand_pose();
+        let inside = Isometry3::from_parts(Translation3::new(0.3, 0.0, 0.1), start.rotation);
+        let fw: SharedFirmware = Arc::new(std::sync::Mutex::new(Firmware::new(hand, 1)));
+        let bus = InProcessBus::new();
+        let mut host = bus.endpoint();
+        let taps = NodeTaps {
+            pose: watch::channel((0.0, Isometry3::identity())).0,
+            tracker: broadcast::channel(16).0,
+            truth: broadcast::channel(16).0,
+        };
+        let (restart, restart_rx) = watch::channel(0u64);
+        let stops = Arc::new(AtomicUsize::new(0));
+        let counted = stops.clone();
+        let node = tokio::spawn(run_restartable(
+            fw.clone(),
+            bus.endpoint(),
+            taps,
+            restart_rx,
+            move |_| {
+                counted.fetch_add(1, Ordering::SeqCst);
+            },
+        ));
+
+        assert!(frames_within(&mut host, 50).await > 100, "the hand runs");
+        // A restart asked for while it runs changes nothing later.
+        restart.send_modify(|g| *g += 1);
+        lock(&fw)
+            .hand_mut()
+            .set_trajectory(Trajectory::hold(start).then(inside, 0.001));
+        frames_within(&mut host, 100).await;
+        assert_eq!(stops.load(Ordering::SeqCst), 1, "the solve failed once");
+        let stopped_at = lock(&fw).hand().time();
+        assert_eq!(
+            frames_within(&mut host, 500).await,
+            0,
+            "silent after the failure"
+        );
+        assert_eq!(lock(&fw).hand().time(), stopped_at, "and not stepped");
+
+        // The cause removed (the arm back out), a restart: it runs again,
+        // power-cycled, and does not fail again.
+        lock(&fw).hand_mut().set_trajectory(Trajectory::hold(start));
+        restart.send_modify(|g| *g += 1);
+        assert!(frames_within(&mut host, 100).await > 300, "running again");
+        assert_eq!(stops.load(Ordering::SeqCst), 1);
+        assert!(lock(&fw).hand().time() > stopped_at + 0.05);
+        assert_eq!(
+            lock(&fw).state(),
+            crate::hand::protocol::DeviceState::Disabled
+        );
+
+        // No one left to restart it: a second failure ends the node.
+        drop(restart);
+        lock(&fw)
+            .hand_mut()
+            .set_trajectory(Trajectory::hold(start).then(inside, 0.001));
+        let end = tokio::time::timeout(Duration::from_secs(1), node).await;
+        assert!(matches!(end, Ok(Ok(NodeError::Sim(_)))), "{end:?}");
+        assert_eq!(stops.load(Ordering::SeqCst), 2);
     }
 }
