@@ -2020,7 +2020,7 @@ components:
           description: Samples dropped because they lie outside the (shifted) truth span.
         sync_correlation:
           type: [number, 'null']
-          description: 'Peak normalised cross-correlation of `sync: auto` (dimensionless), else `null`.'
+          description: 'The final correlation of `sync: auto` (dimensionless): the calibration at the offset found against θ, the axes'' Pearson correlations each weighted by the variance of its θ; else `null`.'
         sync_method:
           type: [string, 'null']
           enum: [correlation, residual, null]

@@ -123,14 +123,15 @@ pub fn estimate_offset(
         .ok_or_else(|| no_activity("sensor voltages"))?;
     let truth_grid = resample_uniform(&tt, &te, t0 - lags as f64 * h, h, k + 2 * lags);
     let truth_n = normalised(&truth_grid).ok_or_else(|| no_activity("truth angles"))?;
-    let (lag, correlation) = correlation_peak(&[sensor], &[truth_n], lags).ok_or_else(|| {
-        CalibrationError::SyncFailed {
-            reason: format!(
-                "the correlation peaks at the edge of ±{} s; widen max_offset_s",
-                o.max_offset_s
-            ),
-        }
-    })?;
+    let (lag, correlation) =
+        correlation_peak(&[sensor], &[truth_n], &[1.0], lags).ok_or_else(|| {
+            CalibrationError::SyncFailed {
+                reason: format!(
+                    "the correlation peaks at the edge of ±{} s; widen max_offset_s",
+                    o.max_offset_s
+                ),
+            }
+        })?;
     Ok(SyncEstimate {
         offset_s: lag * h,
         correlation,
@@ -138,30 +139,34 @@ pub fn estimate_offset(
     })
 }
 
-/// Peak over lags L ∈ [−lags, lags] of the mean over channels c of the
-/// Pearson correlation between `s_c[j]` and `τ_c[j + lags − L]` (each `τ_c`
+/// Peak over lags L ∈ [−lags, lags] of the mean over channels c, weighted
+/// by `weights[c]`, of the Pearson correlation between `s_c[j]` and
+/// `τ_c[j + lags − L]` (each `τ_c`
 /// has `2·lags` more points than `s_c`; NaN marks a missing point), refined
 /// by a parabola through the peak and its neighbours. Correlating with the
 /// statistics of the overlapped segment at each lag (rather than a plain dot
 /// product) keeps slow motion inside the window from pulling the peak.
 /// Returns (L in grid steps, peak correlation), or `None` if the peak is at
 /// an edge or nothing overlaps.
-fn correlation_peak(sensor: &[Vec<f64>], truth: &[Vec<f64>], lags: usize) -> Option<(f64, f64)> {
+fn correlation_peak(
+    sensor: &[Vec<f64>],
+    truth: &[Vec<f64>],
+    weights: &[f64],
+    lags: usize,
+) -> Option<(f64, f64)> {
     let k = sensor.first()?.len();
     let corr: Vec<f64> = (0..=2 * lags)
         .map(|i| {
             // lag L = i − lags; truth index of sensor point j is j + lags − L.
             let off = 2 * lags - i;
-            let rs: Vec<f64> = sensor
-                .iter()
-                .zip(truth)
-                .filter_map(|(s, t)| pearson(s, &t[off..off + k]))
-                .collect();
-            if rs.is_empty() {
-                f64::NEG_INFINITY
-            } else {
-                rs.iter().sum::<f64>() / rs.len() as f64
-            }
+            weighted_mean(
+                sensor
+                    .iter()
+                    .zip(truth)
+                    .zip(weights)
+                    .filter_map(|((s, t), &w)| Some((pearson(s, &t[off..off + k])?, w))),
+            )
+            .unwrap_or(f64::NEG_INFINITY)
         })
         .collect();
     let (best, &peak) = corr.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1))?;
@@ -176,6 +181,23 @@ fn correlation_peak(sensor: &[Vec<f64>], truth: &[Vec<f64>], lags: usize) -> Opt
         0.0
     };
     Some((best as f64 - lags as f64 + delta, peak))
+}
+
+/// Σ wᵢ rᵢ / Σ wᵢ over `(rᵢ, wᵢ)`; `None` when the weights sum to nothing.
+fn weighted_mean(rs: impl Iterator<Item = (f64, f64)>) -> Option<f64> {
+    let (sum, total) = rs.fold((0.0, 0.0), |(s, t), (r, w)| (s + w * r, t + w));
+    (total > 0.0).then(|| sum / total)
+}
+
+/// Variance of the finite values of `x` (0 with fewer than two).
+fn finite_variance(x: &[f64]) -> f64 {
+    let finite = || x.iter().filter(|v| v.is_finite());
+    let n = finite().count();
+    if n < 2 {
+        return 0.0;
+    }
+    let mean = finite().sum::<f64>() / n as f64;
+    finite().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64
 }
 
 /// Pearson correlation over the pairs where both are finite; `None` if fewer
@@ -456,8 +478,13 @@ fn grid_minimum(
 }
 
 /// The mean over axes (those that move) of the Pearson correlation of θ̂
-/// and θ, for a calibration with `features` fitted on all `samples` at
-/// `offset`.
+/// and θ, each axis weighted by the variance of its θ, for a calibration
+/// with `features` fitted on all `samples` at `offset`. Weighted, because an
+/// axis that barely moved (a twist of a tenth of a degree under the
+/// tracker's noise) correlates poorly at any offset: in a plain mean it
+/// pulls a right alignment below what a wrong one of the axes that moved
+/// scores, while by variance the score is the share of θ's motion that the
+/// alignment explains.
 fn fit_correlation(
     samples: &[VoltageSample],
     rest: &[f64],
@@ -472,14 +499,11 @@ fn fit_correlation(
         .chunks_exact(s)
         .map(|row| f.calibration.apply(row).unwrap_or([f64::NAN; 3]))
         .collect();
-    let rs: Vec<f64> = (0..3)
-        .filter_map(|a| {
-            let p: Vec<f64> = pred.iter().map(|x| x[a]).collect();
-            let q: Vec<f64> = angles.iter().map(|x| x[a]).collect();
-            pearson(&p, &q)
-        })
-        .collect();
-    (!rs.is_empty()).then(|| rs.iter().sum::<f64>() / rs.len() as f64)
+    weighted_mean((0..3).filter_map(|a| {
+        let p: Vec<f64> = pred.iter().map(|x| x[a]).collect();
+        let q: Vec<f64> = angles.iter().map(|x| x[a]).collect();
+        Some((pearson(&p, &q)?, finite_variance(&q)))
+    }))
 }
 
 /// Half-width of the lag search when refining with a preliminary
@@ -508,24 +532,20 @@ pub fn refine_offset(
         .map(|s| calibration.apply(&s.v).unwrap_or([f64::NAN; 3]))
         .collect();
     let tt: Vec<f64> = truth.iter().map(|s| s.t + coarse).collect();
-    let (mut sc, mut tc) = (Vec::new(), Vec::new());
+    let (mut sc, mut tc, mut wc) = (Vec::new(), Vec::new(), Vec::new());
     for a in 0..3 {
         let p: Vec<f64> = pred.iter().map(|x| x[a]).collect();
         let q: Vec<f64> = truth.iter().map(|x| x.angles[a]).collect();
         let s = normalised(&resample_uniform(&st, &p, t0, h, k));
-        let t = normalised(&resample_uniform(
-            &tt,
-            &q,
-            t0 - lags as f64 * h,
-            h,
-            k + 2 * lags,
-        ));
-        if let (Some(s), Some(t)) = (s, t) {
+        let q = resample_uniform(&tt, &q, t0 - lags as f64 * h, h, k + 2 * lags);
+        if let (Some(s), Some(t)) = (s, normalised(&q)) {
             sc.push(s);
             tc.push(t);
+            // An axis counts by how far it moved (see `fit_correlation`).
+            wc.push(finite_variance(&q));
         }
     }
-    let (lag, correlation) = correlation_peak(&sc, &tc, lags)?;
+    let (lag, correlation) = correlation_peak(&sc, &tc, &wc, lags)?;
     Some(SyncEstimate {
         offset_s: coarse + lag * h,
         correlation,

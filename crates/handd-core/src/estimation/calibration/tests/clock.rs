@@ -67,6 +67,41 @@ fn auto_sync_recovers_a_known_offset() {
     }
 }
 
+/// An axis that barely moves (its θ a few tenths of the tracker's noise,
+/// as a twist of a tenth of a degree is) correlates poorly at every offset.
+/// It must not fail a sync that the axes that moved settle: the score
+/// weighs each axis by how far it moved.
+#[test]
+fn an_axis_that_barely_moves_does_not_fail_the_sync() {
+    for (offset, seed) in [(0.137, 21), (-0.2613, 22)] {
+        let mut input = synced_recording(offset, seed);
+        let mut rng = Rng(seed + 100);
+        // Axis 2 scaled down to about its noise: its own correlation is low.
+        let quiet: Vec<f64> = input.truth.iter().map(|s| 0.002 * s.angles[2]).collect();
+        let sd = |x: &[f64]| {
+            let m = x.iter().sum::<f64>() / x.len() as f64;
+            (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len() as f64).sqrt()
+        };
+        let noise = 2e-3;
+        assert!(sd(&quiet) < 0.5 * noise, "axis 2 moves {} rad", sd(&quiet));
+        for (s, q) in input.truth.iter_mut().zip(&quiet) {
+            s.angles[2] = q + rng.gauss(noise);
+        }
+        let out = calibrate(&input).unwrap_or_else(|e| panic!("{offset}: {e}"));
+        let r = &out.report;
+        assert!(
+            (r.time_offset_s - offset).abs() < 1e-3,
+            "{offset}: {}",
+            r.time_offset_s
+        );
+        assert!(
+            r.sync_correlation.unwrap() > 0.95,
+            "{:?}",
+            r.sync_correlation
+        );
+    }
+}
+
 #[test]
 fn sync_none_leaves_an_offset_uncorrected() {
     let mut input = synced_recording(0.137, 13);
