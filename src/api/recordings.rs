@@ -68,7 +68,7 @@ pub async fn create(
             )));
         }
     }
-    let rec = s.recordings.start(b.kind, b.duration_s)?;
+    let rec = s.recordings.start(b.kind, b.duration_s).await?;
     let mut r = (StatusCode::CREATED, Json(record(&rec))).into_response();
     if let Ok(v) = HeaderValue::from_str(&format!("/v1/recordings/{}", rec.id)) {
         r.headers_mut().insert(header::LOCATION, v);
@@ -78,7 +78,7 @@ pub async fn create(
 
 /// `GET /v1/recordings` → `{"recordings": [...]}`, newest first.
 pub async fn list(State(s): State<AppState>) -> Result<Json<RecordingList>, ApiError> {
-    let recordings = s.recordings.list()?;
+    let recordings = s.recordings.list().await?;
     Ok(Json(RecordingList {
         recordings,
         running: s.recordings.running(),
@@ -87,7 +87,7 @@ pub async fn list(State(s): State<AppState>) -> Result<Json<RecordingList>, ApiE
 }
 
 pub async fn one(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, ApiError> {
-    Ok(Json(record(&s.recordings.get(id)?)))
+    Ok(Json(record(&s.recordings.get(id).await?)))
 }
 
 /// `POST /v1/recordings/{id}/stop` → the final record, once the file is
@@ -98,7 +98,7 @@ pub async fn stop(State(s): State<AppState>, Id(id): Id) -> Result<Json<Value>, 
 
 /// `GET /v1/recordings/{id}/file`: the file, streamed.
 pub async fn file(State(s): State<AppState>, Id(id): Id) -> Result<Response, ApiError> {
-    let (rec, path) = s.recordings.file(id)?;
+    let (rec, path) = s.recordings.file(id).await?;
     let f = tokio::fs::File::open(&path).await.map_err(|e| {
         ApiError::new(
             StatusCode::NOT_FOUND,

@@ -201,7 +201,7 @@ impl Recordings {
     /// Starts a recording of `kind`, for `duration_s` seconds or until
     /// stopped. `duration_s` must be in (0, [`MAX_DURATION_S`]] (checked by
     /// the caller; the store refuses non-positive ones).
-    pub fn start(
+    pub async fn start(
         &self,
         kind: RecordingKind,
         duration_s: Option<f64>,
@@ -210,64 +210,68 @@ impl Recordings {
         if inner.shutdown.is_cancelled() {
             return Err(RecordingError::ShuttingDown);
         }
-        let mut active = self.active();
-        if active.len() >= MAX_ACTIVE {
+        if self.active().len() >= MAX_ACTIVE {
             return Err(RecordingError::TooMany { max: MAX_ACTIVE });
         }
         let started_at = unix_now();
-        let rec = inner.store.insert_recording(kind, started_at, duration_s)?;
+        let rec = self
+            .on_store(move |st| st.insert_recording(kind, started_at, duration_s))
+            .await?;
         let path = inner.dir.join(&rec.file);
-        let sink = match open_sink(&path, kind, &inner.sources, started_at) {
-            Ok(s) => s,
-            Err(message) => {
-                let end = RecordingEnd {
-                    status: RecordingStatus::Failed,
-                    stopped_at: unix_now(),
-                    messages: 0,
-                    bytes: 0,
-                    lost: 0,
-                    stop_reason: "error".into(),
-                    error: Some(message.clone()),
-                };
-                inner.store.finish_recording(rec.id, &end)?;
-                return Err(RecordingError::File { path, message });
-            }
+        let failed = |message: String| RecordingEnd {
+            status: RecordingStatus::Failed,
+            stopped_at: unix_now(),
+            messages: 0,
+            bytes: 0,
+            lost: 0,
+            stop_reason: "error".into(),
+            error: Some(message),
         };
+        // The slot is taken here, after the store's row: two starts that
+        // both passed the check above cannot both run past the cap.
         let counters = Arc::new(Counters::default());
-        let (items_tx, items_rx) = mpsc::channel(QUEUE);
-        let (result_tx, result_rx) = oneshot::channel();
-        let thread_counters = counters.clone();
-        let spawned = std::thread::Builder::new()
-            .name(format!("recording-{}", rec.id))
-            .spawn(move || {
-                let outcome = write_all(sink, items_rx, &thread_counters);
-                let _ = result_tx.send(outcome);
-            });
-        if let Err(e) = spawned {
-            let message = format!("cannot start the writer thread: {e}");
-            let end = RecordingEnd {
-                status: RecordingStatus::Failed,
-                stopped_at: unix_now(),
-                messages: 0,
-                bytes: 0,
-                lost: 0,
-                stop_reason: "error".into(),
-                error: Some(message.clone()),
-            };
-            inner.store.finish_recording(rec.id, &end)?;
-            return Err(RecordingError::File { path, message });
-        }
         let stop = inner.shutdown.child_token();
         let (done_tx, done_rx) = watch::channel(None);
-        active.insert(
-            rec.id,
-            Active {
-                stop: stop.clone(),
-                counters: counters.clone(),
-                done: done_rx,
-            },
-        );
-        drop(active);
+        let full = {
+            let mut active = self.active();
+            let full = active.len() >= MAX_ACTIVE;
+            if !full {
+                active.insert(
+                    rec.id,
+                    Active {
+                        stop: stop.clone(),
+                        counters: counters.clone(),
+                        done: done_rx,
+                    },
+                );
+            }
+            full
+        };
+        if full {
+            let end = failed(format!("more than {MAX_ACTIVE} recordings at once"));
+            self.on_store(move |st| st.finish_recording(rec.id, &end))
+                .await?;
+            return Err(RecordingError::TooMany { max: MAX_ACTIVE });
+        }
+        let (items_tx, items_rx) = mpsc::channel(QUEUE);
+        let (result_tx, result_rx) = oneshot::channel();
+        let spawned = open_sink(&path, kind, &inner.sources, started_at).and_then(|sink| {
+            let thread_counters = counters.clone();
+            std::thread::Builder::new()
+                .name(format!("recording-{}", rec.id))
+                .spawn(move || {
+                    let outcome = write_all(sink, items_rx, &thread_counters);
+                    let _ = result_tx.send(outcome);
+                })
+                .map_err(|e| format!("cannot start the writer thread: {e}"))
+        });
+        if let Err(message) = spawned {
+            self.active().remove(&rec.id);
+            let end = failed(message.clone());
+            self.on_store(move |st| st.finish_recording(rec.id, &end))
+                .await?;
+            return Err(RecordingError::File { path, message });
+        }
         let run = Run {
             id: rec.id,
             // A duration too long to represent never elapses.
@@ -287,7 +291,7 @@ impl Recordings {
                 None => Reason::SourceClosed,
             };
             let end = finish(run, reason, result_rx).await;
-            let rec = match me.inner.store.finish_recording(id, &end) {
+            let rec = match me.on_store(move |st| st.finish_recording(id, &end)).await {
                 Ok(r) => Some(r),
                 Err(e) => {
                     tracing::error!(recording = id, error = %e, "recording end not stored");
@@ -298,6 +302,15 @@ impl Recordings {
             let _ = done_tx.send(rec);
         });
         Ok(rec)
+    }
+
+    /// `f` on the store, on a blocking thread (SQLite blocks).
+    async fn on_store<T, F>(&self, f: F) -> Result<T, StoreError>
+    where
+        T: Send + 'static,
+        F: FnOnce(&Store) -> Result<T, StoreError> + Send + 'static,
+    {
+        crate::store::on_blocking_thread(&self.inner.store, f).await
     }
 
     /// Stops a running recording and answers its final record once the file
@@ -311,7 +324,7 @@ impl Recordings {
             })
         };
         let Some(mut done) = done else {
-            return match self.inner.store.recording(id)? {
+            return match self.on_store(move |st| st.recording(id)).await? {
                 Some(r) => Err(RecordingError::Finished {
                     id,
                     status: r.status.as_str(),
@@ -320,22 +333,21 @@ impl Recordings {
             };
         };
         let _ = tokio::time::timeout(STOP_WAIT, done.wait_for(Option::is_some)).await;
-        self.get(id)
+        self.get(id).await
     }
 
     /// One recording; a running one with its live counts.
-    pub fn get(&self, id: i64) -> Result<RecordingRecord, RecordingError> {
+    pub async fn get(&self, id: i64) -> Result<RecordingRecord, RecordingError> {
         let r = self
-            .inner
-            .store
-            .recording(id)?
+            .on_store(move |st| st.recording(id))
+            .await?
             .ok_or(RecordingError::NotFound { id })?;
         Ok(self.with_live_counts(r))
     }
 
     /// Every recording, newest first.
-    pub fn list(&self) -> Result<Vec<RecordingRecord>, RecordingError> {
-        let all = self.inner.store.recordings()?;
+    pub async fn list(&self) -> Result<Vec<RecordingRecord>, RecordingError> {
+        let all = self.on_store(|st| st.recordings()).await?;
         Ok(all.into_iter().map(|r| self.with_live_counts(r)).collect())
     }
 
@@ -352,8 +364,8 @@ impl Recordings {
 
     /// The path of a finished recording's file; refused while it records or
     /// when the file is gone.
-    pub fn file(&self, id: i64) -> Result<(RecordingRecord, PathBuf), RecordingError> {
-        let r = self.get(id)?;
+    pub async fn file(&self, id: i64) -> Result<(RecordingRecord, PathBuf), RecordingError> {
+        let r = self.get(id).await?;
         if r.status == RecordingStatus::Recording {
             return Err(RecordingError::Active { id });
         }

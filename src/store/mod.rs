@@ -13,8 +13,8 @@
 //! matrices and free-form JSON as TEXT. Non-finite numbers are refused, not
 //! stored as null. The API is synchronous and short; async callers use
 //! [`on_blocking_thread`] (the HTTP handlers through `api::error::on_store`,
-//! the job runner and its jobs through it too; the recorder's bookkeeping
-//! still calls it directly). It must not panic: every failure is a
+//! the job runner and its jobs, the recorder; only start-up, before the
+//! server answers, calls it directly). It must not panic: every failure is a
 //! [`StoreError`].
 
 mod recordings;
