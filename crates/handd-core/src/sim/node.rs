@@ -90,19 +90,9 @@ pub fn lock(fw: &SharedFirmware) -> std::sync::MutexGuard<'_, Firmware> {
     fw.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
-/// As [`run`], forever, on firmware shared with the caller; the arm pose
-/// and tracker reports go to `taps`. Returns only when the simulation or
-/// the bus fails.
-pub async fn run_shared<B: Bus>(
-    firmware: SharedFirmware,
-    mut bus: B,
-    taps: NodeTaps,
-) -> Result<(), NodeError> {
-    Err(serve(&firmware, &mut bus, &taps).await)
-}
-
-/// As [`run_shared`], but a hand whose simulation failed is not gone: it
-/// stays silent (as a real hand that crashed would) until `restart`
+/// As [`run`], forever, on firmware shared with the caller (the arm pose,
+/// tracker reports and truth go to `taps`); a hand whose simulation failed
+/// is not gone: it stays silent (as a real hand that crashed would) until `restart`
 /// changes, then is power-cycled ([`Firmware::power_cycle`]) and runs
 /// again. `stopped` hears of every stop. Returns when the bus fails
 /// (nothing to restart on) or when no one can ask for a restart any more.
