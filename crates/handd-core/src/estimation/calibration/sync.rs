@@ -189,15 +189,22 @@ fn weighted_mean(rs: impl Iterator<Item = (f64, f64)>) -> Option<f64> {
     (total > 0.0).then(|| sum / total)
 }
 
-/// Variance of the finite values of `x` (0 with fewer than two).
-fn finite_variance(x: &[f64]) -> f64 {
+/// Mean and (population) variance of the finite values of `x`; `None`
+/// with fewer than two.
+fn finite_mean_variance(x: &[f64]) -> Option<(f64, f64)> {
     let finite = || x.iter().filter(|v| v.is_finite());
     let n = finite().count();
     if n < 2 {
-        return 0.0;
+        return None;
     }
     let mean = finite().sum::<f64>() / n as f64;
-    finite().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64
+    let var = finite().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+    Some((mean, var))
+}
+
+/// Variance of the finite values of `x` (0 with fewer than two).
+fn finite_variance(x: &[f64]) -> f64 {
+    finite_mean_variance(x).map_or(0.0, |(_, var)| var)
 }
 
 /// Pearson correlation over the pairs where both are finite; `None` if fewer
@@ -615,13 +622,7 @@ fn interpolate(t: &[f64], cursor: &mut usize, tq: f64) -> Option<(usize, f64)> {
 /// Zero mean, unit standard deviation over the finite entries (NaN stays
 /// NaN); `None` if fewer than two finite entries or no spread.
 fn normalised(x: &[f64]) -> Option<Vec<f64>> {
-    let finite = || x.iter().filter(|v| v.is_finite());
-    let n = finite().count();
-    if n < 2 {
-        return None;
-    }
-    let mean = finite().sum::<f64>() / n as f64;
-    let var = finite().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64;
+    let (mean, var) = finite_mean_variance(x)?;
     let sd = var.sqrt();
     if sd.is_nan() || sd <= 1e-300 {
         return None;
