@@ -643,6 +643,12 @@ impl Pipeline {
         self.fingers.get(finger).map(FingerPipe::noise)
     }
 
+    /// A finger's live localiser as of its latest sample (`None` for a
+    /// finger the localiser cannot handle), to inspect every hypothesis.
+    pub fn live_localizer(&self, finger: usize) -> Option<&LiveLocalizer> {
+        self.fingers.get(finger).and_then(|f| f.live.as_ref())
+    }
+
     /// Holds a localised contact point until the contact ends.
     pub fn hold_contact(&mut self, finger: usize, held: Option<HeldContact>) {
         if let Some(f) = self.fingers.get_mut(finger) {

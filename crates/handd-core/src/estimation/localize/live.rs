@@ -130,11 +130,18 @@
 //! point on the proximal pad with the distal joint's load taken for
 //! calibration error (in the simulator both happened, the points 6–7 mm
 //! apart, the wrong one with the smaller residual). So where both explain
-//! the readings, the pad of the most distal joint whose mean load stands
-//! out of its noise ([`LOAD_SIGNIFICANCE`]) is reported: the distal pad
-//! when the distal joint is loaded, the proximal pad when it is not. The
-//! choice can still be wrong, so the reported radius then also reaches
-//! halfway to the other pad's point: twice the radius covers it.
+//! the readings, the pad of the most distal loaded joint is reported: the
+//! distal pad when the distal joint is loaded, the proximal pad when it is
+//! not. A joint is loaded ([`LOAD_SIGNIFICANCE`]) when its mean load stands
+//! out of its calibration's error, or when its load varies over the
+//! readings more than the noise model lets an unloaded joint's deflection
+//! vary. The mean alone missed a press near the distal pivot: its lever of
+//! a few millimetres left the distal load within the calibration's error,
+//! and the proximal pad was reported 6 mm off (one distal press in five in
+//! the simulator); the rocking still swings the force, and with it the
+//! distal torque, by several times the joint's white noise. The choice can
+//! still be wrong, so the reported radius then also reaches halfway to the
+//! other pad's point: twice the radius covers it.
 //!
 //! Units: m, rad, N. Positions in world; internally relative to the first
 //! reading's last pivot. Pure: no I/O, no clock.
@@ -413,11 +420,15 @@ pub struct LiveLocalizer {
     readings: usize,
     opts: LiveOptions,
     /// Forgetting-weighted Σ of each joint's load (the contact's share of
-    /// its deflection) and Σ 1.
+    /// its deflection), Σ of its square (per axis), Σ 1 and Σ 1².
     #[serde(default)]
     load_sum: Vec<Vector3<f64>>,
     #[serde(default)]
+    load_sq: Vec<Vector3<f64>>,
+    #[serde(default)]
     load_weight: f64,
+    #[serde(default)]
+    load_weight2: f64,
     /// Per joint, whether its mean load stands out of its noise (see
     /// [`LOAD_SIGNIFICANCE`]).
     #[serde(default)]
@@ -432,7 +443,9 @@ pub const ROLLING_EVIDENCE: f64 = 10.83;
 
 /// A joint is loaded when the Mahalanobis norm of its mean load, under its
 /// systematic error plus its white noise averaged over the readings, is at
-/// least this: 3σ.
+/// least this (3σ), or when its load varies over the readings by this many
+/// standard deviations more than the noise model lets an unloaded joint's
+/// deflection vary.
 pub const LOAD_SIGNIFICANCE: f64 = 3.0;
 
 impl LiveLocalizer {
@@ -497,7 +510,9 @@ impl LiveLocalizer {
             readings: 0,
             opts,
             load_sum: vec![Vector3::zeros(); n],
+            load_sq: vec![Vector3::zeros(); n],
             load_weight: 0.0,
+            load_weight2: 0.0,
             loaded: vec![false; n],
         })
     }
@@ -511,7 +526,9 @@ impl LiveLocalizer {
         self.origin = None;
         self.readings = 0;
         self.load_sum.iter_mut().for_each(|v| *v = Vector3::zeros());
+        self.load_sq.iter_mut().for_each(|v| *v = Vector3::zeros());
         self.load_weight = 0.0;
+        self.load_weight2 = 0.0;
         self.loaded.iter_mut().for_each(|l| *l = false);
         for t in &mut self.tracks {
             t.info = Information::new(t.links, 0.0);
@@ -541,6 +558,12 @@ impl LiveLocalizer {
     /// Every hypothesis as of the latest reading.
     pub fn hypotheses(&self) -> impl Iterator<Item = &Hypothesis> {
         self.tracks.iter().map(|t| &t.report)
+    }
+
+    /// Per joint, whether its load stands out of its noise (see
+    /// [`LOAD_SIGNIFICANCE`]): which pad is preferred.
+    pub fn loaded(&self) -> &[bool] {
+        &self.loaded
     }
 
     /// The reference origin of this contact (world), once a reading is in.
@@ -597,33 +620,71 @@ impl LiveLocalizer {
         self.status()
     }
 
-    /// Folds one reading's load into the per-joint means and decides which
-    /// joints are loaded.
+    /// Folds one reading's load into the per-joint means and spreads and
+    /// decides which joints are loaded.
+    ///
+    /// Two signs of a load, either enough: its mean stands out of the
+    /// joint's systematic error (a calibration bias could fake a constant
+    /// load up to that size), or it varies from reading to reading more
+    /// than the noise model lets any deflection vary (white noise plus the
+    /// varying share of the calibration error: the weights the localiser
+    /// gives the rows that say an unloaded joint is undeflected). The second
+    /// catches a press close to a joint's pivot, whose small lever leaves the
+    /// mean load within the calibration's error, while the hand's motion
+    /// still turns the force and so the torque.
     fn weigh_load(&mut self, load: &[Vector3<f64>], noise: &[JointNoise]) {
         let lambda = self.opts.forgetting;
-        if self.load_sum.len() != load.len() {
+        let share = self.opts.varying_share;
+        if self.load_sum.len() != load.len() || self.load_sq.len() != load.len() {
             self.load_sum = vec![Vector3::zeros(); load.len()];
+            self.load_sq = vec![Vector3::zeros(); load.len()];
             self.loaded = vec![false; load.len()];
         }
         self.load_weight = self.load_weight * lambda + 1.0;
-        for (j, (sum, l)) in self.load_sum.iter_mut().zip(load).enumerate() {
-            *sum = *sum * lambda + l;
-            let mean = *sum / self.load_weight;
-            let m2: f64 = noise.get(j).map_or(f64::INFINITY, |n| {
-                (0..3)
-                    .map(|k| {
-                        let var = n.white[k].powi(2) / self.load_weight + n.systematic[k].powi(2);
-                        if var > 0.0 {
-                            mean[k].powi(2) / var
-                        } else if mean[k] != 0.0 {
-                            f64::INFINITY
-                        } else {
-                            0.0
-                        }
-                    })
-                    .sum()
-            });
-            self.loaded[j] = m2 >= LOAD_SIGNIFICANCE * LOAD_SIGNIFICANCE;
+        self.load_weight2 = self.load_weight2 * lambda * lambda + 1.0;
+        let w = self.load_weight;
+        // Effective readings under forgetting: (Σ λ^k)² / Σ λ^2k.
+        let n_eff = w * w / self.load_weight2;
+        for (j, l) in load.iter().enumerate() {
+            let sum = self.load_sum[j] * lambda + l;
+            let sq = self.load_sq[j] * lambda + l.component_mul(l);
+            self.load_sum[j] = sum;
+            self.load_sq[j] = sq;
+            let Some(n) = noise.get(j) else {
+                self.loaded[j] = true;
+                continue;
+            };
+            let mean = sum / w;
+            let (mut m2, mut spread, mut axes) = (0.0, 0.0, 0.0);
+            for k in 0..3 {
+                let var = n.white[k].powi(2) / w + n.systematic[k].powi(2);
+                m2 += if var > 0.0 {
+                    mean[k].powi(2) / var
+                } else if mean[k] != 0.0 {
+                    f64::INFINITY
+                } else {
+                    0.0
+                };
+                let allowed = n.white[k].powi(2) + (share * n.systematic[k]).powi(2);
+                let seen = (sq[k] / w - mean[k].powi(2)).max(0.0);
+                if allowed > 0.0 {
+                    spread += seen / allowed;
+                    axes += 1.0;
+                } else if seen > 0.0 {
+                    spread = f64::INFINITY;
+                }
+            }
+            // Σ over the axes of the spread in units of its allowance: at
+            // most `axes` on average for an unloaded joint, with a standard
+            // deviation of `axes · √(2 / (axes (n − 1)))` (χ²).
+            let varies = n_eff > 2.0
+                && if axes > 0.0 {
+                    spread
+                        > axes * (1.0 + LOAD_SIGNIFICANCE * (2.0 / (axes * (n_eff - 1.0))).sqrt())
+                } else {
+                    spread > 0.0
+                };
+            self.loaded[j] = m2 >= LOAD_SIGNIFICANCE * LOAD_SIGNIFICANCE || varies;
         }
     }
 

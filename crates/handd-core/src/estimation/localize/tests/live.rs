@@ -645,3 +645,82 @@ fn an_unshown_rolling_widens_the_uncertainty() {
         "covered {covered_with} with the rolling model, {covered_without} without"
     );
 }
+
+/// Readings of a press at the point (fractions `u`, `v`) of `link`'s pad,
+/// rocked ±5°, the force's magnitude swinging by ±80 % over the motion
+/// (the object's stiffness meeting a pad that rocks), 0.1 mm° white noise
+/// added; the readings and the pad's face.
+fn swinging_press(f: &Finger, link: usize, u: f64, v: f64, n: usize) -> (Vec<Reading>, FaceRef) {
+    let face = FaceRef {
+        link,
+        face: f.links[link].pad,
+    };
+    let (q, normal) = face_point(f, face, u, v);
+    let axes = rocking_axes(&normal);
+    let mut readings: Vec<Reading> = (0..n)
+        .map(|k| {
+            let s = k as f64 / n as f64;
+            let rot = rocking_rotation(&base(), axes, ROCK, s);
+            let mag = 0.1 * (1.0 + 0.8 * (std::f64::consts::TAU * 3.0 * s).sin());
+            contact_reading(f, link, &q, &OBJECT, &rot, &(rot * press(&normal, mag))).unwrap()
+        })
+        .collect();
+    let mut rng = SimRng::new(17);
+    with_noise(&mut readings, &mut rng, 1e-4);
+    (readings, face)
+}
+
+/// The point of the distal pad nearest its joint's pivot (1.5 mm in from
+/// the edges): the fractions (u, v) of [`face_point`].
+fn near_the_distal_pivot(f: &Finger) -> (f64, f64) {
+    let face = FaceRef {
+        link: 1,
+        face: f.links[1].pad,
+    };
+    let mut best = (0.0, 0.0, f64::INFINITY);
+    for u in [0.0, 0.5, 1.0] {
+        for v in [0.0, 0.5, 1.0] {
+            // The link frame's origin is the joint's pivot.
+            let d = face_point(f, face, u, v).0.norm();
+            if d < best.2 {
+                best = (u, v, d);
+            }
+        }
+    }
+    (best.0, best.1)
+}
+
+/// A distal press close to the distal pivot: the small lever leaves the
+/// joint's mean load within its calibration's error (a 2σ bias could fake
+/// it), but the rocking swings the force and so the torque, far more than
+/// the joint's noise lets an unloaded joint's deflection vary. The joint
+/// counts as loaded and the distal pad is preferred. A proximal press with
+/// the same noise leaves the distal joint unloaded (the negative control).
+#[test]
+fn a_load_that_varies_with_the_motion_marks_its_joint_loaded() {
+    let f = default_finger("f");
+    let (u, v) = near_the_distal_pivot(&f);
+    let (readings, face) = swinging_press(&f, 1, u, v, 2000);
+    // The distal deflection's mean, against which the bias is set: the mean
+    // stands 2σ out of the systematic error, under the 3σ bar.
+    let mean = readings.iter().map(|r| r.joints[1]).sum::<Vector3<f64>>() / readings.len() as f64;
+    let sys = 0.5 * mean.norm();
+    let noise = vec![
+        JointNoise {
+            white: [1e-4; 3],
+            systematic: [sys; 3],
+        };
+        2
+    ];
+    let mut loc = LiveLocalizer::new(&f, None, LiveOptions::default()).unwrap();
+    let status = feed(&mut loc, &f, &readings, &noise);
+    assert_eq!(loc.loaded(), &[true, true], "sys {sys:e} rad");
+    let best = status.best.expect("a point");
+    assert_eq!(best.face, face, "{best:?}");
+    assert!((best.point - OBJECT).norm() < 2e-3, "{best:?}");
+
+    let (readings, _) = swinging_press(&f, 0, 0.5, 0.5, 2000);
+    let mut loc = LiveLocalizer::new(&f, None, LiveOptions::default()).unwrap();
+    feed(&mut loc, &f, &readings, &noise);
+    assert_eq!(loc.loaded(), &[true, false]);
+}
