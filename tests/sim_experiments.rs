@@ -60,6 +60,8 @@ fn live_points_of_rocked_presses_lie_within_3_mm_of_the_truth_on_both_pads() {
             s.pad,
             median * 1e3
         );
+        let within = s.within_2_sigma.unwrap_or(0.0);
+        assert!(within >= 0.9, "{} pad: {within} within 2σ", s.pad);
         assert!(
             s.live_share >= 0.5,
             "{} pad: live share {}",
@@ -67,10 +69,11 @@ fn live_points_of_rocked_presses_lie_within_3_mm_of_the_truth_on_both_pads() {
             s.live_share
         );
     }
-    // The live points of a case lie on the pad that was pressed, but for
-    // at most one case per pad (a press whose distal joint's load does not
-    // stand out of its noise can be taken for the other pad: see the note
-    // on the pad choice in estimation::localize::live).
+    // The live points of every case lie on the pad that was pressed (a
+    // distal press near the distal pivot, whose mean load stays within the
+    // calibration's error, was taken for the proximal pad before loads
+    // that vary with the motion counted: see the pad choice in
+    // estimation::localize::live), and the radius covers their errors.
     for pad in ["proximal", "distal"] {
         let wrong: Vec<_> = r
             .cases
@@ -82,7 +85,7 @@ fn live_points_of_rocked_presses_lie_within_3_mm_of_the_truth_on_both_pads() {
             })
             .map(|c| (&c.live_faces, c.live_median_error_m))
             .collect();
-        assert!(wrong.len() <= 1, "{pad} pad: {wrong:?}");
+        assert!(wrong.is_empty(), "{pad} pad: {wrong:?}");
     }
 }
 

@@ -452,7 +452,22 @@ impl Jobs {
             started_at: Some(unix_now()),
             ..JobUpdate::default()
         };
-        let rec = self.on_store(move |st| st.update_job(id, &started)).await?;
+        let rec = match self.on_store(move |st| st.update_job(id, &started)).await {
+            Ok(rec) => rec,
+            Err(e) => {
+                // Not started: free the slot (else every later job would
+                // wait behind this one until a restart) and try to say why.
+                *self
+                    .running
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner) = None;
+                let stop = Stop::failed("store_error", format!("could not start: {e}"));
+                if let Err(e2) = self.finish(id, Err(stop), None).await {
+                    tracing::error!(job = id, error = %e2, "could not mark the job failed");
+                }
+                return Err(e);
+            }
+        };
         let _ = self.events.send(JobEvent { job: rec });
         let watchdog = lease.map(|_| tokio::spawn(lease_watchdog(running.clone())));
         let actuator_watch = moves.then(|| {
