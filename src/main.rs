@@ -278,10 +278,12 @@ fn run(cli: Cli) -> Result<()> {
         None => run_daemon(cli.daemon),
         Some(Command::Model { action }) => match action {
             ModelAction::Default { format } => print_model(&HandModel::default_sdm(), format),
-            ModelAction::Check { file, format } => print_model(&load_model(&file)?, format),
+            ModelAction::Check { file, format } => {
+                print_model(&handd::daemon::load_model_file(&file)?, format)
+            }
             ModelAction::Urdf { file, model, name } => {
                 let model = match model {
-                    Some(p) => load_model(&p)?,
+                    Some(p) => handd::daemon::load_model_file(&p)?,
                     None => HandModel::default_sdm(),
                 };
                 let text = handd::export::urdf(&model, &name)?;
@@ -332,7 +334,7 @@ fn run(cli: Cli) -> Result<()> {
         }) => replay(&file, out.as_deref(), check, json),
         Some(Command::Compute { kind, file, model }) => {
             let model = match model {
-                Some(p) => load_model(&p)?,
+                Some(p) => handd::daemon::load_model_file(&p)?,
                 None => HandModel::default_sdm(),
             };
             let body = read_input(file.as_deref())?;
@@ -443,20 +445,6 @@ fn print_model(model: &HandModel, format: Format) -> Result<()> {
     };
     println!("{text}");
     Ok(())
-}
-
-fn load_model(path: &Path) -> Result<HandModel> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    let model = match path.extension().and_then(|e| e.to_str()) {
-        Some("toml") => HandModel::from_toml(&text),
-        Some("json") => HandModel::from_json(&text),
-        _ => bail!(
-            "{}: a model file must end in .json or .toml",
-            path.display()
-        ),
-    };
-    model.with_context(|| path.display().to_string())
 }
 
 fn read_input(file: Option<&Path>) -> Result<String> {

@@ -138,3 +138,44 @@ fn sim_run_streams_one_row_per_finger_and_sample() {
     assert_eq!(counts.len(), 4);
     assert!(counts.iter().all(|&c| c > 1000 && c < 64535));
 }
+
+#[test]
+fn sim_runs_a_hand_model_from_a_file_and_names_a_bad_one() {
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/models/paper-finger.toml");
+    let out = handd_sim()
+        .args(["--hand-model", model, "run", "--seconds", "0.002"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        String::from_utf8(out.stdout).unwrap().lines().count(),
+        1 + 2 * 4
+    );
+
+    let dir = std::env::temp_dir().join(format!("handd-sim-model-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    let text = std::fs::read_to_string(model).unwrap().replacen(
+        "stiffness = [[0.114",
+        "stiffness = [[-0.114",
+        1,
+    );
+    std::fs::write(&bad, text).unwrap();
+    let out = handd_sim()
+        .args([
+            "--hand-model",
+            bad.to_str().unwrap(),
+            "experiment",
+            "calibration",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("stiffness"), "stderr: {err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

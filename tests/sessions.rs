@@ -15,6 +15,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
+use handd::estimation::model::HandModel;
 use handd::session::Event;
 use handd::session::replay::{TOPIC, decode, encode};
 use handd::sim::experiments::calibration::run_with_offset;
@@ -30,8 +31,14 @@ fn calibrate_finger_0(data_dir: &Path) {
     let store = Store::open(&data_dir.join(handd::daemon::DATABASE_FILE)).expect("the store opens");
     let offset = SimConfig::default().tracker.clock_offset;
     for joint in 0..2 {
-        let r = run_with_offset(&SimConfig::default(), joint, 8.0, Some(offset))
-            .expect("a simulated calibration");
+        let r = run_with_offset(
+            &SimConfig::default(),
+            &HandModel::default_sdm(),
+            joint,
+            8.0,
+            Some(offset),
+        )
+        .expect("a simulated calibration");
         let c = &r.calibration;
         let rec = store
             .insert_calibration(&NewCalibration {

@@ -1,11 +1,13 @@
 //! The paper's experiments in the simulator, with the bounds they must meet.
 
+use handd::estimation::model::HandModel;
 use handd::sim::experiments;
 use handd::sim::hand::SimConfig;
 
 #[test]
 fn calibration_experiment_recovers_the_clock_and_fits() {
-    let r = experiments::calibration::run(&SimConfig::default(), 0, 8.0).unwrap();
+    let r = experiments::calibration::run(&SimConfig::default(), &HandModel::default_sdm(), 0, 8.0)
+        .unwrap();
     eprintln!("{}", serde_json::to_string_pretty(&r).unwrap());
     assert!((r.found_time_offset_s - r.true_time_offset_s).abs() < 0.002);
     // Mean errors vs truth below half a degree on every axis.
@@ -14,10 +16,42 @@ fn calibration_experiment_recovers_the_clock_and_fits() {
     }
 }
 
+/// The shipped model of the paper's finger (`models/paper-finger.toml`): its
+/// base joint, calibrated with the experiment's 10 s capture, sweeps the
+/// paper's ranges (20° twist, 40° flexion, 7° abduction, each within 30 %)
+/// and the fit meets the paper's accuracy on every axis, mean and largest
+/// error against the tracker as the paper measured them (0.29°/0.45°/0.13°
+/// and 1.75°/4.2°/0.8°). The built-in model, whose twist flexure is stiffer,
+/// sweeps under half the paper's twist under the same excitation.
+#[test]
+fn the_paper_finger_calibrates_over_the_papers_ranges_to_its_accuracy() {
+    use experiments::calibration::{PAPER_MAX_DEG, PAPER_MEAN_DEG, PAPER_RANGE_DEG, run};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/paper-finger.toml");
+    let model = handd::daemon::load_model_file(&path).unwrap();
+    let r = run(&SimConfig::default(), &model, 0, 10.0).unwrap();
+    for (k, a) in r.vs_tracker.iter().enumerate() {
+        let ratio = a.range_deg / PAPER_RANGE_DEG[k];
+        assert!(
+            (0.7..=1.3).contains(&ratio),
+            "axis {k}: range {:.1}°",
+            a.range_deg
+        );
+        assert!(a.mean_abs_error_deg <= PAPER_MEAN_DEG[k], "axis {k}: {a:?}");
+        assert!(a.max_abs_error_deg <= PAPER_MAX_DEG[k], "axis {k}: {a:?}");
+    }
+    let built_in = run(&SimConfig::default(), &HandModel::default_sdm(), 0, 10.0).unwrap();
+    let twist = built_in.vs_tracker[0].range_deg;
+    assert!(
+        twist < 0.5 * PAPER_RANGE_DEG[0],
+        "built-in twist range {twist:.1}°"
+    );
+}
+
 #[test]
 fn trace_experiment_finds_the_cylinder() {
     let plan = experiments::trace::TracePlan::default();
-    let r = experiments::trace::run(&SimConfig::default(), &plan).unwrap();
+    let r =
+        experiments::trace::run(&SimConfig::default(), &HandModel::default_sdm(), &plan).unwrap();
     eprintln!("{}", serde_json::to_string_pretty(&r).unwrap());
     assert!(
         (r.circle.diameter - 0.127).abs() < 0.005,
@@ -28,7 +62,7 @@ fn trace_experiment_finds_the_cylinder() {
 
 #[test]
 fn localize_experiment_finds_the_edge() {
-    let r = experiments::localize::run(&SimConfig::default()).unwrap();
+    let r = experiments::localize::run(&SimConfig::default(), &HandModel::default_sdm()).unwrap();
     eprintln!("{}", serde_json::to_string_pretty(&r).unwrap());
     // The method on true deflections, and the whole chain through the
     // calibrated hall sensors: within a few millimetres of the true point.
@@ -49,7 +83,9 @@ fn localize_experiment_finds_the_edge() {
 /// the distal pad, 7 mm away.
 #[test]
 fn live_points_of_rocked_presses_lie_within_3_mm_of_the_truth_on_both_pads() {
-    let r = experiments::localize_live::run(&SimConfig::default(), 10, 1).unwrap();
+    let r =
+        experiments::localize_live::run(&SimConfig::default(), &HandModel::default_sdm(), 10, 1)
+            .unwrap();
     eprintln!("{}", serde_json::to_string_pretty(&r.summary).unwrap());
     for s in &r.summary {
         assert_eq!(s.cases, 5, "{s:?}");

@@ -28,6 +28,11 @@ struct Cli {
     /// Seed of every random process (noise, jitter, excitation).
     #[arg(long, default_value_t = 1, global = true)]
     seed: u64,
+    /// The hand model to simulate (JSON or TOML, as `handd --hand-model`);
+    /// the built-in SDM-like model by default. The experiments use its
+    /// finger 0, which must have two links with two hall sensors each.
+    #[arg(long = "hand-model", value_name = "FILE", global = true)]
+    hand_model: Option<PathBuf>,
     #[command(subcommand)]
     command: Command,
 }
@@ -100,8 +105,14 @@ fn run(cli: Cli) -> Result<()> {
         seed: cli.seed,
         ..SimConfig::default()
     };
+    let model = match &cli.hand_model {
+        Some(p) => handd::daemon::load_model_file(p)?,
+        None => HandModel::default_sdm(),
+    };
     match cli.command {
-        Command::Experiment { which, json, cases } => experiment(which, json, cases, &config),
+        Command::Experiment { which, json, cases } => {
+            experiment(which, json, cases, &config, &model)
+        }
         Command::Scene { file } => {
             let scene = load_scene(&file)?;
             println!("{}", toml::to_string(&scene)?);
@@ -116,7 +127,7 @@ fn run(cli: Cli) -> Result<()> {
                 Some(p) => load_scene(&p)?,
                 None => Scene::default_scene(),
             };
-            serve(&can, scene, config, seconds)
+            serve(&can, model, scene, config, seconds)
         }
         Command::Run {
             scene,
@@ -127,7 +138,7 @@ fn run(cli: Cli) -> Result<()> {
                 Some(p) => load_scene(&p)?,
                 None => Scene::default_scene(),
             };
-            stream(scene, config, seconds, realtime)
+            stream(model, scene, config, seconds, realtime)
         }
     }
 }
@@ -138,7 +149,13 @@ fn load_scene(path: &PathBuf) -> Result<Scene> {
     Scene::from_toml(&text).with_context(|| path.display().to_string())
 }
 
-fn serve(iface: &str, scene: Scene, config: SimConfig, seconds: Option<f64>) -> Result<()> {
+fn serve(
+    iface: &str,
+    model: HandModel,
+    scene: Scene,
+    config: SimConfig,
+    seconds: Option<f64>,
+) -> Result<()> {
     if let Some(s) = seconds
         && !(s.is_finite() && s >= 0.0)
     {
@@ -151,7 +168,7 @@ fn serve(iface: &str, scene: Scene, config: SimConfig, seconds: Option<f64>) -> 
         .build()?;
     runtime.block_on(async {
         let bus = KernelCan::open(iface)?;
-        let firmware = Firmware::new(SimHand::new(HandModel::default_sdm(), scene, config), seed);
+        let firmware = Firmware::new(SimHand::new(model, scene, config), seed);
         eprintln!("handd-sim: the simulated hand is on {iface}");
         tokio::select! {
             r = node::run(firmware, bus, ticks) => { r?; }
@@ -161,13 +178,19 @@ fn serve(iface: &str, scene: Scene, config: SimConfig, seconds: Option<f64>) -> 
     })
 }
 
-fn stream(scene: Scene, config: SimConfig, seconds: f64, realtime: bool) -> Result<()> {
+fn stream(
+    model: HandModel,
+    scene: Scene,
+    config: SimConfig,
+    seconds: f64,
+    realtime: bool,
+) -> Result<()> {
     if !(seconds.is_finite() && seconds >= 0.0) {
         anyhow::bail!("--seconds must be a non-negative number");
     }
     let period = Duration::from_secs_f64(1.0 / config.rate_hz);
     let steps = (seconds * config.rate_hz).round() as u64;
-    let mut sim = SimHand::new(HandModel::default_sdm(), scene, config);
+    let mut sim = SimHand::new(model, scene, config);
     let mut out = std::io::BufWriter::new(std::io::stdout().lock());
     writeln!(out, "t,finger,c0,c1,c2,c3")?;
     let start = Instant::now();
@@ -191,10 +214,16 @@ fn stream(scene: Scene, config: SimConfig, seconds: f64, realtime: bool) -> Resu
     Ok(())
 }
 
-fn experiment(which: Which, json: bool, cases: u32, config: &SimConfig) -> Result<()> {
+fn experiment(
+    which: Which,
+    json: bool,
+    cases: u32,
+    config: &SimConfig,
+    model: &HandModel,
+) -> Result<()> {
     match which {
         Which::Calibration => {
-            let r = experiments::calibration::run(config, 0, 10.0)?;
+            let r = experiments::calibration::run(config, model, 0, 10.0)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
                 return Ok(());
@@ -226,7 +255,8 @@ fn experiment(which: Which, json: bool, cases: u32, config: &SimConfig) -> Resul
             }
         }
         Which::Trace => {
-            let r = experiments::trace::run(config, &experiments::trace::TracePlan::default())?;
+            let r =
+                experiments::trace::run(config, model, &experiments::trace::TracePlan::default())?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
                 return Ok(());
@@ -252,7 +282,7 @@ fn experiment(which: Which, json: bool, cases: u32, config: &SimConfig) -> Resul
             );
         }
         Which::Localize => {
-            let r = experiments::localize::run(config)?;
+            let r = experiments::localize::run(config, model)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
                 return Ok(());
@@ -277,7 +307,7 @@ fn experiment(which: Which, json: bool, cases: u32, config: &SimConfig) -> Resul
             );
         }
         Which::LocalizeLive => {
-            let r = experiments::localize_live::run(config, cases as usize, config.seed)?;
+            let r = experiments::localize_live::run(config, model, cases as usize, config.seed)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&r)?);
                 return Ok(());

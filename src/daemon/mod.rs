@@ -45,7 +45,9 @@ use config::{Config, Source};
 /// The SQLite file in the data directory.
 pub const DATABASE_FILE: &str = "handd.sqlite";
 
-fn load_model_file(path: &std::path::Path) -> Result<HandModel> {
+/// A hand model from a JSON or TOML file (by its extension), with the
+/// file's name in the error.
+pub fn load_model_file(path: &std::path::Path) -> Result<HandModel> {
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let m = match path.extension().and_then(|e| e.to_str()) {

@@ -36,13 +36,15 @@ pub struct Capture {
     pub true_offset: f64,
 }
 
-/// Records `duration` s of the calibration excitation of `joint` of finger 0.
+/// Records `duration` s of the calibration excitation of `joint` of finger 0
+/// of `model`.
 pub fn capture(
     config: &SimConfig,
+    model: &HandModel,
     joint: usize,
     duration: f64,
 ) -> Result<Capture, ExperimentError> {
-    capture_biased(config, joint, duration, PULL_BIAS)
+    capture_biased(config, model, joint, duration, PULL_BIAS)
 }
 
 /// The bias of the default capture: 0.1 N toward the pad (flexion), N.
@@ -53,11 +55,13 @@ pub const PULL_BIAS: Vector3<f64> = Vector3::new(0.0, 0.0, -0.1);
 /// presses on the pads cause.
 pub fn capture_biased(
     config: &SimConfig,
+    model: &HandModel,
     joint: usize,
     duration: f64,
     bias: Vector3<f64>,
 ) -> Result<Capture, ExperimentError> {
-    let model = HandModel::default_sdm();
+    super::two_link_finger(model)?;
+    let model = model.clone();
     let scene = Scene {
         objects: Vec::new(),
         ..Scene::default_scene()
@@ -130,10 +134,11 @@ pub struct CalibrationExperiment {
 /// Captures, fits with automatic sync, and evaluates.
 pub fn run(
     config: &SimConfig,
+    model: &HandModel,
     joint: usize,
     duration: f64,
 ) -> Result<CalibrationExperiment, ExperimentError> {
-    run_with_offset(config, joint, duration, None)
+    run_with_offset(config, model, joint, duration, None)
 }
 
 /// As [`run`]; with `known_offset` the tracker clock offset found in an
@@ -141,22 +146,24 @@ pub fn run(
 /// for it (a stiff distal joint moves too little for its own sync pulse).
 pub fn run_with_offset(
     config: &SimConfig,
+    model: &HandModel,
     joint: usize,
     duration: f64,
     known_offset: Option<f64>,
 ) -> Result<CalibrationExperiment, ExperimentError> {
-    run_biased(config, joint, duration, known_offset, PULL_BIAS)
+    run_biased(config, model, joint, duration, known_offset, PULL_BIAS)
 }
 
 /// As [`run_with_offset`], captured with [`capture_biased`].
 pub fn run_biased(
     config: &SimConfig,
+    model: &HandModel,
     joint: usize,
     duration: f64,
     known_offset: Option<f64>,
     bias: Vector3<f64>,
 ) -> Result<CalibrationExperiment, ExperimentError> {
-    let mut cap = capture_biased(config, joint, duration, bias)?;
+    let mut cap = capture_biased(config, model, joint, duration, bias)?;
     let sync = match known_offset {
         Some(dt) => {
             for t in &mut cap.truth {

@@ -64,13 +64,14 @@ impl Calibrated {
 }
 
 /// Runs the experiment.
-pub fn run(config: &SimConfig) -> Result<LocalizeExperiment, ExperimentError> {
-    let c0 = super::calibration::run(config, 0, 8.0)?;
-    let c1 = super::calibration::run_with_offset(config, 1, 8.0, Some(c0.found_time_offset_s))?;
+pub fn run(config: &SimConfig, model: &HandModel) -> Result<LocalizeExperiment, ExperimentError> {
+    let c0 = super::calibration::run(config, model, 0, 8.0)?;
+    let c1 =
+        super::calibration::run_with_offset(config, model, 1, 8.0, Some(c0.found_time_offset_s))?;
     let cal = Calibrated {
         joints: [c0.calibration.clone(), c1.calibration.clone()],
     };
-    let model = HandModel::default_sdm();
+    let model = model.clone();
     let finger = model.fingers[0].clone();
     let mount = Isometry3::translation(0.0, 0.0, 0.2);
     let rest = forward(&finger, &mount, &[Vector3::zeros(); 2])

@@ -126,12 +126,18 @@ pub struct LiveExperiment {
 }
 
 /// Runs `cases` cases from `seed`.
-pub fn run(config: &SimConfig, cases: usize, seed: u64) -> Result<LiveExperiment, ExperimentError> {
+pub fn run(
+    config: &SimConfig,
+    model: &HandModel,
+    cases: usize,
+    seed: u64,
+) -> Result<LiveExperiment, ExperimentError> {
     // Calibrated for pad contacts: the random forces about a push away from
     // the pads, so that the captures cover the extension the presses cause.
     let bias = Vector3::new(0.0, 0.0, CALIBRATION_PUSH);
-    let c0 = super::calibration::run_biased(config, 0, 8.0, None, bias)?;
-    let c1 = super::calibration::run_biased(config, 1, 8.0, Some(c0.found_time_offset_s), bias)?;
+    let c0 = super::calibration::run_biased(config, model, 0, 8.0, None, bias)?;
+    let c1 =
+        super::calibration::run_biased(config, model, 1, 8.0, Some(c0.found_time_offset_s), bias)?;
     let cals = [
         JointCalibration {
             map: c0.calibration.clone(),
@@ -149,7 +155,7 @@ pub fn run(config: &SimConfig, cases: usize, seed: u64) -> Result<LiveExperiment
             seed: seed.wrapping_mul(1_000_003).wrapping_add(k as u64),
             ..config.clone()
         };
-        out.push(one_case(&case_config, &cals, k % 2, &mut rng)?);
+        out.push(one_case(&case_config, model, &cals, k % 2, &mut rng)?);
     }
     let summary = ["proximal", "distal"]
         .iter()
@@ -184,11 +190,12 @@ fn random_rotation(rng: &mut SimRng) -> UnitQuaternion<f64> {
 
 fn one_case(
     config: &SimConfig,
+    model: &HandModel,
     cals: &[JointCalibration; 2],
     link: usize,
     rng: &mut SimRng,
 ) -> Result<LiveCase, ExperimentError> {
-    let model = HandModel::default_sdm();
+    let model = model.clone();
     let finger = model.fingers[0].clone();
     let mount = Isometry3::from_parts(Translation3::new(0.0, 0.0, 0.2), random_rotation(rng));
     let zero = vec![Vector3::zeros(); finger.links.len()];

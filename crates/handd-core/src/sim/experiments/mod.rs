@@ -4,6 +4,10 @@
 //! Each drives the simulated hand the way the paper drove the real one,
 //! runs the *estimation* code on what the sensors and the arm report (never
 //! on simulator truth), and only then compares with the truth.
+//!
+//! They run on finger 0 of the hand model they are given (the built-in
+//! model, or a user's: `handd-sim --hand-model FILE`), which must have two
+//! links with two hall sensors each, as the paper's finger.
 
 pub mod calibration;
 pub mod localize;
@@ -11,6 +15,7 @@ pub mod localize_live;
 pub mod trace;
 
 use crate::estimation::calibration::CalibrationError;
+use crate::estimation::model::{Finger, HandModel};
 use crate::sim::finger::SimError;
 
 /// Why an experiment could not be completed.
@@ -36,5 +41,52 @@ impl From<SimError> for ExperimentError {
 impl From<CalibrationError> for ExperimentError {
     fn from(e: CalibrationError) -> Self {
         ExperimentError::Calibration(e)
+    }
+}
+
+/// Finger 0 of `model`, if it is a finger the experiments can run on: two
+/// links, two hall sensors on each joint.
+pub fn two_link_finger(model: &HandModel) -> Result<&Finger, ExperimentError> {
+    let f = model
+        .fingers
+        .first()
+        .ok_or_else(|| ExperimentError::Estimation("the hand model has no finger".into()))?;
+    let per_joint: Vec<usize> = (0..f.links.len())
+        .map(|j| {
+            f.sensors
+                .iter()
+                .filter(|s| s.joint == j)
+                .map(|s| s.count)
+                .sum()
+        })
+        .collect();
+    if per_joint != [2, 2] {
+        return Err(ExperimentError::Estimation(format!(
+            "the experiments need finger 0 with two links and two hall sensors on each joint; \
+             finger {:?} has {} links with {:?} sensors",
+            f.name,
+            f.links.len(),
+            per_joint
+        )));
+    }
+    Ok(f)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_finger_the_experiments_cannot_use_is_named() {
+        let model = HandModel::default_sdm();
+        assert!(two_link_finger(&model).is_ok());
+        let mut one_link = model.clone();
+        one_link.fingers[0].links.truncate(1);
+        one_link.fingers[0].sensors.retain(|s| s.joint == 0);
+        let e = two_link_finger(&one_link).unwrap_err().to_string();
+        assert!(e.contains("two links") && e.contains("1 links"), "{e}");
+        let mut no_fingers = model;
+        no_fingers.fingers.clear();
+        assert!(two_link_finger(&no_fingers).is_err());
     }
 }

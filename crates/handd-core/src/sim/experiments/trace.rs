@@ -85,15 +85,19 @@ pub struct TraceExperiment {
 }
 
 /// Runs the experiment.
-pub fn run(config: &SimConfig, plan: &TracePlan) -> Result<TraceExperiment, ExperimentError> {
-    let cal = super::calibration::run(config, 0, 8.0)?;
+pub fn run(
+    config: &SimConfig,
+    model: &HandModel,
+    plan: &TracePlan,
+) -> Result<TraceExperiment, ExperimentError> {
+    let cal = super::calibration::run(config, model, 0, 8.0)?;
     let scene = Scene::default_scene();
     let Some(Object::Cylinder(cyl)) = scene.objects.first().cloned() else {
         return Err(ExperimentError::Estimation(
             "the default scene lost its cylinder".into(),
         ));
     };
-    let model = HandModel::default_sdm();
+    let model = model.clone();
     let finger = model.fingers[0].clone();
     let mut sim = SimHand::new(model, scene, config.clone());
     let centre = Vector3::from(cyl.center);
