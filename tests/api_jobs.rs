@@ -642,3 +642,29 @@ async fn the_documented_grasp_requests_are_accepted_as_jobs() {
     let _ = d.post("/v1/hand/disable").await;
     c.finish("the_documented_grasp_requests_are_accepted_as_jobs");
 }
+
+/// The store refuses the write that marks a job running (a trigger stands
+/// in for a failing disk): that job ends failed with `storage` instead
+/// of holding the runner's slot, and the next job runs.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_job_whose_start_cannot_be_stored_fails_and_frees_the_runner() {
+    let d = Api::start("start-store-error").await;
+    let db = rusqlite::Connection::open(d.data_dir().join("handd.sqlite")).unwrap();
+    db.execute_batch(
+        "CREATE TRIGGER refuse_start BEFORE UPDATE OF status ON jobs
+         WHEN NEW.status = 'running'
+         BEGIN SELECT RAISE(ABORT, 'disk I/O error (simulated)'); END;",
+    )
+    .unwrap();
+    let id = d.submit(json!({"kind": "tare", "duration_s": 0.1})).await;
+    let j = d.job_final(id, Duration::from_secs(10)).await;
+    assert_eq!(j["status"], "failed", "{j}");
+    assert_eq!(j["error"]["code"], "storage", "{j}");
+    let message = j["error"]["message"].as_str().unwrap_or("");
+    assert!(message.contains("disk I/O error (simulated)"), "{j}");
+
+    db.execute_batch("DROP TRIGGER refuse_start").unwrap();
+    let next = d.submit(json!({"kind": "tare", "duration_s": 0.1})).await;
+    let j = d.job_final(next, Duration::from_secs(10)).await;
+    assert_eq!(j["status"], "succeeded", "the next job: {j}");
+}

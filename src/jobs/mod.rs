@@ -461,7 +461,7 @@ impl Jobs {
                     .running
                     .lock()
                     .unwrap_or_else(std::sync::PoisonError::into_inner) = None;
-                let stop = Stop::failed("store_error", format!("could not start: {e}"));
+                let stop = Stop::failed("storage", format!("could not start: {e}"));
                 if let Err(e2) = self.finish(id, Err(stop), None).await {
                     tracing::error!(job = id, error = %e2, "could not mark the job failed");
                 }

@@ -86,6 +86,11 @@ impl Api {
         }
     }
 
+    /// The daemon's data directory (its SQLite file is `handd.sqlite`).
+    pub fn data_dir(&self) -> &std::path::Path {
+        &self._dir.0
+    }
+
     /// Stops the daemon (and its server), waiting at most 5 s for the server.
     pub async fn stop(mut self) {
         self.state.shutdown.cancel();
