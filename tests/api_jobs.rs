@@ -644,8 +644,9 @@ async fn the_documented_grasp_requests_are_accepted_as_jobs() {
 }
 
 /// The store refuses the write that marks a job running (a trigger stands
-/// in for a failing disk): that job ends failed with `storage` instead
-/// of holding the runner's slot, and the next job runs.
+/// in for a failing disk): that job ends failed with `storage` instead of
+/// staying queued, so the daemon is not left busy (a model change is taken
+/// at once), and the next job runs.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_job_whose_start_cannot_be_stored_fails_and_frees_the_runner() {
     let d = Api::start("start-store-error").await;
@@ -664,6 +665,13 @@ async fn a_job_whose_start_cannot_be_stored_fails_and_frees_the_runner() {
     assert!(message.contains("disk I/O error (simulated)"), "{j}");
 
     db.execute_batch("DROP TRIGGER refuse_start").unwrap();
+    let model = d.get("/v1/model").await.json();
+    let a = d.put_json("/v1/model", &model).await;
+    assert_eq!(
+        a.status, 200,
+        "a model change after the failed job: {}",
+        a.body
+    );
     let next = d.submit(json!({"kind": "tare", "duration_s": 0.1})).await;
     let j = d.job_final(next, Duration::from_secs(10)).await;
     assert_eq!(j["status"], "succeeded", "the next job: {j}");

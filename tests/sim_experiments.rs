@@ -19,17 +19,18 @@ fn calibration_experiment_recovers_the_clock_and_fits() {
 /// The shipped model of the paper's finger (`models/paper-finger.toml`): its
 /// base joint, calibrated with the experiment's 10 s capture, sweeps the
 /// paper's ranges (20° twist, 40° flexion, 7° abduction, each within 30 %)
-/// and the fit meets the paper's accuracy on every axis, mean and largest
-/// error against the tracker as the paper measured them (0.29°/0.45°/0.13°
-/// and 1.75°/4.2°/0.8°). The built-in model, whose twist flexure is stiffer,
-/// sweeps under half the paper's twist under the same excitation.
+/// and the fit's own error (against the simulator's truth) is within the
+/// paper's mean and largest errors on every axis (0.29°/0.45°/0.13° and
+/// 1.75°/4.2°/0.8°, which include its tracker's error). The built-in model,
+/// whose twist flexure is stiffer, sweeps under half the paper's twist
+/// under the same excitation.
 #[test]
 fn the_paper_finger_calibrates_over_the_papers_ranges_to_its_accuracy() {
     use experiments::calibration::{PAPER_MAX_DEG, PAPER_MEAN_DEG, PAPER_RANGE_DEG, run};
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("models/paper-finger.toml");
     let model = handd::daemon::load_model_file(&path).unwrap();
     let r = run(&SimConfig::default(), &model, 0, 10.0).unwrap();
-    for (k, a) in r.vs_tracker.iter().enumerate() {
+    for (k, a) in r.vs_truth.iter().enumerate() {
         let ratio = a.range_deg / PAPER_RANGE_DEG[k];
         assert!(
             (0.7..=1.3).contains(&ratio),
@@ -105,7 +106,7 @@ fn live_points_of_rocked_presses_lie_within_3_mm_of_the_truth_on_both_pads() {
             s.live_share
         );
     }
-    // The live points of every case lie on the pad that was pressed (a
+    // Most live points of every case lie on the pad that was pressed (a
     // distal press near the distal pivot, whose mean load stays within the
     // calibration's error, was taken for the proximal pad before loads
     // that vary with the motion counted: see the pad choice in

@@ -455,8 +455,10 @@ impl Jobs {
         let rec = match self.on_store(move |st| st.update_job(id, &started)).await {
             Ok(rec) => rec,
             Err(e) => {
-                // Not started: free the slot (else every later job would
-                // wait behind this one until a restart) and try to say why.
+                // Not started: free the slot, which would otherwise go on
+                // saying that this job runs (a motion job: the arm refused),
+                // and mark it failed, or it stays queued and the daemon busy
+                // (a model change refused) until a restart.
                 *self
                     .running
                     .lock()

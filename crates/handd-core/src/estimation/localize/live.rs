@@ -429,8 +429,8 @@ pub struct LiveLocalizer {
     load_weight: f64,
     #[serde(default)]
     load_weight2: f64,
-    /// Per joint, whether its mean load stands out of its noise (see
-    /// [`LOAD_SIGNIFICANCE`]).
+    /// Per joint, whether its load stands out of its noise, by its mean or
+    /// by its variation (see [`LOAD_SIGNIFICANCE`]).
     #[serde(default)]
     loaded: Vec<bool>,
 }
@@ -445,7 +445,8 @@ pub const ROLLING_EVIDENCE: f64 = 10.83;
 /// systematic error plus its white noise averaged over the readings, is at
 /// least this (3σ), or when its load varies over the readings by this many
 /// standard deviations more than the noise model lets an unloaded joint's
-/// deflection vary.
+/// deflection vary (with the noise allowed to be κ² = `residual_tolerance²`
+/// larger, as in the residual test).
 pub const LOAD_SIGNIFICANCE: f64 = 3.0;
 
 impl LiveLocalizer {
@@ -639,6 +640,8 @@ impl LiveLocalizer {
             self.load_sum = vec![Vector3::zeros(); load.len()];
             self.load_sq = vec![Vector3::zeros(); load.len()];
             self.loaded = vec![false; load.len()];
+            self.load_weight = 0.0;
+            self.load_weight2 = 0.0;
         }
         self.load_weight = self.load_weight * lambda + 1.0;
         self.load_weight2 = self.load_weight2 * lambda * lambda + 1.0;
@@ -657,7 +660,7 @@ impl LiveLocalizer {
             let mean = sum / w;
             let (mut m2, mut spread, mut axes) = (0.0, 0.0, 0.0);
             for k in 0..3 {
-                let var = n.white[k].powi(2) / w + n.systematic[k].powi(2);
+                let var = n.white[k].powi(2) / n_eff + n.systematic[k].powi(2);
                 m2 += if var > 0.0 {
                     mean[k].powi(2) / var
                 } else if mean[k] != 0.0 {
@@ -676,11 +679,17 @@ impl LiveLocalizer {
             }
             // Σ over the axes of the spread in units of its allowance: at
             // most `axes` on average for an unloaded joint, with a standard
-            // deviation of `axes · √(2 / (axes (n − 1)))` (χ²).
+            // deviation of `axes · √(2 / (axes (n − 1)))` (χ²). The white
+            // noise is metered from sample to sample and misses slow drift,
+            // so the allowance may be low by as much as the residual test
+            // lets the noise be (κ²), and the spread must exceed that too.
+            let tolerance = self.opts.residual_tolerance.powi(2).max(1.0);
             let varies = n_eff > 2.0
                 && if axes > 0.0 {
                     spread
-                        > axes * (1.0 + LOAD_SIGNIFICANCE * (2.0 / (axes * (n_eff - 1.0))).sqrt())
+                        > tolerance
+                            * axes
+                            * (1.0 + LOAD_SIGNIFICANCE * (2.0 / (axes * (n_eff - 1.0))).sqrt())
                 } else {
                     spread > 0.0
                 };

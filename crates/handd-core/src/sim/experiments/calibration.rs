@@ -61,6 +61,11 @@ pub fn capture_biased(
     bias: Vector3<f64>,
 ) -> Result<Capture, ExperimentError> {
     super::two_link_finger(model)?;
+    if joint > 1 {
+        return Err(ExperimentError::Estimation(format!(
+            "joint {joint}: the finger has joints 0 and 1"
+        )));
+    }
     let model = model.clone();
     let scene = Scene {
         objects: Vec::new(),

@@ -44,32 +44,32 @@ impl From<CalibrationError> for ExperimentError {
     }
 }
 
-/// Finger 0 of `model`, if it is a finger the experiments can run on: two
-/// links, two hall sensors on each joint.
+/// Finger 0 of `model`, if it is a finger the experiments can run on (see
+/// [`check_two_link`]).
 pub fn two_link_finger(model: &HandModel) -> Result<&Finger, ExperimentError> {
     let f = model
         .fingers
         .first()
         .ok_or_else(|| ExperimentError::Estimation("the hand model has no finger".into()))?;
-    let per_joint: Vec<usize> = (0..f.links.len())
-        .map(|j| {
-            f.sensors
-                .iter()
-                .filter(|s| s.joint == j)
-                .map(|s| s.count)
-                .sum()
-        })
-        .collect();
-    if per_joint != [2, 2] {
+    check_two_link(f)?;
+    Ok(f)
+}
+
+/// Whether `f` is a finger like the paper's, which the experiments and the
+/// simulator's raw streams (four counts a finger) are written for: two
+/// links, and its sensors listed as two on joint 0, then two on joint 1.
+pub fn check_two_link(f: &Finger) -> Result<(), ExperimentError> {
+    let layout: Vec<(usize, usize)> = f.sensors.iter().map(|s| (s.joint, s.count)).collect();
+    if f.links.len() != 2 || layout != [(0, 2), (1, 2)] {
         return Err(ExperimentError::Estimation(format!(
-            "the experiments need finger 0 with two links and two hall sensors on each joint; \
-             finger {:?} has {} links with {:?} sensors",
+            "finger {:?}: this needs two links with two hall sensors on each joint, listed \
+             joint 0 then joint 1; it has {} links and sensors (joint, count) {:?}",
             f.name,
             f.links.len(),
-            per_joint
+            layout
         )));
     }
-    Ok(f)
+    Ok(())
 }
 
 #[cfg(test)]
@@ -84,7 +84,10 @@ mod tests {
         one_link.fingers[0].links.truncate(1);
         one_link.fingers[0].sensors.retain(|s| s.joint == 0);
         let e = two_link_finger(&one_link).unwrap_err().to_string();
-        assert!(e.contains("two links") && e.contains("1 links"), "{e}");
+        assert!(e.contains("two links") && e.contains("has 1 links"), "{e}");
+        let mut reordered = HandModel::default_sdm();
+        reordered.fingers[0].sensors.reverse();
+        assert!(two_link_finger(&reordered).is_err());
         let mut no_fingers = model;
         no_fingers.fingers.clear();
         assert!(two_link_finger(&no_fingers).is_err());

@@ -648,8 +648,8 @@ fn an_unshown_rolling_widens_the_uncertainty() {
 
 /// Readings of a press at the point (fractions `u`, `v`) of `link`'s pad,
 /// rocked ±5°, the force's magnitude swinging by ±80 % over the motion
-/// (the object's stiffness meeting a pad that rocks), 0.1 mm° white noise
-/// added; the readings and the pad's face.
+/// (the object's stiffness meeting a pad that rocks), 0.1 mrad of white
+/// noise added; the readings and the pad's face.
 fn swinging_press(f: &Finger, link: usize, u: f64, v: f64, n: usize) -> (Vec<Reading>, FaceRef) {
     let face = FaceRef {
         link,
