@@ -9,6 +9,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+use handd::estimation::model::HandModel;
+use handd::sim::experiments::calibration::run_with_offset;
+use handd::sim::hand::SimConfig;
+use handd::store::{CalibrationSource, NewCalibration, Store};
 use serde_json::Value;
 
 /// A temporary directory removed on drop.
@@ -187,4 +191,38 @@ pub async fn started(mut cli: handd::config::Overrides) -> std::sync::Arc<handd:
     handd::daemon::start(config)
         .await
         .expect("the daemon starts")
+}
+
+/// Stores and activates calibrations of both joints of finger 0, fitted in
+/// the simulator (the daemon's simulated hand has the same sensors), so
+/// that a test does not spend 20 s calibrating in real time.
+pub fn calibrate_finger_0(data_dir: &Path) {
+    let store = Store::open(&data_dir.join(handd::daemon::DATABASE_FILE)).expect("the store opens");
+    let offset = SimConfig::default().tracker.clock_offset;
+    for joint in 0..2 {
+        let r = run_with_offset(
+            &SimConfig::default(),
+            &HandModel::default_sdm(),
+            joint,
+            8.0,
+            Some(offset),
+        )
+        .expect("a simulated calibration");
+        let c = &r.calibration;
+        let rec = store
+            .insert_calibration(&NewCalibration {
+                finger: 0,
+                joint,
+                created_at: 1_767_225_600.0,
+                source: CalibrationSource::Upload,
+                job_id: None,
+                features: c.features().names(),
+                matrix: c.matrix_rows(),
+                rest: c.rest().to_vec(),
+                report: serde_json::json!({}),
+                fitted_range: c.fitted_range().cloned(),
+            })
+            .expect("stored");
+        store.activate_calibration(rec.id).expect("activated");
+    }
 }
