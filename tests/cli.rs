@@ -1,7 +1,11 @@
 //! The `handd` command line as a user runs it.
 
+mod common;
+
 use std::io::Write;
 use std::process::{Command, Stdio};
+
+use common::TempDir;
 
 fn handd() -> Command {
     Command::new(env!("CARGO_BIN_EXE_handd"))
@@ -26,9 +30,8 @@ fn run_with_stdin(args: &[&str], stdin: &str) -> std::process::Output {
 
 #[test]
 fn model_check_names_the_bad_field() {
-    let dir = std::env::temp_dir().join(format!("handd-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("bad.json");
+    let dir = TempDir::new("cli");
+    let path = dir.0.join("bad.json");
     let text = include_str!("../api/default-model.json").replacen("0.05", "-0.05", 1);
     std::fs::write(&path, text).unwrap();
     let out = handd()
@@ -41,7 +44,6 @@ fn model_check_names_the_bad_field() {
         err.contains("fingers[0].links[0].joint.stiffness"),
         "stderr: {err}"
     );
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -51,9 +53,8 @@ fn model_default_toml_round_trips_through_check() {
         .output()
         .unwrap();
     assert!(out.status.success());
-    let dir = std::env::temp_dir().join(format!("handd-cli-toml-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("m.toml");
+    let dir = TempDir::new("cli-toml");
+    let path = dir.0.join("m.toml");
     std::fs::write(&path, &out.stdout).unwrap();
     let check = handd()
         .args(["model", "check", path.to_str().unwrap()])
@@ -64,7 +65,6 @@ fn model_default_toml_round_trips_through_check() {
         "{}",
         String::from_utf8_lossy(&check.stderr)
     );
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -99,9 +99,8 @@ fn handd_sim() -> Command {
 
 #[test]
 fn sim_scene_check_names_the_bad_field() {
-    let dir = std::env::temp_dir().join(format!("handd-sim-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join("bad.toml");
+    let dir = TempDir::new("sim-cli");
+    let path = dir.0.join("bad.toml");
     let text = include_str!("../scenes/default.toml").replace("0.0635", "-0.0635");
     std::fs::write(&path, text).unwrap();
     let out = handd_sim()
@@ -111,7 +110,6 @@ fn sim_scene_check_names_the_bad_field() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("objects[0].radius"), "stderr: {err}");
-    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
@@ -156,9 +154,8 @@ fn sim_runs_a_hand_model_from_a_file_and_names_a_bad_one() {
         1 + 2 * 4
     );
 
-    let dir = std::env::temp_dir().join(format!("handd-sim-model-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let bad = dir.join("bad.toml");
+    let dir = TempDir::new("sim-model");
+    let bad = dir.0.join("bad.toml");
     let text = std::fs::read_to_string(model).unwrap().replacen(
         "stiffness = [[0.114",
         "stiffness = [[-0.114",
@@ -177,5 +174,4 @@ fn sim_runs_a_hand_model_from_a_file_and_names_a_bad_one() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("stiffness"), "stderr: {err}");
-    std::fs::remove_dir_all(&dir).ok();
 }
