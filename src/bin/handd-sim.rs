@@ -109,15 +109,15 @@ fn run(cli: Cli) -> Result<()> {
         Some(p) => handd::daemon::load_model_file(p)?,
         None => HandModel::default_sdm(),
     };
-    // The experiments use finger 0; the streams (four counts a finger on
-    // the bus and in the CSV) every finger.
-    let streams = matches!(cli.command, Command::Serve { .. } | Command::Run { .. });
-    let used = if streams { model.fingers.len() } else { 1 };
-    if model.fingers.is_empty() {
-        anyhow::bail!("the hand model has no finger");
-    }
-    for f in model.fingers.iter().take(used) {
-        experiments::check_two_link(f)?;
+    // The experiments check their finger 0 themselves; the streams (four
+    // counts a finger on the bus and in the CSV) need every finger so.
+    if matches!(cli.command, Command::Serve { .. } | Command::Run { .. }) {
+        if model.fingers.is_empty() {
+            anyhow::bail!("the hand model has no finger");
+        }
+        for f in &model.fingers {
+            experiments::check_two_link(f)?;
+        }
     }
     match cli.command {
         Command::Experiment { which, json, cases } => {
