@@ -242,6 +242,13 @@ impl Jobs {
             .clone()
     }
 
+    fn set_running(&self, r: Option<Arc<Running>>) {
+        *self
+            .running
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner) = r;
+    }
+
     /// Whether any job is queued or running.
     pub async fn busy(&self) -> Result<bool, StoreError> {
         if self.running().is_some() {
@@ -443,10 +450,7 @@ impl Jobs {
             lease_deadline: Mutex::new(Instant::now() + lease.unwrap_or(Duration::ZERO)),
             truth: truth_tx,
         });
-        *self
-            .running
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(running.clone());
+        self.set_running(Some(running.clone()));
         let started = JobUpdate {
             status: Some(JobStatus::Running),
             started_at: Some(unix_now()),
@@ -459,10 +463,7 @@ impl Jobs {
                 // saying that this job runs (a motion job: the arm refused),
                 // and mark it failed, or it stays queued and the daemon busy
                 // (a model change refused) until a restart.
-                *self
-                    .running
-                    .lock()
-                    .unwrap_or_else(std::sync::PoisonError::into_inner) = None;
+                self.set_running(None);
                 let stop = Stop::failed("storage", format!("could not start: {e}"));
                 if let Err(e2) = self.finish(id, Err(stop), None).await {
                     tracing::error!(job = id, error = %e2, "could not mark the job failed");
@@ -524,10 +525,7 @@ impl Jobs {
             Ok(Done::Result(v)) => self.finish(id, Ok(v), None).await,
             Err(stop) => self.finish(id, Err(stop), reason).await,
         };
-        *self
-            .running
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner) = None;
+        self.set_running(None);
         r
     }
 

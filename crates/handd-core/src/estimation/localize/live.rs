@@ -636,6 +636,7 @@ impl LiveLocalizer {
     fn weigh_load(&mut self, load: &[Vector3<f64>], noise: &[JointNoise]) {
         let lambda = self.opts.forgetting;
         let share = self.opts.varying_share;
+        let tolerance = self.opts.residual_tolerance.powi(2).max(1.0);
         if self.load_sum.len() != load.len() || self.load_sq.len() != load.len() {
             self.load_sum = vec![Vector3::zeros(); load.len()];
             self.load_sq = vec![Vector3::zeros(); load.len()];
@@ -682,8 +683,8 @@ impl LiveLocalizer {
             // deviation of `axes · √(2 / (axes (n − 1)))` (χ²). The white
             // noise is metered from sample to sample and misses slow drift,
             // so the allowance may be low by as much as the residual test
-            // lets the noise be (κ²), and the spread must exceed that too.
-            let tolerance = self.opts.residual_tolerance.powi(2).max(1.0);
+            // lets the noise be (κ², `tolerance`), and the spread must exceed
+            // that too.
             let varies = n_eff > 2.0
                 && if axes > 0.0 {
                     spread
