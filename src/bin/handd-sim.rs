@@ -30,7 +30,8 @@ struct Cli {
     seed: u64,
     /// The hand model to simulate (JSON or TOML, as `handd --hand-model`);
     /// the built-in SDM-like model by default. The experiments use its
-    /// finger 0, which must have two links with two hall sensors each.
+    /// finger 0, `serve` and `run` every finger; each must have two links
+    /// with two hall sensors on each joint.
     #[arg(long = "hand-model", value_name = "FILE", global = true)]
     hand_model: Option<PathBuf>,
     #[command(subcommand)]
