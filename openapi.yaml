@@ -2053,6 +2053,37 @@ components:
               items: {type: string, enum: [x, y, z]}
               description: The axes whose span is too narrow for use.
             message: {type: string, description: "The spans reached and what follows, in words."}
+            string:
+              type: object
+              description: |
+                Simulated hand only: what the simulated string was sized to
+                sweep. It rehearses its pulls on a copy of the finger and
+                scales them until each axis of the joint sweeps its target
+                (the paper's 20° twist, 40° flexion, 7° abduction), keeping
+                every axis of every joint of the finger within 1.5 × its
+                target and the pulls within 3 N toward the pad and 1.5 N RMS
+                across it.
+              required: [target_span_deg, rehearsed_span_deg, pull_toward_pad_n, pull_across_pad_n_rms, limit]
+              properties:
+                target_span_deg: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "Target span per axis (x, y, z), degrees."}
+                rehearsed_span_deg: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "The span per axis the rehearsal swept, degrees."}
+                pull_toward_pad_n: {type: number, description: "The peak pull toward the pad, N."}
+                pull_across_pad_n_rms: {type: number, description: "The random pull across the pad, N RMS."}
+                limit:
+                  description: |
+                    Why the rehearsed spans fall short of the target, else
+                    `null`. `sweep`: pulling harder would sweep `joint`'s
+                    `axis` (0 x, 1 y, 2 z) beyond 1.5 × its target. `force`:
+                    the strongest pull was reached. `rounds`: the pulls did
+                    not settle.
+                  oneOf:
+                    - type: 'null'
+                    - type: object
+                      required: [kind]
+                      properties:
+                        kind: {type: string, enum: [sweep, force, rounds]}
+                        joint: {type: integer, minimum: 0}
+                        axis: {type: integer, minimum: 0, maximum: 2}
         calibration:
           $ref: '#/components/schemas/Calibration'
     AxisError:

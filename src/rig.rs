@@ -15,13 +15,13 @@ use std::pin::Pin;
 use std::sync::Arc;
 use std::time::Duration;
 
-use nalgebra::{Isometry3, Vector3};
+use nalgebra::Isometry3;
 use tokio::sync::{broadcast, watch};
 use tokio_util::sync::CancellationToken;
 
 use crate::motion::Trajectory;
-use crate::sim::excitation::Excitation;
 use crate::sim::node::{SharedFirmware, lock};
+use crate::sim::string::{self, Rehearsal, StringPlan};
 use crate::sim::tracker::TrackerReport;
 
 /// The simulator's arm and tracker.
@@ -151,28 +151,42 @@ impl SimRig {
 
     /// The calibration string on a fingertip: a sharp pull, then random
     /// pulls for `duration` s, starting now; the tracker moves to the link.
-    pub fn excite_for_calibration(&self, finger: usize, joint: usize, seed: u64, duration: f64) {
+    ///
+    /// The pulls are sized by rehearsing them on a copy of the finger
+    /// ([`crate::sim::string`]) so that the joint sweeps the spans the paper
+    /// calibrated over ([`CALIBRATION_SPAN_DEG`]), within the string's
+    /// limits; the plan says what it reached. The rehearsal takes up to a
+    /// few hundred milliseconds: call this off the async threads.
+    pub fn excite_for_calibration(
+        &self,
+        finger: usize,
+        joint: usize,
+        seed: u64,
+        duration: f64,
+    ) -> Result<StringPlan, String> {
+        let (model_finger, hand, tension, lag) = {
+            let fw = lock(&self.firmware);
+            let r = fw
+                .hand()
+                .rehearsal(finger)
+                .ok_or_else(|| format!("finger {finger} does not exist"))?;
+            (r.finger.clone(), r.hand, r.tension, r.lag)
+        };
+        let rehearsal = Rehearsal {
+            finger: &model_finger,
+            hand,
+            tension,
+            lag,
+        };
+        let target = CALIBRATION_SPAN_DEG.map(f64::to_radians);
+        let plan = string::plan(&rehearsal, joint, seed, duration, target)
+            .map_err(|e| format!("the calibration string could not be sized: {e}"))?;
         let mut fw = lock(&self.firmware);
         let hand = fw.hand_mut();
         let now = hand.time();
         hand.set_tracked(finger, joint);
-        // A 0.3 N pull toward the pad for the clock sync, then random pulls
-        // of 0.03/0.065/0.03 N RMS about a 0.35 N bias toward the pad, which
-        // holds the finger near 35° of flexion: there the two sensors tell
-        // twist from abduction about twice as well as at rest, and little
-        // wobble across the pad keeps the flexure lag from blurring the
-        // abduction axis. (Chosen by sweeping the capture in the simulator,
-        // seeds 1–5: it meets the paper's accuracy on every axis of both
-        // joints; the abduction range is 3–4°, against the paper's 7°.)
-        let e = Excitation::calibration(
-            seed,
-            Vector3::new(0.0, 0.0, -0.2),
-            [0.03, 0.05, 0.03],
-            duration,
-        )
-        .with_bias_swing(Vector3::new(0.0, 0.0, -0.4), 2.0)
-        .starting_at(now);
-        hand.set_excitation(finger, Some(e));
+        hand.set_excitation(finger, Some(plan.excitation.clone().starting_at(now)));
+        Ok(plan)
     }
 
     pub fn stop_excitation(&self, finger: usize) {
@@ -188,6 +202,11 @@ impl SimRig {
         }
     }
 }
+
+/// The spans the simulated calibration string sweeps a joint over, degrees
+/// (x twist, y flexion, z abduction): the ranges the paper calibrated its
+/// finger's base joint over.
+pub const CALIBRATION_SPAN_DEG: [f64; 3] = crate::sim::experiments::calibration::PAPER_RANGE_DEG;
 
 /// A subscription to the tracker.
 #[derive(Debug)]
@@ -249,8 +268,15 @@ pub trait Arm: Debug + Send + Sync {
 /// tracker that measures the link.
 pub trait CalibrationRig: Debug + Send + Sync {
     /// The calibration string on `finger`'s tip for `duration` s from now,
-    /// with the tracker on `joint`'s link.
-    fn excite(&self, finger: usize, joint: usize, seed: u64, duration: f64);
+    /// with the tracker on `joint`'s link; what the string was sized to
+    /// reach. Blocks for the sizing (call it on a blocking thread).
+    fn excite(
+        &self,
+        finger: usize,
+        joint: usize,
+        seed: u64,
+        duration: f64,
+    ) -> Result<StringPlan, String>;
     /// Takes the string off `finger`.
     fn stop_excitation(&self, finger: usize);
     /// Tracker reports from now on, on the tracker's own clock (Unix origin).
@@ -272,8 +298,14 @@ impl Arm for SimRig {
 }
 
 impl CalibrationRig for SimRig {
-    fn excite(&self, finger: usize, joint: usize, seed: u64, duration: f64) {
-        self.excite_for_calibration(finger, joint, seed, duration);
+    fn excite(
+        &self,
+        finger: usize,
+        joint: usize,
+        seed: u64,
+        duration: f64,
+    ) -> Result<StringPlan, String> {
+        self.excite_for_calibration(finger, joint, seed, duration)
     }
 
     fn stop_excitation(&self, finger: usize) {

@@ -32,11 +32,19 @@ fn replay_log_of(seconds: u32) -> &'static str {
     slot.get_or_init(|| replay_log(seconds))
 }
 
-/// The daemon's clock, from the newest estimate.
+/// The daemon's clock, from the newest estimate (waiting up to 5 s for the
+/// replay's first one: the daemon may be asked before it has decoded a
+/// frame).
 async fn daemon_now(d: &Api) -> f64 {
-    let v = d.get("/v1/estimates/latest").await.json();
-    let e = &v["estimates"][0];
-    e["t"].as_f64().expect("an estimate's t") + e["age_s"].as_f64().expect("its age")
+    for _ in 0..100 {
+        let v = d.get("/v1/estimates/latest").await.json();
+        let e = &v["estimates"][0];
+        if let (Some(t), Some(age)) = (e["t"].as_f64(), e["age_s"].as_f64()) {
+            return t + age;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    panic!("no estimate in 5 s of replay");
 }
 
 /// Finger 0's estimate quality.

@@ -14,9 +14,15 @@ use common::{Daemon, TempDir, get, post, run_job, wait_job};
 use serde_json::{Value, json};
 
 /// The paper's calibration accuracy (§2.2), degrees: mean and max error per
-/// axis (twist, flexion, abduction).
+/// axis (twist, flexion, abduction), and the ranges it was measured over.
 const PAPER_MEAN_DEG: [f64; 3] = [0.29, 0.45, 0.13];
 const PAPER_MAX_DEG: [f64; 3] = [1.75, 4.2, 0.8];
+const PAPER_RANGE_DEG: [f64; 3] = [20.0, 40.0, 7.0];
+
+/// The tour and the paper finger's calibration run one at a time: both
+/// move the simulated hand in real time, and a trace shares the machine's
+/// two cores badly with a second daemon's calibration.
+static REAL_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
 /// The largest error of one 10 s recording rests on a handful of samples
 /// at the fastest motion, and moves by a tenth of a degree with the clock
@@ -26,30 +32,81 @@ const PAPER_MAX_DEG: [f64; 3] = [1.75, 4.2, 0.8];
 /// more. The deterministic experiments hold the calibration itself.
 const MAX_ALLOWANCE: f64 = 1.25;
 
-fn check_accuracy(job: &Value, joint: usize) {
+/// Per axis of a calibration job's report: its range, mean and max error,
+/// degrees.
+fn per_axis(job: &Value) -> Vec<[f64; 3]> {
     assert_eq!(job["status"], "succeeded", "{job}");
     let axes = job["result"]["report"]["per_axis"]
         .as_array()
         .expect("per_axis");
-    for (a, e) in axes.iter().enumerate() {
-        let mean = e["mean_abs_error"].as_f64().unwrap().to_degrees();
-        let max = e["max_abs_error"].as_f64().unwrap().to_degrees();
+    axes.iter()
+        .map(|e| {
+            [
+                e["range"].as_f64().unwrap().to_degrees(),
+                e["mean_abs_error"].as_f64().unwrap().to_degrees(),
+                e["max_abs_error"].as_f64().unwrap().to_degrees(),
+            ]
+        })
+        .collect()
+}
+
+/// The paper's accuracy, per degree of range where the job swept an axis
+/// further than the paper did (a fit's error grows with the span it
+/// covers: the built-in finger's base abducts about as far as it twists,
+/// so the string's 9° of twist come with 10° of abduction, against the
+/// paper's 7°).
+fn check_accuracy(job: &Value, joint: usize) {
+    for (a, [range, mean, max]) in per_axis(job).into_iter().enumerate() {
         eprintln!(
-            "tour: calibration joint {joint} axis {a}: mean {mean:.3}° max {max:.3}° (offset {} s, {})",
+            "tour: calibration joint {joint} axis {a}: range {range:.1}° mean {mean:.3}° max {max:.3}° (offset {} s, {})",
             job["result"]["report"]["time_offset_s"], job["result"]["report"]["sync_method"]
         );
+        let wider = (range / PAPER_RANGE_DEG[a]).max(1.0);
         assert!(
-            mean <= PAPER_MEAN_DEG[a] && max <= MAX_ALLOWANCE * PAPER_MAX_DEG[a],
-            "joint {joint} axis {a}: mean {mean:.3}° max {max:.3}° (paper {}° / {}°)",
+            mean <= wider * PAPER_MEAN_DEG[a] && max <= wider * MAX_ALLOWANCE * PAPER_MAX_DEG[a],
+            "joint {joint} axis {a}: mean {mean:.3}° max {max:.3}° over {range:.1}° (paper {}° / {}° over {}°)",
             PAPER_MEAN_DEG[a],
-            PAPER_MAX_DEG[a]
+            PAPER_MAX_DEG[a],
+            PAPER_RANGE_DEG[a]
         );
     }
     assert_eq!(job["result"]["activated"], true);
 }
 
+/// The paper's finger (`models/paper-finger.toml`: its base flexure twists
+/// more easily than it abducts): the daemon's calibration job sweeps the
+/// paper's ranges and meets the paper's accuracy over them.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_calibration_job_covers_the_papers_ranges_on_the_papers_finger() {
+    let _one_at_a_time = REAL_TIME.lock().await;
+    let dir = TempDir::new("tour-paper");
+    let c = reqwest::Client::new();
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/models/paper-finger.toml");
+    let d = Daemon::start(&dir.0, &["--hand-model", model]);
+    post(&c, &d.url("/v1/hand/enable"), None).await;
+    let job = run_job(
+        &c,
+        &d,
+        json!({"kind": "calibration", "finger": 0, "joint": 0, "duration_s": 10, "activate": true}),
+        60,
+    )
+    .await;
+    for (a, [range, mean, max]) in per_axis(&job).into_iter().enumerate() {
+        eprintln!("tour (paper finger): axis {a}: range {range:.1}° mean {mean:.3}° max {max:.3}°");
+        assert!(range >= PAPER_RANGE_DEG[a], "axis {a}: range {range:.1}°");
+        assert!(
+            mean <= PAPER_MEAN_DEG[a] && max <= MAX_ALLOWANCE * PAPER_MAX_DEG[a],
+            "axis {a}: mean {mean:.3}° max {max:.3}°"
+        );
+    }
+    let excitation = &job["result"]["report"]["excitation"];
+    assert_eq!(excitation["covered"], true, "{excitation}");
+    assert_eq!(excitation["string"]["limit"], Value::Null, "{excitation}");
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn tour_calibrate_trace_localize() {
+    let _one_at_a_time = REAL_TIME.lock().await;
     let dir = TempDir::new("tour");
     let c = reqwest::Client::new();
     let d = Daemon::start(&dir.0, &[]);
@@ -65,6 +122,13 @@ async fn tour_calibrate_trace_localize() {
         )
         .await;
         check_accuracy(&job, joint);
+        if joint == 1 {
+            // The stiff distal joint: the string stops where the soft base
+            // joint would be swept too far, and the report says so.
+            let string = &job["result"]["report"]["excitation"]["string"];
+            assert_eq!(string["limit"]["kind"], "sweep", "{string}");
+            assert_eq!(string["limit"]["joint"], 0, "{string}");
+        }
     }
     let (_, hand) = get(&c, &d.url("/v1/hand")).await;
     let cals = hand["fingers"][0]["calibrations"].as_array().unwrap();

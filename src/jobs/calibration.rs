@@ -33,6 +33,7 @@ use crate::estimation::calibration::{
 use crate::estimation::model::HandModel;
 use crate::link::{Command, unix_now};
 use crate::pipeline::{JointCalibration, sensor_indices};
+use crate::sim::string::{SWEEP_MAX, StringLimit, StringPlan};
 use crate::store::{CalibrationSource, NewCalibration, on_blocking_thread};
 
 /// How long a hardware calibration job waits for its tracker data.
@@ -98,18 +99,21 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     let mut estimates = ctx.estimates();
     let mut samples: Vec<VoltageSample> = Vec::with_capacity((p.duration_s * 1100.0) as usize);
     let mut truth: Vec<TruthSample> = Vec::new();
-    let started = tokio::time::Instant::now();
-    let end = started + Duration::from_secs_f64(p.duration_s);
     let rig = ctx.calibration_rig();
     let mut feed = rig.as_ref().map(|r| r.tracker());
-    if let Some(r) = &rig {
-        r.excite(
-            p.finger,
-            p.joint,
-            ctx.services.seed ^ ctx.id as u64,
-            p.duration_s,
-        );
-    }
+    let plan = match &rig {
+        Some(r) => {
+            let (r, seed) = (r.clone(), ctx.services.seed ^ ctx.id as u64);
+            let (finger, joint, duration) = (p.finger, p.joint, p.duration_s);
+            let plan = tokio::task::spawn_blocking(move || r.excite(finger, joint, seed, duration))
+                .await
+                .map_err(|e| Stop::failed("internal", e.to_string()))?;
+            Some(plan.map_err(|e| Stop::failed("excitation", e))?)
+        }
+        None => None,
+    };
+    let started = tokio::time::Instant::now();
+    let end = started + Duration::from_secs_f64(p.duration_s);
     ctx.progress(0.0, "recording").await;
     loop {
         tokio::select! {
@@ -156,7 +160,7 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
     if let Some(obj) = report.as_object_mut() {
         obj.insert(
             "excitation".into(),
-            excitation_verdict(&answer.report.per_axis, p.joint, rig.is_some()),
+            excitation_verdict(&answer.report.per_axis, p.joint, plan.as_ref()),
         );
     }
     let new = NewCalibration {
@@ -284,8 +288,9 @@ fn fit_after_sync(
 
 /// Whether the recording moved the joint over a span wide enough for use
 /// on every axis (see `estimation::calibration::AxisError::wide_enough`),
-/// and if not, which axes fell short and what follows.
-fn excitation_verdict(per_axis: &[AxisError; 3], joint: usize, simulated: bool) -> Value {
+/// and if not, which axes fell short and what follows; with the simulated
+/// string, what it was sized to reach and what held it back.
+fn excitation_verdict(per_axis: &[AxisError; 3], joint: usize, plan: Option<&StringPlan>) -> Value {
     let names = ["x", "y", "z"];
     let short: Vec<&str> = names
         .iter()
@@ -303,10 +308,9 @@ fn excitation_verdict(per_axis: &[AxisError; 3], joint: usize, simulated: bool) 
             "the recording moved joint {joint} over {spans} (x, y, z): wide enough on every axis"
         )
     } else {
-        let how = if simulated {
-            "the simulated string, whose pulls are sized for the base joint, did not deflect it further"
-        } else {
-            "perturb the joint further while recording"
+        let how = match plan {
+            Some(plan) => format!("the simulated string {}", string_story(plan)),
+            None => "perturb the joint further while recording".to_string(),
         };
         format!(
             "the recording moved joint {joint} over {spans} (x, y, z); axis {} is narrower than \
@@ -316,7 +320,48 @@ fn excitation_verdict(per_axis: &[AxisError; 3], joint: usize, simulated: bool) 
             MIN_USABLE_SPAN_RAD.to_degrees()
         )
     };
-    json!({"covered": short.is_empty(), "narrow_axes": short, "message": message})
+    let mut out = json!({"covered": short.is_empty(), "narrow_axes": short, "message": message});
+    if let (Some(plan), Some(obj)) = (plan, out.as_object_mut()) {
+        obj.insert(
+            "string".into(),
+            json!({
+                "target_span_deg": plan.target.map(f64::to_degrees),
+                "rehearsed_span_deg": plan.spans.map(f64::to_degrees),
+                "pull_toward_pad_n": plan.bias_n,
+                "pull_across_pad_n_rms": plan.lateral_n,
+                "limit": plan.limit,
+            }),
+        );
+    }
+    out
+}
+
+/// What the simulated string was sized to reach, and what held it back.
+fn string_story(plan: &StringPlan) -> String {
+    let deg = |v: [f64; 3]| {
+        v.iter()
+            .map(|x| format!("{:.1}°", x.to_degrees()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let (target, reached) = (deg(plan.target), deg(plan.spans));
+    match plan.limit {
+        Some(StringLimit::Sweep { joint, axis }) => format!(
+            "stopped at {reached} of its target {target}: pulling harder would sweep joint \
+             {joint}'s {} axis beyond {SWEEP_MAX} × its target",
+            ["x", "y", "z"][axis.min(2)]
+        ),
+        Some(StringLimit::Force) => {
+            format!("reached its strongest pull at {reached} of its target {target}")
+        }
+        Some(StringLimit::Rounds) => {
+            format!("could not settle its pulls on its target {target} (rehearsed {reached})")
+        }
+        None => format!(
+            "was sized to sweep {reached} (target {target}), but the recording swept less: the \
+             finger touched something or the hand moved"
+        ),
+    }
 }
 
 async fn next_report(
@@ -352,7 +397,16 @@ mod tests {
     fn the_report_names_the_axes_too_narrow_for_use() {
         let deg = 1f64.to_radians();
         let axes = [0.65, 1.23, 0.71].map(|d| AxisError::new(0.0, 0.0, 0.0005, d * deg));
-        let v = excitation_verdict(&axes, 1, true);
+        // A simulated string held back by the base joint's flexion.
+        let plan = StringPlan {
+            excitation: crate::sim::string::excitation(1, 10.0, Default::default(), 1.0, 0.1),
+            bias_n: 1.0,
+            lateral_n: 0.1,
+            target: [20.0, 40.0, 7.0].map(|d| d * deg),
+            spans: [0.6, 1.2, 0.7].map(|d| d * deg),
+            limit: Some(StringLimit::Sweep { joint: 0, axis: 1 }),
+        };
+        let v = excitation_verdict(&axes, 1, Some(&plan));
         assert_eq!(v["covered"], json!(false));
         assert_eq!(v["narrow_axes"], json!(["x", "z"]));
         let m = v["message"].as_str().unwrap();
@@ -360,8 +414,29 @@ mod tests {
             m.contains("0.65°, 1.23°, 0.71°") && m.contains("axis x, z"),
             "{m}"
         );
+        assert!(
+            m.contains("would sweep joint 0's y axis beyond 1.5 × its target"),
+            "{m}"
+        );
+        assert_eq!(
+            v["string"]["limit"],
+            json!({"kind": "sweep", "joint": 0, "axis": 1})
+        );
+        assert_eq!(
+            v["string"]["target_span_deg"][1].as_f64().map(f64::round),
+            Some(40.0)
+        );
+        // Real hardware: the operator is asked to perturb further.
+        let v = excitation_verdict(&axes, 1, None);
+        assert!(
+            v["message"]
+                .as_str()
+                .unwrap()
+                .contains("perturb the joint further")
+        );
+        assert!(v.get("string").is_none());
         let wide = [20.0, 40.0, 7.0].map(|d| AxisError::new(0.0, 0.0, 0.005, d * deg));
-        let v = excitation_verdict(&wide, 0, false);
+        let v = excitation_verdict(&wide, 0, None);
         assert_eq!(
             (v["covered"].clone(), v["narrow_axes"].clone()),
             (json!(true), json!([]))

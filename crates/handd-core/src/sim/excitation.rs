@@ -7,7 +7,7 @@
 //! band-limited random force (a seeded sum of sinusoids per axis, faded in
 //! and out), all as a pure function of time (world frame, N).
 
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 
 use super::rng::SimRng;
 
@@ -29,6 +29,9 @@ pub struct Excitation {
     /// cycles over the random window) instead of holding it, so that the
     /// capture covers every deflection from rest to the full bias.
     pub bias_cycles: Option<f64>,
+    /// The frame the pulse, bias and random axes are given in, as a
+    /// rotation to world (identity: world axes).
+    pub frame: UnitQuaternion<f64>,
     /// (amplitude N, frequency Hz, phase) per axis per term.
     terms: Vec<[(f64, f64, f64); 3]>,
 }
@@ -63,6 +66,7 @@ impl Excitation {
             random_to: duration,
             bias: Vector3::zeros(),
             bias_cycles: None,
+            frame: UnitQuaternion::identity(),
             terms,
         }
     }
@@ -89,6 +93,14 @@ impl Excitation {
         self
     }
 
+    /// The same excitation with its pulse, bias and random axes given in
+    /// `frame` (a rotation to world) instead of in world axes: a finger's
+    /// own axes, so that "toward the pad" is the same pull on every finger.
+    pub fn in_frame(mut self, frame: UnitQuaternion<f64>) -> Excitation {
+        self.frame = frame;
+        self
+    }
+
     /// The tip force at time `t`, world, N.
     pub fn force_at(&self, t: f64) -> Vector3<f64> {
         let mut f = Vector3::zeros();
@@ -112,7 +124,7 @@ impl Excitation {
                 }
             }
         }
-        f
+        self.frame * f
     }
 }
 

@@ -21,6 +21,7 @@ use super::finger::{FingerState, Loads, SimError};
 use super::hall::{HallElectrical, JointSensors};
 use super::rng::SimRng;
 use super::scene::Scene;
+use super::string::Rehearsal;
 use super::tracker::{Tracker, TrackerConfig, TrackerReport};
 use crate::estimation::geometry::{Pose, Vec3, to_array};
 use crate::estimation::model::{Face, Finger, HandModel};
@@ -239,6 +240,17 @@ impl SimHand {
         } else {
             0.0
         };
+    }
+
+    /// A finger as it is now (pose, tendon, flexure lag), for rehearsing a
+    /// calibration string on a copy of it ([`crate::sim::string`]).
+    pub fn rehearsal(&self, finger: usize) -> Option<Rehearsal<'_>> {
+        Some(Rehearsal {
+            finger: self.model.fingers.get(finger)?,
+            hand: self.hand_pose(),
+            tension: self.tension,
+            lag: self.config.lag,
+        })
     }
 
     /// An external force on one fingertip, as a function of (absolute) time.

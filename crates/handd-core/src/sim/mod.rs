@@ -18,6 +18,7 @@
 //! | [`tracker`] | the magnetic tracker giving calibration truth |
 //! | [`arm`] | the simulated arm: it follows [`crate::motion`] trajectories, with seeded jitter |
 //! | [`excitation`] | the calibration string: sync pulse, random tip forces |
+//! | [`string`] | the calibration string sized for its finger, by rehearsal |
 //! | [`hand`] | the whole hand stepped on a virtual clock, with faults |
 //! | [`firmware`] | the hand's side of the CAN protocol: frames out, commands in, heartbeat watchdog |
 //! | [`node`] | the firmware as a node on any [`crate::bus::Bus`], paced by tokio time |
@@ -36,4 +37,5 @@ pub mod objects;
 pub mod rng;
 pub mod scene;
 pub mod scene_error;
+pub mod string;
 pub mod tracker;
