@@ -2060,9 +2060,9 @@ components:
                 sweep. It rehearses its pulls on a copy of the finger and
                 scales them until each axis of the joint sweeps its target
                 (the paper's 20° twist, 40° flexion, 7° abduction), keeping
-                every axis of every joint of the finger within 1.5 × its
-                target and the pulls within 3 N toward the pad and 1.5 N RMS
-                across it.
+                every axis of the joint within 1.5 × its target, every axis
+                of the finger's other joints within the target, and the
+                pulls within 3 N toward the pad and 1.5 N RMS across it.
               required: [target_span_deg, rehearsed_span_deg, pull_toward_pad_n, pull_across_pad_n_rms, limit]
               properties:
                 target_span_deg: {type: array, items: {type: number}, minItems: 3, maxItems: 3, description: "Target span per axis (x, y, z), degrees."}
@@ -2073,7 +2073,8 @@ components:
                   description: |
                     Why the rehearsed spans fall short of the target, else
                     `null`. `sweep`: pulling harder would sweep `joint`'s
-                    `axis` (0 x, 1 y, 2 z) beyond 1.5 × its target. `force`:
+                    `axis` (0 x, 1 y, 2 z) beyond its ceiling (1.5 × the
+                    target on the calibrated joint, the target on another). `force`:
                     the strongest pull was reached. `rounds`: the pulls did
                     not settle.
                   oneOf:

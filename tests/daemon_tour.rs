@@ -25,12 +25,13 @@ const PAPER_RANGE_DEG: [f64; 3] = [20.0, 40.0, 7.0];
 static REAL_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
 /// The largest error of one 10 s recording rests on a handful of samples
-/// at the fastest motion, and moves by a tenth of a degree with the clock
-/// offset the sync finds from the daemon's real-time streams (0.134 s or
-/// 0.139 s in two runs, the fit's mean error lower at the second): the
-/// means are held to the paper's, the maxima to the paper's with a quarter
-/// more. The deterministic experiments hold the calibration itself.
-const MAX_ALLOWANCE: f64 = 1.25;
+/// at the fastest motion, and moves with the clock offset the sync finds
+/// from the daemon's real-time streams (0.134–0.141 s in four runs against
+/// the tracker's true 0.137 s): at the string's fastest abduction, about
+/// 60°/s on the built-in finger, 4 ms of offset is a quarter of a degree.
+/// So the means are held to the paper's, the maxima to the paper's with a
+/// half more. The deterministic experiments hold the calibration itself.
+const MAX_ALLOWANCE: f64 = 1.5;
 
 /// Per axis of a calibration job's report: its range, mean and max error,
 /// degrees.

@@ -33,7 +33,7 @@ use crate::estimation::calibration::{
 use crate::estimation::model::HandModel;
 use crate::link::{Command, unix_now};
 use crate::pipeline::{JointCalibration, sensor_indices};
-use crate::sim::string::{SWEEP_MAX, StringLimit, StringPlan};
+use crate::sim::string::{OTHERS_MAX, SWEEP_MAX, StringLimit, StringPlan};
 use crate::store::{CalibrationSource, NewCalibration, on_blocking_thread};
 
 /// How long a hardware calibration job waits for its tracker data.
@@ -309,7 +309,7 @@ fn excitation_verdict(per_axis: &[AxisError; 3], joint: usize, plan: Option<&Str
         )
     } else {
         let how = match plan {
-            Some(plan) => format!("the simulated string {}", string_story(plan)),
+            Some(plan) => format!("the simulated string {}", string_story(plan, joint)),
             None => "perturb the joint further while recording".to_string(),
         };
         format!(
@@ -337,7 +337,7 @@ fn excitation_verdict(per_axis: &[AxisError; 3], joint: usize, plan: Option<&Str
 }
 
 /// What the simulated string was sized to reach, and what held it back.
-fn string_story(plan: &StringPlan) -> String {
+fn string_story(plan: &StringPlan, joint: usize) -> String {
     let deg = |v: [f64; 3]| {
         v.iter()
             .map(|x| format!("{:.1}°", x.to_degrees()))
@@ -346,10 +346,11 @@ fn string_story(plan: &StringPlan) -> String {
     };
     let (target, reached) = (deg(plan.target), deg(plan.spans));
     match plan.limit {
-        Some(StringLimit::Sweep { joint, axis }) => format!(
+        Some(StringLimit::Sweep { joint: k, axis }) => format!(
             "stopped at {reached} of its target {target}: pulling harder would sweep joint \
-             {joint}'s {} axis beyond {SWEEP_MAX} × its target",
-            ["x", "y", "z"][axis.min(2)]
+             {k}'s {} axis beyond {} × its target",
+            ["x", "y", "z"][axis.min(2)],
+            if k == joint { SWEEP_MAX } else { OTHERS_MAX }
         ),
         Some(StringLimit::Force) => {
             format!("reached its strongest pull at {reached} of its target {target}")
@@ -415,7 +416,7 @@ mod tests {
             "{m}"
         );
         assert!(
-            m.contains("would sweep joint 0's y axis beyond 1.5 × its target"),
+            m.contains("would sweep joint 0's y axis beyond 1 × its target"),
             "{m}"
         );
         assert_eq!(

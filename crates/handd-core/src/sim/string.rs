@@ -27,11 +27,12 @@
 //! finger's shape and stiffness, so covering both can mean sweeping one of
 //! them further than its target.
 //!
-//! Limits: no axis of any joint of the finger is swept beyond
-//! [`SWEEP_MAX`] × its target (the calibrated joint's own axes: a fit over
-//! far more than the target is a worse fit over the target; another
-//! joint's: calibrating a stiff distal joint would otherwise fold the soft
-//! base joint over), and the pulls stay below [`MAX_BIAS_N`] and
+//! Limits: no axis of the calibrated joint is swept beyond [`SWEEP_MAX`] ×
+//! its target (a fit over far more than the target is a worse fit over the
+//! target), no axis of another joint of the finger beyond
+//! [`OTHERS_MAX`] × the target (calibrating a stiff distal joint would
+//! otherwise fold the soft base joint over, beyond the range its own
+//! calibration covers), and the pulls stay below [`MAX_BIAS_N`] and
 //! [`MAX_LATERAL_N`]. Where a limit holds the string back short of the
 //! target, the plan says which ([`StringLimit`]) and the spans it reaches.
 //!
@@ -60,10 +61,13 @@ const ROUNDS: usize = 8;
 /// A plan that sweeps the axis setting each pull no further than this
 /// multiple of the aim is taken.
 const OVERSHOOT: f64 = 1.35;
-/// No axis of any joint of the finger is swept beyond this multiple of its
+/// No axis of the calibrated joint is swept beyond this multiple of its
 /// target.
 pub const SWEEP_MAX: f64 = 1.5;
-/// A pull held back by [`SWEEP_MAX`] aims at this share of it.
+/// No axis of another joint of the finger is swept beyond this multiple of
+/// the target.
+pub const OTHERS_MAX: f64 = 1.0;
+/// A pull held back by a ceiling aims at this share of it.
 const CEILING_AIM: f64 = 0.95;
 /// The pull toward the pad at most, N, and the random pull across it, N RMS.
 pub const MAX_BIAS_N: f64 = 3.0;
@@ -84,8 +88,9 @@ const BIAS_CYCLES: f64 = 2.0;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum StringLimit {
-    /// Pulling harder would sweep `joint`'s `axis` (the calibrated joint's
-    /// own, or another joint's) beyond [`SWEEP_MAX`] × its target.
+    /// Pulling harder would sweep `joint`'s `axis` beyond its ceiling:
+    /// [`SWEEP_MAX`] × the target for the calibrated joint's own,
+    /// [`OTHERS_MAX`] × the target for another joint's.
     Sweep { joint: usize, axis: usize },
     /// The pull reached [`MAX_BIAS_N`] or [`MAX_LATERAL_N`].
     Force,
@@ -217,6 +222,7 @@ pub fn plan(
         ));
     }
     let frame = rehearsal.frame();
+    let ceiling = |k: usize| if k == joint { SWEEP_MAX } else { OTHERS_MAX };
     let mut pulls = [START_BIAS_N, START_LATERAL_N];
     // The best plan within the limits so far: the one whose worst axis
     // comes closest to its target.
@@ -255,7 +261,7 @@ pub fn plan(
                 .enumerate()
                 .flat_map(|(k, sp)| {
                     axes.iter()
-                        .map(move |&a| (sp[a] / (SWEEP_MAX * target[a]), (k, a)))
+                        .map(move |&a| (sp[a] / (ceiling(k) * target[a]), (k, a)))
                 })
                 .fold(
                     (0.0, (joint, axes[0])),
@@ -472,29 +478,24 @@ mod tests {
             "{:?}",
             plan.limit
         );
+        assert!(plan.spans.iter().all(|s| *s > 0.0), "{:?}", plan.spans);
         let (spans, _) = swept(&model, 0, &plan.excitation);
         for a in 0..3 {
             assert!(
-                spans[0][a] <= 1.05 * SWEEP_MAX * target()[a],
+                spans[0][a] <= 1.05 * OTHERS_MAX * target()[a],
                 "base axis {a}: {:.1}°",
                 spans[0][a].to_degrees()
             );
         }
-        // Held back, but pulled harder than the first round: the distal
-        // flexion sweeps more than under the built-in finger's first pulls.
-        let first = excitation(
-            2,
-            DURATION,
-            UnitQuaternion::identity(),
-            START_BIAS_N,
-            START_LATERAL_N,
-        );
-        let (gentle, _) = swept(&model, 0, &first);
+        // Held back, but as far as the base allows: the base axis that
+        // held it is swept close to its ceiling.
+        let Some(StringLimit::Sweep { axis, .. }) = plan.limit else {
+            unreachable!()
+        };
         assert!(
-            spans[1][1] > 1.2 * gentle[1][1],
-            "{:?} vs {:?}",
-            spans[1],
-            gentle[1]
+            spans[0][axis] >= 0.8 * OTHERS_MAX * target()[axis],
+            "base axis {axis}: {:.1}°",
+            spans[0][axis].to_degrees()
         );
     }
 
