@@ -62,7 +62,12 @@ fn check_accuracy(job: &Value, joint: usize) {
             "tour: calibration joint {joint} axis {a}: range {range:.1}° mean {mean:.3}° max {max:.3}° (offset {} s, {})",
             job["result"]["report"]["time_offset_s"], job["result"]["report"]["sync_method"]
         );
-        let wider = (range / PAPER_RANGE_DEG[a]).max(1.0);
+        // No further than the string's own ceiling, 1.5 × the target.
+        assert!(
+            range <= 1.55 * PAPER_RANGE_DEG[a],
+            "axis {a}: range {range:.1}°"
+        );
+        let wider = (range / PAPER_RANGE_DEG[a]).clamp(1.0, 1.5);
         assert!(
             mean <= wider * PAPER_MEAN_DEG[a] && max <= wider * MAX_ALLOWANCE * PAPER_MAX_DEG[a],
             "joint {joint} axis {a}: mean {mean:.3}° max {max:.3}° over {range:.1}° (paper {}° / {}° over {}°)",

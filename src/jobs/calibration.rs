@@ -96,11 +96,12 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
             ),
         ));
     }
-    let mut estimates = ctx.estimates();
     let mut samples: Vec<VoltageSample> = Vec::with_capacity((p.duration_s * 1100.0) as usize);
     let mut truth: Vec<TruthSample> = Vec::new();
     let rig = ctx.calibration_rig();
-    let mut feed = rig.as_ref().map(|r| r.tracker());
+    // The simulated string is sized (rehearsed) before anything is
+    // recorded, so that the recording starts with the string: its rest
+    // window, sync pull and fit window are where the fit expects them.
     let plan = match &rig {
         Some(r) => {
             let (r, seed) = (r.clone(), ctx.services.seed ^ ctx.id as u64);
@@ -112,6 +113,8 @@ pub async fn run(ctx: &mut Ctx, p: Params) -> Result<Done, Stop> {
         }
         None => None,
     };
+    let mut estimates = ctx.estimates();
+    let mut feed = rig.as_ref().map(|r| r.tracker());
     let started = tokio::time::Instant::now();
     let end = started + Duration::from_secs_f64(p.duration_s);
     ctx.progress(0.0, "recording").await;

@@ -5,7 +5,8 @@
 //! tip "in all three axes over the course of several seconds". An
 //! [`Excitation`] is that: a raised-cosine pulse of a given force, then a
 //! band-limited random force (a seeded sum of sinusoids per axis, faded in
-//! and out), all as a pure function of time (world frame, N).
+//! and out), all as a pure function of time (N, in the excitation's frame:
+//! world axes unless [`Excitation::in_frame`] gives others).
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -17,13 +18,13 @@ pub struct Excitation {
     pub pulse_at: f64,
     /// Pulse length, s (a raised cosine).
     pub pulse_duration: f64,
-    /// Peak pulse force, world, N.
+    /// Peak pulse force, N, in `frame`.
     pub pulse_force: Vector3<f64>,
     /// Start and end of the random perturbation, s.
     pub random_from: f64,
     pub random_to: f64,
     /// Constant force added during the random perturbation (faded in and
-    /// out with it), world, N.
+    /// out with it), N, in `frame`.
     pub bias: Vector3<f64>,
     /// Swing the bias slowly from zero to full and back (`n` raised-cosine
     /// cycles over the random window) instead of holding it, so that the

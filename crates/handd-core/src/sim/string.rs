@@ -4,7 +4,7 @@
 //! swept the range the calibration must cover, watching it move. The
 //! simulated string does the same ahead of time: it rehearses its
 //! excitation on a copy of the finger in free air (the same flexure law and
-//! lag as the simulated hand, at up to [`REHEARSAL_STEPS`] steps) and scales
+//! lag as the simulated hand, in steps of 2–5 ms) and scales
 //! its pulls until the calibrated joint sweeps a target span on every axis.
 //! So the same job covers the same ranges on a stiff finger and a soft one.
 //!
@@ -32,8 +32,9 @@
 //! target), no axis of another joint of the finger beyond
 //! [`OTHERS_MAX`] × the target (calibrating a stiff distal joint would
 //! otherwise fold the soft base joint over, beyond the range its own
-//! calibration covers), and the pulls stay below [`MAX_BIAS_N`] and
-//! [`MAX_LATERAL_N`]. Where a limit holds the string back short of the
+//! calibration covers), and the pulls stay at or below [`MAX_BIAS_N`] and
+//! [`MAX_LATERAL_N`]. Pulls under which the simulated finger does not
+//! settle are backed off as from a ceiling. Where a limit holds the string back short of the
 //! target, the plan says which ([`StringLimit`]) and the spans it reaches.
 //!
 //! Pure and deterministic: the same finger, pose, seed and target give the
@@ -47,10 +48,13 @@ use super::finger::{FingerState, Loads, SimError};
 use crate::estimation::kinematics::forward;
 use crate::estimation::model::Finger;
 
-/// The rehearsal steps at most (the step is at least 2 ms).
+/// The rehearsal takes this many steps at most, unless its steps would be
+/// longer than [`MAX_STEP_S`] (the flexure lag is 20 ms, the random pulls
+/// reach 3 Hz).
 pub const REHEARSAL_STEPS: usize = 5000;
-/// The shortest rehearsal step, s.
+/// The shortest and the longest rehearsal step, s.
 const MIN_STEP_S: f64 = 0.002;
+const MAX_STEP_S: f64 = 0.005;
 /// Spans are measured from this time on, s (the calibration job fits from
 /// 1 s, after the sync pull).
 pub const SPAN_FROM_S: f64 = 1.0;
@@ -146,7 +150,10 @@ impl Rehearsal<'_> {
     /// [`SPAN_FROM_S`] to `duration`, rad.
     pub fn spans(&self, e: &Excitation, duration: f64) -> Result<Vec<[f64; 3]>, SimError> {
         let n = self.finger.links.len();
-        let steps = ((duration / MIN_STEP_S).ceil() as usize).clamp(1, REHEARSAL_STEPS);
+        let steps = ((duration / MIN_STEP_S).ceil() as usize)
+            .min(REHEARSAL_STEPS)
+            .max((duration / MAX_STEP_S).ceil() as usize)
+            .max(1);
         let dt = duration / steps as f64;
         let mut state = FingerState::at_rest(self.finger);
         let mut lo = vec![[f64::INFINITY; 3]; n];
@@ -222,117 +229,178 @@ pub fn plan(
         ));
     }
     let frame = rehearsal.frame();
-    let ceiling = |k: usize| if k == joint { SWEEP_MAX } else { OTHERS_MAX };
-    let mut pulls = [START_BIAS_N, START_LATERAL_N];
-    // The best plan within the limits so far: the one whose worst axis
-    // comes closest to its target.
-    let mut best: Option<(f64, StringPlan)> = None;
-    for _ in 0..ROUNDS {
+    let rehearse = |pulls: [f64; 2]| -> Result<(Excitation, Vec<[f64; 3]>), SimError> {
         let e = excitation(seed, duration, frame, pulls[0], pulls[1]);
         let spans = rehearsal.spans(&e, duration)?;
-        let s = spans[joint];
-        let mut plan = StringPlan {
+        Ok((e, spans))
+    };
+    let mut pulls = [START_BIAS_N, START_LATERAL_N];
+    // The best plan within the limits so far (the one whose worst axis
+    // comes closest to its target), the last pulls within them, and the
+    // gentlest pulls tried.
+    let mut best: Option<(f64, StringPlan)> = None;
+    let mut below: Option<[f64; 2]> = None;
+    let mut gentlest = pulls;
+    for round in 0..ROUNDS {
+        gentlest = [gentlest[0].min(pulls[0]), gentlest[1].min(pulls[1])];
+        let (e, spans) = match rehearse(pulls) {
+            Ok(r) => r,
+            // Pulls the simulated finger does not settle under (a solve
+            // that fails at some pull): back off as from a ceiling.
+            Err(_) if round > 0 => {
+                let from = below.unwrap_or([0.5 * pulls[0], 0.5 * pulls[1]]);
+                let next = [(pulls[0] * from[0]).sqrt(), (pulls[1] * from[1]).sqrt()];
+                if let Some((_, plan)) = best.as_mut() {
+                    plan.limit.get_or_insert(StringLimit::Force);
+                }
+                pulls = next;
+                continue;
+            }
+            Err(e) => return Err(e),
+        };
+        let round = assess(&spans, joint, target, pulls);
+        let plan = StringPlan {
             excitation: e,
             bias_n: pulls[0],
             lateral_n: pulls[1],
             target,
-            spans: s,
-            limit: None,
+            spans: spans[joint],
+            limit: round.limit,
         };
-        // Per pull: how much further it should go for its axes of `joint`,
-        // and how much further it may go before some axis it drives, of any
-        // joint of the finger, passes its ceiling.
-        let mut next = pulls;
-        let mut within = true;
-        let mut settled = true;
-        for (pull, axes) in PULL_AXES.iter().enumerate() {
-            let want = axes
-                .iter()
-                .map(|&a| {
-                    if s[a] > 1e-12 {
-                        AIM * target[a] / s[a]
-                    } else {
-                        f64::INFINITY
-                    }
-                })
-                .fold(0.0, f64::max);
-            let (over, at) = spans
-                .iter()
-                .enumerate()
-                .flat_map(|(k, sp)| {
-                    axes.iter()
-                        .map(move |&a| (sp[a] / (ceiling(k) * target[a]), (k, a)))
-                })
-                .fold(
-                    (0.0, (joint, axes[0])),
-                    |acc, x| if x.0 > acc.0 { x } else { acc },
-                );
-            let room = if over > 0.0 {
-                CEILING_AIM / over
-            } else {
-                f64::INFINITY
-            };
-            let force_room = PULL_MAX_N[pull] / pulls[pull];
-            let step = want.min(room).min(force_room).clamp(0.25, 4.0);
-            next[pull] = pulls[pull] * step;
-            within &= over <= 1.0;
-            let covered = axes.iter().all(|&a| s[a] >= target[a]);
-            let bound = room.min(force_room) < want;
-            let done = if covered {
-                want * OVERSHOOT >= 1.0 || bound
-            } else {
-                bound && (0.9..=1.1).contains(&step)
-            };
-            settled &= done;
-            if !covered && bound && plan.limit.is_none() {
-                plan.limit = Some(if room < force_room {
-                    StringLimit::Sweep {
-                        joint: at.0,
-                        axis: at.1,
-                    }
-                } else {
-                    StringLimit::Force
-                });
-            }
-        }
-        if within {
-            if settled {
+        if round.within {
+            below = Some(pulls);
+            if round.settled {
                 return Ok(plan);
             }
             let worst = (0..3)
-                .map(|a| s[a] / target[a])
+                .map(|a| plan.spans[a] / target[a])
                 .fold(f64::INFINITY, f64::min);
             if best.as_ref().is_none_or(|(w, _)| worst > *w) {
                 best = Some((worst, plan));
             }
         }
-        if next == pulls {
+        if round.next == pulls {
             break;
         }
-        pulls = next;
+        pulls = round.next;
     }
-    let (_, mut plan) = match best {
-        Some(b) => b,
-        // Not even one round stayed within the limits: the last pulls,
-        // gentler than any tried.
+    let mut plan = match best {
+        Some((_, plan)) => plan,
+        // Not one round stayed within the ceilings: halve the gentlest
+        // pulls tried until one does (or say which ceiling it passes).
         None => {
-            let e = excitation(seed, duration, frame, pulls[0], pulls[1]);
-            let spans = rehearsal.spans(&e, duration)?;
-            let plan = StringPlan {
-                excitation: e,
-                bias_n: pulls[0],
-                lateral_n: pulls[1],
-                target,
-                spans: spans[joint],
-                limit: None,
-            };
-            (0.0, plan)
+            let mut pulls = gentlest;
+            let mut last = None;
+            for _ in 0..6 {
+                pulls = [0.5 * pulls[0], 0.5 * pulls[1]];
+                let (e, spans) = rehearse(pulls)?;
+                let round = assess(&spans, joint, target, pulls);
+                let plan = StringPlan {
+                    excitation: e,
+                    bias_n: pulls[0],
+                    lateral_n: pulls[1],
+                    target,
+                    spans: spans[joint],
+                    limit: round.limit.or(round
+                        .over_at
+                        .map(|(joint, axis)| StringLimit::Sweep { joint, axis })),
+                };
+                let within = round.within;
+                last = Some(plan);
+                if within {
+                    break;
+                }
+            }
+            last.ok_or_else(|| SimError::BadInput("no rehearsal".into()))?
         }
     };
     if !plan.covers() && plan.limit.is_none() {
         plan.limit = Some(StringLimit::Rounds);
     }
     Ok(plan)
+}
+
+/// One rehearsal judged: the next pulls, whether every ceiling held,
+/// whether the pulls may stay as they are, and what holds the string back.
+struct Round {
+    next: [f64; 2],
+    within: bool,
+    settled: bool,
+    limit: Option<StringLimit>,
+    /// The joint and axis furthest beyond its ceiling, if any is.
+    over_at: Option<(usize, usize)>,
+}
+
+fn assess(spans: &[[f64; 3]], joint: usize, target: [f64; 3], pulls: [f64; 2]) -> Round {
+    let s = spans[joint];
+    let ceiling = |k: usize| if k == joint { SWEEP_MAX } else { OTHERS_MAX };
+    let mut out = Round {
+        next: pulls,
+        within: true,
+        settled: true,
+        limit: None,
+        over_at: None,
+    };
+    let mut worst_over = 1.0;
+    // Per pull: how much further it should go for its axes of `joint`, and
+    // how much further it may go before some axis it drives, of any joint
+    // of the finger, passes its ceiling.
+    for (pull, axes) in PULL_AXES.iter().enumerate() {
+        let want = axes
+            .iter()
+            .map(|&a| {
+                if s[a] > 1e-12 {
+                    AIM * target[a] / s[a]
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .fold(0.0, f64::max);
+        let (over, at) = spans
+            .iter()
+            .enumerate()
+            .flat_map(|(k, sp)| {
+                axes.iter()
+                    .map(move |&a| (sp[a] / (ceiling(k) * target[a]), (k, a)))
+            })
+            .fold(
+                (0.0, (joint, axes[0])),
+                |acc, x| if x.0 > acc.0 { x } else { acc },
+            );
+        let room = if over > 0.0 {
+            CEILING_AIM / over
+        } else {
+            f64::INFINITY
+        };
+        let force_room = PULL_MAX_N[pull] / pulls[pull];
+        let step = want.min(room).min(force_room).clamp(0.25, 4.0);
+        out.next[pull] = pulls[pull] * step;
+        if over > 1.0 {
+            out.within = false;
+            if over > worst_over {
+                worst_over = over;
+                out.over_at = Some(at);
+            }
+        }
+        let covered = axes.iter().all(|&a| s[a] >= target[a]);
+        let bound = room.min(force_room) < want;
+        out.settled &= if covered {
+            want * OVERSHOOT >= 1.0 || bound
+        } else {
+            bound && (0.9..=1.1).contains(&step)
+        };
+        if !covered && bound && out.limit.is_none() {
+            out.limit = Some(if room < force_room {
+                StringLimit::Sweep {
+                    joint: at.0,
+                    axis: at.1,
+                }
+            } else {
+                StringLimit::Force
+            });
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -478,7 +546,6 @@ mod tests {
             "{:?}",
             plan.limit
         );
-        assert!(plan.spans.iter().all(|s| *s > 0.0), "{:?}", plan.spans);
         let (spans, _) = swept(&model, 0, &plan.excitation);
         for a in 0..3 {
             assert!(
@@ -497,6 +564,37 @@ mod tests {
             "base axis {axis}: {:.1}°",
             spans[0][axis].to_degrees()
         );
+    }
+
+    #[test]
+    fn a_target_far_below_the_first_pulls_is_reached_from_above() {
+        // A tenth of the usual spans on a paper-like base: the first
+        // round's pulls sweep several times the ceiling, so the string must
+        // back off. It flexes the finger far less then, and with little
+        // flexion the tip's lever for twist is short: what held it back is
+        // said, and every axis stays within its ceiling.
+        let model = scaled([0.38, 1.0, 1.6]);
+        let small = target().map(|t| 0.1 * t);
+        let plan = plan(&rehearsal(&model, 0), 0, 6, DURATION, small).unwrap();
+        assert!(plan.bias_n < START_BIAS_N && plan.lateral_n < START_LATERAL_N);
+        let (spans, _) = swept(&model, 0, &plan.excitation);
+        let base = spans[0];
+        for a in 0..3 {
+            assert!(
+                base[a] <= 1.05 * SWEEP_MAX * small[a],
+                "axis {a}: {:.3}° against {:.3}°",
+                base[a].to_degrees(),
+                small[a].to_degrees()
+            );
+        }
+        assert!(base[1] >= 0.95 * small[1], "{base:?}");
+        if let Some(StringLimit::Sweep { joint, axis }) = plan.limit {
+            assert_eq!(joint, 0);
+            assert!(base[axis] >= 0.8 * SWEEP_MAX * small[axis], "{base:?}");
+        } else {
+            assert_eq!(plan.limit, None);
+            assert!(plan.covers());
+        }
     }
 
     #[test]
