@@ -234,6 +234,14 @@ pub fn plan(
         let spans = rehearsal.spans(&e, duration)?;
         Ok((e, spans))
     };
+    let plan_of = |excitation, pulls: [f64; 2], spans, limit| StringPlan {
+        excitation,
+        bias_n: pulls[0],
+        lateral_n: pulls[1],
+        target,
+        spans,
+        limit,
+    };
     let mut pulls = [START_BIAS_N, START_LATERAL_N];
     // The best plan within the limits so far (the one whose worst axis
     // comes closest to its target), the last pulls within them, and the
@@ -259,14 +267,7 @@ pub fn plan(
             Err(e) => return Err(e),
         };
         let round = assess(&spans, joint, target, pulls);
-        let plan = StringPlan {
-            excitation: e,
-            bias_n: pulls[0],
-            lateral_n: pulls[1],
-            target,
-            spans: spans[joint],
-            limit: round.limit,
-        };
+        let plan = plan_of(e, pulls, spans[joint], round.limit);
         if round.within {
             below = Some(pulls);
             if round.settled {
@@ -295,16 +296,10 @@ pub fn plan(
                 pulls = [0.5 * pulls[0], 0.5 * pulls[1]];
                 let (e, spans) = rehearse(pulls)?;
                 let round = assess(&spans, joint, target, pulls);
-                let plan = StringPlan {
-                    excitation: e,
-                    bias_n: pulls[0],
-                    lateral_n: pulls[1],
-                    target,
-                    spans: spans[joint],
-                    limit: round.limit.or(round
-                        .over_at
-                        .map(|(joint, axis)| StringLimit::Sweep { joint, axis })),
-                };
+                let limit = round.limit.or(round
+                    .over_at
+                    .map(|(joint, axis)| StringLimit::Sweep { joint, axis }));
+                let plan = plan_of(e, pulls, spans[joint], limit);
                 let within = round.within;
                 last = Some(plan);
                 if within {
