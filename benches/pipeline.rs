@@ -192,7 +192,17 @@ fn bench(c: &mut Criterion) {
         ..LiveOptions::default()
     };
     let mut live = LiveLocalizer::new(finger, None, opts).expect("localiser");
-    let noise = vec![JointNoise::white(0.3f64.to_radians()); 2];
+    // The noise model the pipeline gives a calibrated joint: white noise,
+    // the calibration's error, and the blind combination of two sensors.
+    let sigma = 0.3f64.to_radians();
+    let noise = vec![
+        JointNoise {
+            white: [sigma; 3],
+            systematic: [sigma; 3],
+            blind: JointNoise::blind_from_error(&[sigma; 3]),
+        };
+        2
+    ];
     let mut k = 0usize;
     g.bench_function("live_localisation_per_reading", |b| {
         b.iter(|| {

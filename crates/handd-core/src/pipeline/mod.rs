@@ -1018,14 +1018,25 @@ impl FingerPipe {
     }
 
     /// The noise model of every joint: measured white noise (0.3° until
-    /// measured) and the calibration's error (0.3° when unknown).
+    /// measured), the calibration's error (0.3° when unknown) and, where the
+    /// calibration reads fewer sensors than the joint has axes, the blind
+    /// combination along that error.
     fn noise(&self) -> Vec<JointNoise> {
         self.white
             .iter()
             .zip(&self.accuracy)
-            .map(|(w, a)| JointNoise {
-                white: w.sigma().unwrap_or([ANGLE_NOISE; 3]),
-                systematic: a.unwrap_or([ANGLE_NOISE; 3]),
+            .zip(&self.effective)
+            .map(|((w, a), c)| {
+                let systematic = a.unwrap_or([ANGLE_NOISE; 3]);
+                let blind = match c {
+                    Some(c) if c.rest().len() < 3 => JointNoise::blind_from_error(&systematic),
+                    _ => [0.0; 3],
+                };
+                JointNoise {
+                    white: w.sigma().unwrap_or([ANGLE_NOISE; 3]),
+                    systematic,
+                    blind,
+                }
             })
             .collect()
     }

@@ -45,11 +45,17 @@ use super::constraints::{MAX_LINKS, MAX_ROWS, Rows};
 
 /// The noise of one joint's deflection, 1σ per axis of its rotation vector,
 /// rad: `white` is independent from reading to reading, `systematic` is the
-/// same in every reading of a contact (a calibration error).
+/// same in every reading of a contact (a calibration error). `blind` is the
+/// combination of the axes the joint's sensors cannot see, as the share of
+/// each axis (a unit vector of magnitudes; zero where they see all three):
+/// a change of the deflection along it may be misread whole (see
+/// [`Information::blind_covariance`]).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct JointNoise {
     pub white: [f64; 3],
     pub systematic: [f64; 3],
+    #[serde(default)]
+    pub blind: [f64; 3],
 }
 
 impl JointNoise {
@@ -58,6 +64,21 @@ impl JointNoise {
         JointNoise {
             white: [sigma; 3],
             systematic: [0.0; 3],
+            blind: [0.0; 3],
+        }
+    }
+
+    /// The blind combination of a joint read by fewer sensors than it has
+    /// axes, from its calibration error `systematic`: a calibration fitted
+    /// through the blind combination errs along it, so each axis's share of
+    /// the error is its share of the combination (zero without an error).
+    pub fn blind_from_error(systematic: &[f64; 3]) -> [f64; 3] {
+        let s = Vector3::from(*systematic);
+        let n = s.norm();
+        if n > 0.0 && n.is_finite() {
+            (s.abs() / n).into()
+        } else {
+            [0.0; 3]
         }
     }
 
@@ -116,6 +137,18 @@ pub(super) struct Information {
     gb: Vector3<f64>,
     gs: f64,
     gw: f64,
+    /// The calibrations' blind spot (see [`Information::solve`]): per joint
+    /// i, error axis x and deflection axis y (index `9i + 3x + y`),
+    /// `Σ λ^k h_r j_r[x] σ_xy θ_k[y]` and `Σ λ^k h_r j_r[x] σ_xy` over the
+    /// rows, and `Σ λ^k θ_k`, `Σ λ^k` over the readings.
+    #[serde(default)]
+    blind: Vec<[f64; P]>,
+    #[serde(default)]
+    blind_at_zero: Vec<[f64; P]>,
+    #[serde(default)]
+    theta_sum: Vec<[f64; 3]>,
+    #[serde(default)]
+    theta_weight: f64,
 }
 
 /// What the information says about the point.
@@ -178,6 +211,10 @@ impl Information {
             gb: Vector3::zeros(),
             gs: 0.0,
             gw: 0.0,
+            blind: vec![[0.0; P]; 3 * biases],
+            blind_at_zero: vec![[0.0; P]; 3 * biases],
+            theta_sum: vec![[0.0; 3]; biases / 3],
+            theta_weight: 0.0,
         }
     }
 
@@ -204,6 +241,17 @@ impl Information {
         self.gb *= lambda;
         self.gs *= lambda;
         self.gw *= lambda;
+        for col in self.blind.iter_mut().chain(self.blind_at_zero.iter_mut()) {
+            for v in col.iter_mut().take(p) {
+                *v *= lambda;
+            }
+        }
+        for t in self.theta_sum.iter_mut() {
+            for v in t.iter_mut() {
+                *v *= lambda;
+            }
+        }
+        self.theta_weight *= lambda;
     }
 
     /// One whitened row `h · x = d`.
@@ -223,9 +271,10 @@ impl Information {
         self.s += d * d;
     }
 
-    /// Adds one reading's rows, whitened at `at`; `distal_theta` are the
-    /// deflections of the joints distal to the contacted link (joint
-    /// `rows.joints` on). `noise` has one entry per joint of the finger.
+    /// Adds one reading's rows, whitened at `at`; `theta` are the
+    /// deflections of the finger's joints (joint 0 on: those up to the
+    /// contacted link carry the rows, those distal to it must be
+    /// undeflected). `noise` has one entry per joint of the finger.
     /// Returns the face row's standard deviation (m), or `None` when the
     /// rows' covariance is not positive definite (nothing added).
     pub fn add(
@@ -233,11 +282,12 @@ impl Information {
         rows: &Rows,
         at: &Vector3<f64>,
         noise: &[JointNoise],
-        distal_theta: &[Vector3<f64>],
+        theta: &[Vector3<f64>],
         w: &Weighting,
     ) -> Option<f64> {
         let m = rows.m;
         let nj = rows.joints;
+        let distal_theta = theta.get(nj..).unwrap_or(&[]);
         let mut jac = [[Vector3::zeros(); MAX_LINKS]; MAX_ROWS];
         for (r, row) in jac.iter_mut().enumerate().take(m) {
             for (i, slot) in row.iter_mut().enumerate().take(nj) {
@@ -246,9 +296,11 @@ impl Information {
         }
         let mut white = [Vector3::zeros(); MAX_LINKS];
         let mut sys = [Vector3::zeros(); MAX_LINKS];
+        let mut blind = [Vector3::zeros(); MAX_LINKS];
         for (i, n) in noise.iter().enumerate().take(MAX_LINKS) {
             white[i] = n.white_var();
             sys[i] = Vector3::from(n.systematic);
+            blind[i] = Vector3::from(n.blind);
         }
         // White noise and the varying share of the systematic one (at least
         // a millionth of its variance, so that no row is infinitely certain).
@@ -292,8 +344,10 @@ impl Information {
                 h[3 + self.biases] = whiten(r, &|k| rows.b[k]);
             }
             let rolling = self.rolling_precision.is_some();
+            let mut js = [Vector3::zeros(); MAX_LINKS];
             for i in 0..nj {
                 let j = Vector3::from_fn(|x, _| whiten(r, &|k| jac[k][i][x]));
+                js[i] = j;
                 for x in 0..3 {
                     h[3 + 3 * i + x] = -j[x] * sys[i][x];
                 }
@@ -312,6 +366,15 @@ impl Information {
                 self.eb += da * dd.component_mul(&white[i]);
             }
             self.push(&h, whiten(r, &|k| rows.d[k]));
+            self.add_blind(&h, &js[..nj], &blind[..nj], theta);
+        }
+        if theta.len() >= nj && nj <= self.theta_sum.len() {
+            for (sum, t) in self.theta_sum.iter_mut().zip(&theta[..nj]) {
+                for (s, v) in sum.iter_mut().zip(t.iter()) {
+                    *s += v;
+                }
+            }
+            self.theta_weight += 1.0;
         }
         let mut added = m as f64;
         for (j, theta) in distal_theta.iter().enumerate() {
@@ -335,6 +398,41 @@ impl Information {
         self.gs += d * d;
         self.gw += 1.0;
         Some(face_sd)
+    }
+
+    /// One whitened row's share of the calibrations' blind spot: `js[i]`
+    /// its whitened coefficients of joint i's deflection error, `blind[i]`
+    /// that joint's blind combination, `theta` every joint's deflection in
+    /// this reading.
+    fn add_blind(
+        &mut self,
+        h: &[f64; P],
+        js: &[Vector3<f64>],
+        blind: &[Vector3<f64>],
+        theta: &[Vector3<f64>],
+    ) {
+        let p = self.p;
+        for (i, (j, n)) in js.iter().zip(blind).enumerate() {
+            let (Some(t), true) = (theta.get(i), 9 * i + 9 <= self.blind.len()) else {
+                continue;
+            };
+            if *n == Vector3::zeros() {
+                continue;
+            }
+            for x in 0..3 {
+                for y in 0..3 {
+                    let coef = j[x] * n[x] * n[y];
+                    if coef == 0.0 {
+                        continue;
+                    }
+                    let k = 9 * i + 3 * x + y;
+                    for u in 0..p {
+                        self.blind_at_zero[k][u] += h[u] * coef;
+                        self.blind[k][u] += h[u] * coef * t[y];
+                    }
+                }
+            }
+        }
     }
 
     /// RMS distance of `x` from the face planes (forgetting-weighted), m.
@@ -430,6 +528,7 @@ impl Information {
                 covariance[(i, k)] = v;
             }
         }
+        covariance += self.blind_covariance(&left);
         let trace = covariance.trace();
         // A point block below 1e-12 of its scale is not determined.
         if !(trace.is_finite() && trace >= 0.0) || trace * scale > 1e12 {
@@ -450,6 +549,47 @@ impl Information {
             dof: self.m - 3.0,
             spread: (2.0 * self.m2).sqrt(),
         })
+    }
+}
+
+impl Information {
+    /// The point's covariance from the calibrations' blind spot, `left` the
+    /// rows of `J A⁻¹`.
+    ///
+    /// Two sensors per joint see two combinations of its three axes: a
+    /// deflection change along the third is read as none, so that part of
+    /// the calibration error follows the motion (in the simulator a distal
+    /// press that abducted the base by 0.25° RMS while rocking was read
+    /// with an error of −0.95 times that change). It is neither constant
+    /// over the contact (the systematic unknowns) nor new every reading (the
+    /// white rows, which average it away), so it is not estimated; it
+    /// enters the covariance as an error `M_i (θ_k − θ̄_i)` of joint i in
+    /// reading k, θ̄_i the deflection's (forgetting-weighted) mean over the
+    /// contact, with the entries of M_i independent and of standard
+    /// deviation `n_x n_y`, n the joint's blind combination
+    /// ([`JointNoise::blind`]): the change along it may be missed whole
+    /// (M = −n nᵀ), and the signs of n are not known. The estimate's error
+    /// from it is `A⁻¹ Σ_xy M_xy B_xy`,
+    /// `B_xy = Σ_k λ^k h_k j_k[x] (θ_k − θ̄)[y]`.
+    fn blind_covariance(&self, left: &[[f64; P]; 3]) -> Matrix3<f64> {
+        let mut out = Matrix3::zeros();
+        if self.theta_weight <= 0.0 {
+            return out;
+        }
+        for (k, (b, b0)) in self.blind.iter().zip(&self.blind_at_zero).enumerate() {
+            let (i, y) = (k / 9, k % 3);
+            let mean = self
+                .theta_sum
+                .get(i)
+                .map_or(0.0, |t| t[y] / self.theta_weight);
+            let u = Vector3::from_fn(|r, _| {
+                (0..self.p)
+                    .map(|w| left[r][w] * (b[w] - mean * b0[w]))
+                    .sum::<f64>()
+            });
+            out += u * u.transpose();
+        }
+        out
     }
 }
 

@@ -615,9 +615,17 @@ fn a_joint_calibration_sets_and_clears_its_error_with_its_map() {
     assert!(p.is_calibrated(0, 1));
     assert_eq!(p.noise(0).unwrap()[1].systematic, rms);
     assert_eq!(p.noise(0).unwrap()[0].systematic, [ANGLE_NOISE; 3]);
+    // Two sensors for three axes: the blind combination lies along the
+    // error, |rms| / ‖rms‖ = (1, 2, 3) / √14; an uncalibrated joint has none.
+    let blind = p.noise(0).unwrap()[1].blind;
+    for (b, k) in blind.iter().zip([1.0, 2.0, 3.0]) {
+        assert!((b - k / 14f64.sqrt()).abs() < 1e-12, "{blind:?}");
+    }
+    assert_eq!(p.noise(0).unwrap()[0].blind, [0.0; 3]);
     p.set_joint_calibration(0, 1, None).unwrap();
     assert!(!p.is_calibrated(0, 1));
     assert_eq!(p.noise(0).unwrap()[1].systematic, [ANGLE_NOISE; 3]);
+    assert_eq!(p.noise(0).unwrap()[1].blind, [0.0; 3]);
     // A joint the model lacks is refused, whatever it carries.
     assert!(p.set_joint_calibration(0, 9, None).is_err());
 }

@@ -27,6 +27,7 @@ fn weights_only(finger: &Finger) -> Vec<JointNoise> {
         JointNoise {
             white: [0.0; 3],
             systematic: [ANGLE_NOISE; 3],
+            blind: [0.0; 3],
         };
         finger.links.len()
     ]
@@ -207,6 +208,7 @@ fn the_uncertainty_covers_a_systematic_error() {
         JointNoise {
             white: [white; 3],
             systematic: [systematic; 3],
+            blind: [0.0; 3],
         };
         2
     ];
@@ -709,6 +711,7 @@ fn a_load_that_varies_with_the_motion_marks_its_joint_loaded() {
         JointNoise {
             white: [1e-4; 3],
             systematic: [sys; 3],
+            blind: [0.0; 3],
         };
         2
     ];
@@ -723,4 +726,70 @@ fn a_load_that_varies_with_the_motion_marks_its_joint_loaded() {
     let mut loc = LiveLocalizer::new(&f, None, LiveOptions::default()).unwrap();
     feed(&mut loc, &f, &readings, &noise);
     assert_eq!(loc.loaded(), &[true, false]);
+}
+
+/// A base joint read by two sensors misses the deflection's change along
+/// one combination of its axes (here mostly twist and abduction, a tenth
+/// flexion, which the swinging force moves by degrees): its
+/// reading is the truth less that combination's excursion from its mean
+/// over the contact, which follows the motion and does not average out.
+/// Pads of both links, the force swinging by ±80 %: the radius of a noise
+/// model that knows the blind combination covers the error as a 3-D
+/// Gaussian's would; one that does not is optimistic (the negative
+/// control).
+#[test]
+fn the_uncertainty_covers_a_change_the_sensors_cannot_see() {
+    let f = default_finger("f");
+    let n = Vector3::new(0.6, 0.1, 0.8).normalize();
+    let noise = |blind: [f64; 3]| {
+        vec![
+            JointNoise {
+                white: [1e-4; 3],
+                systematic: [1e-4; 3],
+                blind,
+            };
+            2
+        ]
+    };
+    let (with, without) = (noise(n.into()), noise([0.0; 3]));
+    let mut rng = SimRng::new(23);
+    let (mut covered_with, mut covered_without, mut cases, mut moved) = (0, 0, 0, 0.0f64);
+    for case in 0..40 {
+        let link = case % 2;
+        let (mut readings, face) =
+            swinging_press(&f, link, rng.range(0.1, 0.9), rng.range(0.1, 0.9), 400);
+        let mean = readings.iter().map(|r| r.joints[0]).sum::<Vector3<f64>>() / 400.0;
+        for r in &mut readings {
+            let blind = n.dot(&(r.joints[0] - mean));
+            moved = moved.max(blind.abs());
+            r.joints[0] -= n * blind;
+        }
+        let solve = |noise: &[JointNoise]| {
+            let mut loc = LiveLocalizer::new(&f, None, LiveOptions::default()).unwrap();
+            feed(&mut loc, &f, &readings, noise);
+            let h = loc.hypotheses().find(|h| h.face == face).unwrap().clone();
+            h.point.zip(h.uncertainty)
+        };
+        let (Some((p_with, r_with)), Some((p_without, r_without))) =
+            (solve(&with), solve(&without))
+        else {
+            continue;
+        };
+        cases += 1;
+        covered_with += usize::from((p_with - OBJECT).norm() <= 2.0 * r_with);
+        covered_without += usize::from((p_without - OBJECT).norm() <= 2.0 * r_without);
+    }
+    // The blind excursion is of the size seen in the simulator (tenths of a
+    // degree), not a degenerate case.
+    assert!(moved > 0.1f64.to_radians(), "{moved}");
+    assert!(cases >= 30, "{cases} cases solved");
+    let share = |k: usize| k as f64 / cases as f64;
+    assert!(
+        share(covered_with) >= 0.9,
+        "with: {covered_with} of {cases}"
+    );
+    assert!(
+        share(covered_without) < 0.5,
+        "without: {covered_without} of {cases}"
+    );
 }
