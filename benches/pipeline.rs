@@ -14,7 +14,8 @@
 //! reading of the live localiser as the pipeline makes it during a contact
 //! (every face hypothesis of a two-link finger, and the force at the point;
 //! the budget is 4 fingers at 1 kHz within a quarter of a core, 62.5 µs a
-//! reading).
+//! reading), under the noise model the pipeline gives calibrated joints and,
+//! beside it, under white noise alone.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -209,6 +210,23 @@ fn bench(c: &mut Criterion) {
             let r = &readings[k % readings.len()];
             k += 1;
             let status = live.update(finger, black_box(r), &noise);
+            if let Some(fix) = status.best {
+                let pose = forward(finger, &r.hand, &r.joints).expect("pose");
+                black_box(estimate_force(finger, &pose, &r.joints, fix.face.link, &fix.point).ok());
+            }
+        })
+    });
+    // The same readings under a white-noise-only model (no calibration
+    // error, no blind combination: what the compute path uses), for the
+    // cost of the calibration terms side by side.
+    let white = vec![JointNoise::white(sigma); 2];
+    let mut live2 = LiveLocalizer::new(finger, None, opts).expect("localiser");
+    let mut k2 = 0usize;
+    g.bench_function("live_localisation_white_noise_model_per_reading", |b| {
+        b.iter(|| {
+            let r = &readings[k2 % readings.len()];
+            k2 += 1;
+            let status = live2.update(finger, black_box(r), &white);
             if let Some(fix) = status.best {
                 let pose = forward(finger, &r.hand, &r.joints).expect("pose");
                 black_box(estimate_force(finger, &pose, &r.joints, fix.face.link, &fix.point).ok());

@@ -137,14 +137,18 @@ pub(super) struct Information {
     gb: Vector3<f64>,
     gs: f64,
     gw: f64,
-    /// The calibrations' blind spot (see [`Information::solve`]): per joint
-    /// i, error axis x and deflection axis y (index `9i + 3x + y`),
-    /// `Σ λ^k h_r j_r[x] σ_xy θ_k[y]` and `Σ λ^k h_r j_r[x] σ_xy` over the
-    /// rows, and `Σ λ^k θ_k`, `Σ λ^k` over the readings.
+    /// The calibrations' blind spot (see [`Information::blind_covariance`]):
+    /// per joint i, error axis x and deflection axis y (index `9i + 3x + y`)
+    /// `Σ_k λ^k T_kx θ_k[y]`, and per joint and error axis (`3i + x`)
+    /// `Σ_k λ^k T_kx`, with `T_kx = Σ_r h_r j_r[x]` over reading k's rows;
+    /// `Σ λ^k θ_k` and `Σ λ^k` over the readings, and each joint's blind
+    /// combination.
     #[serde(default)]
     blind: Vec<[f64; P]>,
     #[serde(default)]
     blind_at_zero: Vec<[f64; P]>,
+    #[serde(default)]
+    blind_dir: Vec<[f64; 3]>,
     #[serde(default)]
     theta_sum: Vec<[f64; 3]>,
     #[serde(default)]
@@ -212,7 +216,8 @@ impl Information {
             gs: 0.0,
             gw: 0.0,
             blind: vec![[0.0; P]; 3 * biases],
-            blind_at_zero: vec![[0.0; P]; 3 * biases],
+            blind_at_zero: vec![[0.0; P]; biases],
+            blind_dir: vec![[0.0; 3]; biases / 3],
             theta_sum: vec![[0.0; 3]; biases / 3],
             theta_weight: 0.0,
         }
@@ -333,6 +338,8 @@ impl Information {
                 + 1e-300;
         }
         let face_sd = cov[0][0].sqrt();
+        // This reading's rows summed per joint and error axis, T_x.
+        let mut score = [[[0.0; P]; 3]; MAX_LINKS];
         let li = lower_inverse(&cholesky(&cov, m)?, m);
         let whiten =
             |r: usize, f: &dyn Fn(usize) -> f64| -> f64 { (0..=r).map(|k| li[r][k] * f(k)).sum() };
@@ -366,8 +373,21 @@ impl Information {
                 self.eb += da * dd.component_mul(&white[i]);
             }
             self.push(&h, whiten(r, &|k| rows.d[k]));
-            self.add_blind(&h, &js[..nj], &blind[..nj], theta);
+            for i in 0..nj {
+                if blind[i] == Vector3::zeros() {
+                    continue;
+                }
+                for x in 0..3 {
+                    let c = js[i][x];
+                    if c != 0.0 {
+                        for u in 0..self.p {
+                            score[i][x][u] += h[u] * c;
+                        }
+                    }
+                }
+            }
         }
+        self.add_blind(&score[..nj], &blind[..nj], theta);
         if theta.len() >= nj && nj <= self.theta_sum.len() {
             for (sum, t) in self.theta_sum.iter_mut().zip(&theta[..nj]) {
                 for (s, v) in sum.iter_mut().zip(t.iter()) {
@@ -400,35 +420,33 @@ impl Information {
         Some(face_sd)
     }
 
-    /// One whitened row's share of the calibrations' blind spot: `js[i]`
-    /// its whitened coefficients of joint i's deflection error, `blind[i]`
-    /// that joint's blind combination, `theta` every joint's deflection in
-    /// this reading.
+    /// One reading's share of the calibrations' blind spot: `score[i][x]`
+    /// the sum of its whitened rows times their coefficient of joint i's
+    /// deflection error on axis x, `blind[i]` that joint's blind
+    /// combination, `theta` every joint's deflection in this reading.
     fn add_blind(
         &mut self,
-        h: &[f64; P],
-        js: &[Vector3<f64>],
+        score: &[[[f64; P]; 3]],
         blind: &[Vector3<f64>],
         theta: &[Vector3<f64>],
     ) {
         let p = self.p;
-        for (i, (j, n)) in js.iter().zip(blind).enumerate() {
+        for (i, (t_i, n)) in score.iter().zip(blind).enumerate() {
             let (Some(t), true) = (theta.get(i), 9 * i + 9 <= self.blind.len()) else {
                 continue;
             };
             if *n == Vector3::zeros() {
                 continue;
             }
-            for x in 0..3 {
+            self.blind_dir[i] = (*n).into();
+            for (x, tx) in t_i.iter().enumerate() {
+                for u in 0..p {
+                    self.blind_at_zero[3 * i + x][u] += tx[u];
+                }
                 for y in 0..3 {
-                    let coef = j[x] * n[x] * n[y];
-                    if coef == 0.0 {
-                        continue;
-                    }
-                    let k = 9 * i + 3 * x + y;
+                    let col = &mut self.blind[9 * i + 3 * x + y];
                     for u in 0..p {
-                        self.blind_at_zero[k][u] += h[u] * coef;
-                        self.blind[k][u] += h[u] * coef * t[y];
+                        col[u] += tx[u] * t[y];
                     }
                 }
             }
@@ -484,11 +502,8 @@ impl Information {
         if !(scale > 0.0 && scale.is_finite()) {
             return None;
         }
-        let inv = spd_inverse(&a, p)?;
-        let mut x = [0.0; P];
-        for i in 0..p {
-            x[i] = (0..p).map(|j| inv[i][j] * rhs[j]).sum();
-        }
+        let l = cholesky(&a, p)?;
+        let x = cholesky_solve(&l, p, &rhs);
         // The contact is the centre less ρ n (the point itself without
         // rolling): J x with J = (I, −n) on (o, ρ).
         let jrow = |i: usize| -> [f64; P] {
@@ -504,30 +519,21 @@ impl Information {
             (0..p).map(|u| j[u] * x[u]).sum()
         });
         // Covariance of the contact: J A⁻¹ (W + P) A⁻¹ Jᵀ.
-        let left: [[f64; P]; 3] = std::array::from_fn(|i| {
-            let j = jrow(i);
-            let mut row = [0.0; P];
-            for (w, slot) in row.iter_mut().enumerate().take(p) {
-                *slot = (0..p).map(|u| j[u] * inv[u][w]).sum();
-            }
-            row
-        });
-        let mut covariance = Matrix3::zeros();
-        for i in 0..3 {
-            for k in 0..3 {
-                let mut v = 0.0;
-                for u in 0..p {
-                    if left[i][u] == 0.0 {
-                        continue;
-                    }
-                    for w in 0..p {
-                        let mid = self.w[u][w] + if u == w { self.prior(u) } else { 0.0 };
-                        v += left[i][u] * mid * left[k][w];
-                    }
+        // A is symmetric: the rows of J A⁻¹ are A⁻¹ Jᵀ's columns.
+        let left: [[f64; P]; 3] = std::array::from_fn(|i| cholesky_solve(&l, p, &jrow(i)));
+        // (W + P) Jᵀ-side first: p × 3, then the 3 × 3 product.
+        let mut mid_left = [[0.0; 3]; P];
+        for (u, row) in mid_left.iter_mut().enumerate().take(p) {
+            for (i, slot) in row.iter_mut().enumerate() {
+                let mut v = self.prior(u) * left[i][u];
+                for w in 0..p {
+                    v += self.w[u][w] * left[i][w];
                 }
-                covariance[(i, k)] = v;
+                *slot = v;
             }
         }
+        let mut covariance =
+            Matrix3::from_fn(|i, k| (0..p).map(|u| left[i][u] * mid_left[u][k]).sum());
         covariance += self.blind_covariance(&left);
         let trace = covariance.trace();
         // A point block below 1e-12 of its scale is not determined.
@@ -576,17 +582,25 @@ impl Information {
         if self.theta_weight <= 0.0 {
             return out;
         }
-        for (k, (b, b0)) in self.blind.iter().zip(&self.blind_at_zero).enumerate() {
-            let (i, y) = (k / 9, k % 3);
-            let mean = self
-                .theta_sum
-                .get(i)
-                .map_or(0.0, |t| t[y] / self.theta_weight);
+        for (k, b) in self.blind.iter().enumerate() {
+            let (i, x, y) = (k / 9, (k / 3) % 3, k % 3);
+            let (Some(n), Some(b0), Some(t)) = (
+                self.blind_dir.get(i),
+                self.blind_at_zero.get(3 * i + x),
+                self.theta_sum.get(i),
+            ) else {
+                continue;
+            };
+            let sd = n[x] * n[y];
+            if sd == 0.0 {
+                continue;
+            }
+            let mean = t[y] / self.theta_weight;
             let u = Vector3::from_fn(|r, _| {
                 (0..self.p)
                     .map(|w| left[r][w] * (b[w] - mean * b0[w]))
                     .sum::<f64>()
-            });
+            }) * sd;
             out += u * u.transpose();
         }
         out
@@ -611,6 +625,22 @@ fn cholesky<const N: usize>(s: &[[f64; N]; N], m: usize) -> Option<[[f64; N]; N]
     Some(l)
 }
 
+/// The solution x of `L Lᵀ x = b` on the leading m entries (L from
+/// [`cholesky`]).
+fn cholesky_solve<const N: usize>(l: &[[f64; N]; N], m: usize, b: &[f64; N]) -> [f64; N] {
+    let mut y = [0.0; N];
+    for i in 0..m {
+        let v = b[i] - (0..i).map(|k| l[i][k] * y[k]).sum::<f64>();
+        y[i] = v / l[i][i];
+    }
+    let mut x = [0.0; N];
+    for i in (0..m).rev() {
+        let v = y[i] - (i + 1..m).map(|k| l[k][i] * x[k]).sum::<f64>();
+        x[i] = v / l[i][i];
+    }
+    x
+}
+
 /// The inverse of a lower-triangular m×m L (itself lower triangular).
 fn lower_inverse<const N: usize>(l: &[[f64; N]; N], m: usize) -> [[f64; N]; N] {
     let mut inv = [[0.0; N]; N];
@@ -625,7 +655,8 @@ fn lower_inverse<const N: usize>(l: &[[f64; N]; N], m: usize) -> [[f64; N]; N] {
 }
 
 /// The inverse of the leading m×m block of a symmetric positive definite
-/// matrix, `(L⁻¹)ᵀ L⁻¹`.
+/// matrix, `(L⁻¹)ᵀ L⁻¹` (the check of [`cholesky`] and [`lower_inverse`]).
+#[cfg(test)]
 fn spd_inverse<const N: usize>(a: &[[f64; N]; N], m: usize) -> Option<[[f64; N]; N]> {
     let li = lower_inverse(&cholesky(a, m)?, m);
     let mut inv = [[0.0; N]; N];
@@ -665,6 +696,11 @@ mod tests {
                 let q: f64 = (0..3).map(|k| s[i][k] * inv[k][j]).sum();
                 assert!((q - f64::from(u8::from(i == j))).abs() < 1e-14);
             }
+        }
+        // [4,2,0;2,5,1;0,1,3] (1, −1, 2)ᵀ = (2, −1, 5)ᵀ.
+        let x = cholesky_solve(&l, 3, &[2.0, -1.0, 5.0]);
+        for (got, want) in x.iter().zip([1.0, -1.0, 2.0]) {
+            assert!((got - want).abs() < 1e-14, "{x:?}");
         }
         s[2][2] = -1.0;
         assert!(cholesky(&s, 3).is_none());
