@@ -349,6 +349,12 @@ fn experiment(
                     100.0 * s.paper_3_answered
                 );
             }
+            for f in &r.failed {
+                println!(
+                    "case {} ({} pad) left out: the simulator could not settle it ({})",
+                    f.case, f.pad, f.error
+                );
+            }
         }
     }
     Ok(())

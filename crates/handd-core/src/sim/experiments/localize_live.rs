@@ -117,9 +117,21 @@ pub struct LiveSummary {
     pub paper_3_answered: f64,
 }
 
+/// A case the simulator could not run to its end (its equilibrium solve
+/// failed to converge): left out of the figures, and said.
+#[derive(Debug, Clone, Serialize)]
+pub struct FailedCase {
+    /// The case's index in the run.
+    pub case: usize,
+    pub pad: String,
+    pub error: String,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct LiveExperiment {
     pub cases: Vec<LiveCase>,
+    /// Cases the simulator could not settle (not in `cases` or `summary`).
+    pub failed: Vec<FailedCase>,
     pub summary: Vec<LiveSummary>,
     /// Calibration mean error per axis vs truth, base and distal joint, rad.
     pub calibration_mean_error: [[f64; 3]; 2],
@@ -150,12 +162,24 @@ pub fn run(
     ];
     let mut rng = SimRng::fork(seed, "localize-live");
     let mut out = Vec::with_capacity(cases);
+    let mut failed = Vec::new();
     for k in 0..cases {
         let case_config = SimConfig {
             seed: seed.wrapping_mul(1_000_003).wrapping_add(k as u64),
             ..config.clone()
         };
-        out.push(one_case(&case_config, model, &cals, k % 2, &mut rng)?);
+        match one_case(&case_config, model, &cals, k % 2, &mut rng) {
+            Ok(c) => out.push(c),
+            // The simulator's own failure in one case (a press it cannot
+            // settle) leaves the other cases standing; anything else is an
+            // error of the study.
+            Err(ExperimentError::Sim(e)) => failed.push(FailedCase {
+                case: k,
+                pad: if k % 2 == 0 { "proximal" } else { "distal" }.into(),
+                error: e.to_string(),
+            }),
+            Err(e) => return Err(e),
+        }
     }
     let summary = ["proximal", "distal"]
         .iter()
@@ -163,6 +187,7 @@ pub fn run(
         .collect();
     Ok(LiveExperiment {
         cases: out,
+        failed,
         summary,
         calibration_mean_error: [
             c0.vs_truth.map(|a| a.mean_abs_error),
