@@ -18,12 +18,16 @@
 //!   H = Σ λ^k h hᵀ    g = Σ λ^k h d̃    s = Σ λ^k d̃²    m = Σ λ^k rows
 //!   W = Σ λ^2k h hᵀ                                   (the score's white covariance)
 //!   E_A = Σ λ^k D̃a Σw D̃aᵀ,  E_b = Σ λ^k D̃a Σw D̃d     (errors in the regressors a)
+//!   B_xy = Σ λ^k T_x (θ − θ̄)[y]                     (the blind combination, per joint)
 //! ```
 //!
 //! with k the reading's age. With the prior `|β|²` (P = diag(0, I)) the
 //! estimate solves `(H + P − E_A) x = g − E_b` (the corrections on the c
-//! block, and with rolling below on (c, ρ)), its covariance is the sandwich `A⁻¹ (W + P) A⁻¹` (A the matrix
-//! on the left; without forgetting, W + P = A and this is A⁻¹), and the
+//! block, and with rolling below on (c, ρ)), its covariance is the sandwich
+//! `A⁻¹ (W + P + Σ σ²_xy B_xy B_xyᵀ) A⁻¹` (A the matrix on the left; without
+//! forgetting and the blind term, W + P = A and this is A⁻¹; T_x is a
+//! reading's whitened rows times their coefficient of the joint's error on
+//! axis x, see [`Information::blind_covariance`]), and the
 //! residual `s − 2 gᵀx + xᵀ H x + |β|²` has about `m − 3` degrees of freedom
 //! and, for unit rows, a standard deviation of `√(2 Σ λ^2k rows)`.
 //!
@@ -387,8 +391,11 @@ impl Information {
                 }
             }
         }
-        self.add_blind(&score[..nj], &blind[..nj], theta);
-        if theta.len() >= nj && nj <= self.theta_sum.len() {
+        // The blind term needs every carrying joint's deflection (it is
+        // left out of a reading without them: its mean would not match).
+        if theta.len() >= nj {
+            self.size_blind();
+            self.add_blind(&score[..nj], &blind[..nj], theta);
             for (sum, t) in self.theta_sum.iter_mut().zip(&theta[..nj]) {
                 for (s, v) in sum.iter_mut().zip(t.iter()) {
                     *s += v;
@@ -420,6 +427,23 @@ impl Information {
         Some(face_sd)
     }
 
+    /// The blind term's sums at their sizes (empty in a state saved before
+    /// they existed).
+    fn size_blind(&mut self) {
+        let links = self.biases / 3;
+        if self.blind.len() != 9 * links
+            || self.blind_at_zero.len() != 3 * links
+            || self.blind_dir.len() != links
+            || self.theta_sum.len() != links
+        {
+            self.blind = vec![[0.0; P]; 9 * links];
+            self.blind_at_zero = vec![[0.0; P]; 3 * links];
+            self.blind_dir = vec![[0.0; 3]; links];
+            self.theta_sum = vec![[0.0; 3]; links];
+            self.theta_weight = 0.0;
+        }
+    }
+
     /// One reading's share of the calibrations' blind spot: `score[i][x]`
     /// the sum of its whitened rows times their coefficient of joint i's
     /// deflection error on axis x, `blind[i]` that joint's blind
@@ -435,10 +459,11 @@ impl Information {
             let (Some(t), true) = (theta.get(i), 9 * i + 9 <= self.blind.len()) else {
                 continue;
             };
+            // The latest combination, zero included (the term then ends).
+            self.blind_dir[i] = (*n).into();
             if *n == Vector3::zeros() {
                 continue;
             }
-            self.blind_dir[i] = (*n).into();
             for (x, tx) in t_i.iter().enumerate() {
                 for u in 0..p {
                     self.blind_at_zero[3 * i + x][u] += tx[u];
@@ -533,11 +558,16 @@ impl Information {
             }
         }
         let mut covariance =
-            Matrix3::from_fn(|i, k| (0..p).map(|u| left[i][u] * mid_left[u][k]).sum());
+            Matrix3::from_fn(|i, k| (0..p).map(|u| left[i][u] * mid_left[u][k]).sum::<f64>());
+        // A point block below 1e-12 of its scale is not determined (by the
+        // rows' own information: the blind term only widens the radius).
+        let own = covariance.trace();
+        if !(own.is_finite() && own >= 0.0) || own * scale > 1e12 {
+            return None;
+        }
         covariance += self.blind_covariance(&left);
         let trace = covariance.trace();
-        // A point block below 1e-12 of its scale is not determined.
-        if !(trace.is_finite() && trace >= 0.0) || trace * scale > 1e12 {
+        if !(trace.is_finite() && trace >= 0.0) {
             return None;
         }
         let mut ssr = self.s;
@@ -571,11 +601,16 @@ impl Information {
     /// white rows, which average it away), so it is not estimated; it
     /// enters the covariance as an error `M_i (θ_k − θ̄_i)` of joint i in
     /// reading k, θ̄_i the deflection's (forgetting-weighted) mean over the
-    /// contact, with the entries of M_i independent and of standard
-    /// deviation `n_x n_y`, n the joint's blind combination
-    /// ([`JointNoise::blind`]): the change along it may be missed whole
-    /// (M = −n nᵀ), and the signs of n are not known. The estimate's error
-    /// from it is `A⁻¹ Σ_xy M_xy B_xy`,
+    /// contact and θ_k the *measured* deflection, with the entries of M_i
+    /// independent and of standard deviation `n_x n_y`, n the joint's blind
+    /// combination ([`JointNoise::blind`]). The change the sensors miss
+    /// comes with the change they see (the same load makes both), so it is
+    /// bounded by the measured excursion: on the axes of the blind
+    /// combination the error may be as large as the excursion on them, the
+    /// signs unknown. (The error itself is `−n nᵀ` times the *true*
+    /// excursion, which the measurement hardly shows along n; the
+    /// independent entries are a bound, not that matrix.) The estimate's
+    /// error from it is `A⁻¹ Σ_xy M_xy B_xy`,
     /// `B_xy = Σ_k λ^k h_k j_k[x] (θ_k − θ̄)[y]`.
     fn blind_covariance(&self, left: &[[f64; P]; 3]) -> Matrix3<f64> {
         let mut out = Matrix3::zeros();

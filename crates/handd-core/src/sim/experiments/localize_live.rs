@@ -38,6 +38,7 @@ use crate::estimation::model::{FaceRef, HandModel};
 use crate::hand::device::Sample;
 use crate::motion::Trajectory;
 use crate::pipeline::{ContactSource, ContactState, JointCalibration, Pipeline, PipelineConfig};
+use crate::sim::finger::SimError;
 use crate::sim::hand::{SimConfig, SimHand, SimStep};
 use crate::sim::objects::{Object, Sphere};
 use crate::sim::rng::SimRng;
@@ -121,7 +122,7 @@ pub struct LiveSummary {
 /// failed to converge): left out of the figures, and said.
 #[derive(Debug, Clone, Serialize)]
 pub struct FailedCase {
-    /// The case's index in the run.
+    /// The case's index in the run, from 0.
     pub case: usize,
     pub pad: String,
     pub error: String,
@@ -170,10 +171,12 @@ pub fn run(
         };
         match one_case(&case_config, model, &cals, k % 2, &mut rng) {
             Ok(c) => out.push(c),
-            // The simulator's own failure in one case (a press it cannot
-            // settle) leaves the other cases standing; anything else is an
-            // error of the study.
-            Err(ExperimentError::Sim(e)) => failed.push(FailedCase {
+            // The simulator's own failure in one case (a press its
+            // equilibrium solve cannot settle) leaves the other cases
+            // standing; anything else is an error of the study. The cases
+            // share one random stream, so a case that fails early shifts
+            // the draws of those after it.
+            Err(ExperimentError::Sim(e @ SimError::Solve(_))) => failed.push(FailedCase {
                 case: k,
                 pad: if k % 2 == 0 { "proximal" } else { "distal" }.into(),
                 error: e.to_string(),
