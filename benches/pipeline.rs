@@ -17,6 +17,9 @@
 //! reading), under the noise model the pipeline gives calibrated joints and,
 //! beside it, under white noise alone.
 
+#[path = "common/live_press.rs"]
+mod live_press;
+
 use std::hint::black_box;
 use std::time::Duration;
 
@@ -25,8 +28,7 @@ use handd::bus::CanFrame;
 use handd::estimation::calibration::{Calibration, FeatureSpec};
 use handd::estimation::force::estimate_force;
 use handd::estimation::kinematics::forward;
-use handd::estimation::localize::live::{JointNoise, LiveLocalizer, LiveOptions};
-use handd::estimation::localize::synth::PadPress;
+use handd::estimation::localize::live::LiveLocalizer;
 use handd::estimation::model::HandModel;
 use handd::estimation::surface::{ContactDetector, TraceOptions};
 use handd::hand::device::Sample;
@@ -36,7 +38,7 @@ use handd::sim::excitation::Excitation;
 use handd::sim::firmware::Firmware;
 use handd::sim::hand::{SimConfig, SimHand};
 use handd::sim::scene::Scene;
-use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Vector3};
 
 fn frames(n: usize) -> Vec<CanFrame> {
     let scene = Scene {
@@ -168,71 +170,38 @@ fn bench(c: &mut Criterion) {
             black_box(pipeline.process(&sample, &hand, false));
         })
     });
-    // A distal-pad press rocked ±5°, 0.3° noise: 2000 readings, cycled.
+    // A distal-pad press rocked ±5°, 0.3° noise: 2000 readings, cycled;
+    // under the noise model the pipeline gives a calibrated joint, and
+    // under white noise alone (what the compute path uses) for the cost of
+    // the calibration terms side by side.
     let finger = &model.fingers[0];
-    let press = PadPress::new(finger, 1, [0.4, 0.6, 0.5, 0.3, 0.5]);
-    let base = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.5, 0.8));
-    let c = Vector3::new(0.3, 0.0, 0.1);
-    let mut readings = press
-        .readings(finger, &c, &base, 5f64.to_radians(), 2000)
-        .expect("equilibrium");
-    let mut seed = 0x2545_f491_4f6c_dd1du64;
-    for r in &mut readings {
-        for th in &mut r.joints {
-            for k in 0..3 {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                let u = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-                th[k] += u * 0.3f64.to_radians() * 12f64.sqrt();
-            }
-        }
+    let readings = live_press::readings(finger);
+    for (name, noise) in [
+        (
+            "live_localisation_per_reading",
+            live_press::calibrated(true),
+        ),
+        (
+            "live_localisation_white_noise_model_per_reading",
+            live_press::white(),
+        ),
+    ] {
+        let mut live = LiveLocalizer::new(finger, None, live_press::options()).expect("localiser");
+        let mut k = 0usize;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let r = &readings[k % readings.len()];
+                k += 1;
+                let status = live.update(finger, black_box(r), &noise);
+                if let Some(fix) = status.best {
+                    let pose = forward(finger, &r.hand, &r.joints).expect("pose");
+                    black_box(
+                        estimate_force(finger, &pose, &r.joints, fix.face.link, &fix.point).ok(),
+                    );
+                }
+            })
+        });
     }
-    let opts = LiveOptions {
-        forgetting: LiveOptions::forgetting_for(1.0, 1000.0),
-        ..LiveOptions::default()
-    };
-    let mut live = LiveLocalizer::new(finger, None, opts).expect("localiser");
-    // The noise model the pipeline gives a calibrated joint: white noise,
-    // the calibration's error, and the blind combination of two sensors.
-    let sigma = 0.3f64.to_radians();
-    let noise = vec![
-        JointNoise {
-            white: [sigma; 3],
-            systematic: [sigma; 3],
-            blind: JointNoise::blind_from_error(&[sigma; 3]),
-        };
-        2
-    ];
-    let mut k = 0usize;
-    g.bench_function("live_localisation_per_reading", |b| {
-        b.iter(|| {
-            let r = &readings[k % readings.len()];
-            k += 1;
-            let status = live.update(finger, black_box(r), &noise);
-            if let Some(fix) = status.best {
-                let pose = forward(finger, &r.hand, &r.joints).expect("pose");
-                black_box(estimate_force(finger, &pose, &r.joints, fix.face.link, &fix.point).ok());
-            }
-        })
-    });
-    // The same readings under a white-noise-only model (no calibration
-    // error, no blind combination: what the compute path uses), for the
-    // cost of the calibration terms side by side.
-    let white = vec![JointNoise::white(sigma); 2];
-    let mut live2 = LiveLocalizer::new(finger, None, opts).expect("localiser");
-    let mut k2 = 0usize;
-    g.bench_function("live_localisation_white_noise_model_per_reading", |b| {
-        b.iter(|| {
-            let r = &readings[k2 % readings.len()];
-            k2 += 1;
-            let status = live2.update(finger, black_box(r), &white);
-            if let Some(fix) = status.best {
-                let pose = forward(finger, &r.hand, &r.joints).expect("pose");
-                black_box(estimate_force(finger, &pose, &r.joints, fix.face.link, &fix.point).ok());
-            }
-        })
-    });
     g.finish();
 }
 

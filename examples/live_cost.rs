@@ -10,60 +10,29 @@
 //!
 //!     cargo run --release --example live_cost
 
+#[path = "../benches/common/live_press.rs"]
+mod live_press;
+
 use std::hint::black_box;
 use std::time::Instant;
 
-use handd::estimation::localize::live::{JointNoise, LiveLocalizer, LiveOptions};
-use handd::estimation::localize::synth::PadPress;
+use handd::estimation::localize::live::LiveLocalizer;
 use handd::estimation::model::HandModel;
-use nalgebra::{UnitQuaternion, Vector3};
 
 const ROUNDS: usize = 15;
 
 fn main() {
     let model = HandModel::default_sdm();
     let finger = &model.fingers[0];
-    let press = PadPress::new(finger, 1, [0.4, 0.6, 0.5, 0.3, 0.5]);
-    let base = UnitQuaternion::from_scaled_axis(Vector3::new(0.3, -0.5, 0.8));
-    let c = Vector3::new(0.3, 0.0, 0.1);
-    let mut readings = press
-        .readings(finger, &c, &base, 5f64.to_radians(), 2000)
-        .expect("equilibrium");
-    // The bench's noise: uniform, 0.3° RMS (xorshift, fixed seed).
-    let mut seed = 0x2545_f491_4f6c_dd1du64;
-    for r in &mut readings {
-        for th in &mut r.joints {
-            for k in 0..3 {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                let u = (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
-                th[k] += u * 0.3f64.to_radians() * 12f64.sqrt();
-            }
-        }
-    }
-    let opts = LiveOptions {
-        forgetting: LiveOptions::forgetting_for(1.0, 1000.0),
-        ..LiveOptions::default()
-    };
-    let sigma = 0.3f64.to_radians();
-    let calibrated = |blind: [f64; 3]| {
-        vec![
-            JointNoise {
-                white: [sigma; 3],
-                systematic: [sigma; 3],
-                blind,
-            };
-            2
-        ]
-    };
+    let readings = live_press::readings(finger);
+    let opts = live_press::options();
     let models = [
+        ("pipeline's model", live_press::calibrated(true)),
         (
-            "pipeline's model",
-            calibrated(JointNoise::blind_from_error(&[sigma; 3])),
+            "without the blind combination",
+            live_press::calibrated(false),
         ),
-        ("without the blind combination", calibrated([0.0; 3])),
-        ("white noise alone", vec![JointNoise::white(sigma); 2]),
+        ("white noise alone", live_press::white()),
     ];
     let mut best = [f64::INFINITY; 3];
     for _ in 0..ROUNDS {
