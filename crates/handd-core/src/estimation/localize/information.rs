@@ -219,10 +219,11 @@ impl Information {
             gb: Vector3::zeros(),
             gs: 0.0,
             gw: 0.0,
-            blind: vec![[0.0; P]; 3 * biases],
-            blind_at_zero: vec![[0.0; P]; biases],
-            blind_dir: vec![[0.0; 3]; biases / 3],
-            theta_sum: vec![[0.0; 3]; biases / 3],
+            // Sized by the first reading (`size_blind`).
+            blind: Vec::new(),
+            blind_at_zero: Vec::new(),
+            blind_dir: Vec::new(),
+            theta_sum: Vec::new(),
             theta_weight: 0.0,
         }
     }
@@ -427,8 +428,8 @@ impl Information {
         Some(face_sd)
     }
 
-    /// The blind term's sums at their sizes (empty in a state saved before
-    /// they existed).
+    /// The blind term's sums at their sizes (empty when new, and in a state
+    /// saved before they existed).
     fn size_blind(&mut self) {
         let links = self.biases / 3;
         if self.blind.len() != 9 * links
@@ -447,7 +448,8 @@ impl Information {
     /// One reading's share of the calibrations' blind spot: `score[i][x]`
     /// the sum of its whitened rows times their coefficient of joint i's
     /// deflection error on axis x, `blind[i]` that joint's blind
-    /// combination, `theta` every joint's deflection in this reading.
+    /// combination, `theta` every joint's deflection in this reading (at
+    /// least one per entry of `score`; the sums sized by `size_blind`).
     fn add_blind(
         &mut self,
         score: &[[[f64; P]; 3]],
@@ -455,10 +457,7 @@ impl Information {
         theta: &[Vector3<f64>],
     ) {
         let p = self.p;
-        for (i, (t_i, n)) in score.iter().zip(blind).enumerate() {
-            let (Some(t), true) = (theta.get(i), 9 * i + 9 <= self.blind.len()) else {
-                continue;
-            };
+        for (i, ((t_i, n), t)) in score.iter().zip(blind).zip(theta).enumerate() {
             // The latest combination, zero included (the term then ends).
             self.blind_dir[i] = (*n).into();
             if *n == Vector3::zeros() {
