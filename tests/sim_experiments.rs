@@ -76,6 +76,28 @@ fn localize_experiment_finds_the_edge() {
     assert_eq!(r.best_faces, vec!["distal:-z"; 3]);
 }
 
+/// Seed 12's second proximal press: the calibration's error made the force
+/// fitted at the true point lean 2.6 : 1 against the friction cone's 1 : 1,
+/// and the pad lost to the link's end face 56 mm away (a radius of 0.7 mm,
+/// 84 % of the pad's errors within 2σ). The friction test now allows for
+/// the force's own error: the case's points are on the pad, and where the
+/// end face still explains the readings the radius reaches it.
+#[test]
+fn a_calibration_error_that_tilts_the_force_does_not_move_the_point_off_the_pad() {
+    let r =
+        experiments::localize_live::run(&SimConfig::default(), &HandModel::default_sdm(), 10, 12)
+            .unwrap();
+    let s = r.summary.iter().find(|s| s.pad == "proximal").unwrap();
+    eprintln!("{}", serde_json::to_string_pretty(s).unwrap());
+    let within = s.within_2_sigma.unwrap_or(0.0);
+    assert!(within >= 0.9, "proximal pad: {within} within 2σ");
+    for c in r.cases.iter().filter(|c| c.pad == "proximal") {
+        if let Some(e) = c.live_median_error_m {
+            assert!(e < 0.003, "{c:?}");
+        }
+    }
+}
+
 /// Presses on random knobs at random hand orientations (no scene file),
 /// rocked ±5°: the stream's live point is within 3 mm of the
 /// simulator's true contact (median over the second half of the rocking)

@@ -24,6 +24,7 @@
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
+use super::constraints::MAX_LINKS;
 use super::prepared::{JointModel, Prepared};
 use super::sym::Sym3;
 use crate::estimation::geometry::skew;
@@ -182,6 +183,78 @@ pub(super) fn point_force(prep: &Prepared, link: usize, c: &Vector3<f64>) -> Opt
         unobservable,
         residual: r2.sqrt(),
     })
+}
+
+/// How [`point_force`]'s force at `c` on `link` moves with the deflections:
+/// `δF = Σ_j K_j δθ_j` over the joints proximal to the contact, `K_j = M⁺
+/// G_jᵀ`, `G_j = A_j [c − p_j]×`, with `M⁺` the fit's minimum-norm inverse
+/// (no change along an unobservable axis); zero for the other joints.
+/// `None` where [`point_force`] has no force.
+pub(super) fn force_gains(
+    prep: &Prepared,
+    link: usize,
+    c: &Vector3<f64>,
+) -> Option<[Matrix3<f64>; MAX_LINKS]> {
+    let proximal = prep.joints.get(..=link)?;
+    let mut gains = [Matrix3::zeros(); MAX_LINKS];
+    let mut m = Matrix3::zeros();
+    for (j, k) in proximal.iter().zip(gains.iter_mut()) {
+        let g = j.a * skew(&(c - j.pivot));
+        m += g.tr_mul(&g);
+        *k = g.transpose();
+    }
+    let pinv = minimum_norm_inverse(&m, link, &(c - prep.joints[0].pivot))?;
+    for k in gains.iter_mut().take(proximal.len()) {
+        *k = pinv * *k;
+    }
+    Some(gains)
+}
+
+/// [`solve`]'s minimum-norm inverse of M: direct where the rank is
+/// certainly full, for a first-link contact regularised along the lever and
+/// projected off it, else [`pseudo_inverse`].
+fn minimum_norm_inverse(
+    m: &Matrix3<f64>,
+    link: usize,
+    lever: &Vector3<f64>,
+) -> Option<Matrix3<f64>> {
+    let tr = m.trace();
+    if !(tr > 0.0 && tr.is_finite()) {
+        return None;
+    }
+    if link == 0 {
+        let r2 = lever.norm_squared();
+        let reg = m + lever * lever.transpose() * (tr / (3.0 * r2));
+        if let Some(inv) = Sym3::from_matrix(&reg).inverse(RANK_TOL) {
+            let off = Matrix3::identity() - lever * lever.transpose() / r2;
+            return Some(off * inv.to_matrix() * off);
+        }
+    } else if let Some(inv) = Sym3::from_matrix(m).inverse(RANK_TOL) {
+        return Some(inv.to_matrix());
+    }
+    pseudo_inverse(m)
+}
+
+/// The minimum-norm inverse of a symmetric 3×3 M with `estimate_force`'s
+/// rank decision (at most one null direction).
+fn pseudo_inverse(m: &Matrix3<f64>) -> Option<Matrix3<f64>> {
+    let eig = SymmetricEigen::new(*m);
+    let lmax = eig.eigenvalues.max();
+    if lmax <= 0.0 || !lmax.is_finite() {
+        return None;
+    }
+    let mut inv = Matrix3::zeros();
+    let mut nulls = 0;
+    for i in 0..3 {
+        let v = eig.eigenvectors.column(i);
+        let l = eig.eigenvalues[i];
+        if l > RANK_TOL * lmax {
+            inv += v * v.transpose() / l;
+        } else {
+            nulls += 1;
+        }
+    }
+    (nulls <= 1).then_some(inv)
 }
 
 /// `M⁻¹ b` for a symmetric 3×3 M when its rank is certainly full by

@@ -86,7 +86,7 @@ impl JointNoise {
         }
     }
 
-    fn white_var(&self) -> Vector3<f64> {
+    pub(super) fn white_var(&self) -> Vector3<f64> {
         Vector3::from(self.white.map(|s| s * s))
     }
 }
@@ -107,6 +107,9 @@ pub(super) struct Weighting {
 /// Unknowns: the point (or centre), three bias coordinates per joint and
 /// the rolling radius.
 const P: usize = 4 + 3 * MAX_LINKS;
+
+/// The most systematic unknowns: three per joint.
+pub(super) const BIASES: usize = 3 * MAX_LINKS;
 
 type Square = [[f64; P]; P];
 
@@ -192,6 +195,38 @@ impl Solution {
     pub fn excess(&self) -> f64 {
         let bound = self.dof.max(0.0) + 3.5 * self.spread;
         if bound > 0.0 { self.ssr / bound } else { 0.0 }
+    }
+}
+
+/// The systematic unknowns β (unit prior; joint-major, three per joint) as
+/// the readings estimate them.
+#[derive(Debug, Clone)]
+pub(super) struct Biases {
+    pub beta: [f64; BIASES],
+    /// The Cholesky factor of the matrix on the left.
+    l: Square,
+    p: usize,
+    count: usize,
+}
+
+impl Biases {
+    /// The variance of `q · β`'s estimate: `q̃ᵀ A⁻¹ q̃` (q̃ the point's
+    /// coordinates zero), `|L⁻¹ q̃|²` by one forward substitution. With
+    /// forgetting, A⁻¹ bounds the sandwich covariance from above.
+    pub fn variance(&self, q: &[f64; BIASES]) -> f64 {
+        let mut y = [0.0; P];
+        let mut sum = 0.0;
+        for i in 0..self.p {
+            let b = if (3..3 + self.count).contains(&i) {
+                q[i - 3]
+            } else {
+                0.0
+            };
+            let v = (b - (0..i).map(|k| self.l[i][k] * y[k]).sum::<f64>()) / self.l[i][i];
+            y[i] = v;
+            sum += v * v;
+        }
+        sum
     }
 }
 
@@ -498,12 +533,10 @@ impl Information {
         }
     }
 
-    /// The contact and its covariance, at the face normal `normal` (world)
-    /// of the latest reading when rolling is modelled; `None` while the
-    /// information does not fix all three coordinates (also when the
-    /// correction for noisy regressors takes away what looked like
-    /// information: that was the noise's own).
-    pub fn solve(&self, normal: &Vector3<f64>) -> Option<Solution> {
+    /// The matrix on the left (prior and corrections added) factored, the
+    /// solution x, and the point block's scale; `None` where it is not
+    /// positive definite.
+    fn factor(&self) -> Option<(Square, [f64; P], f64)> {
         let p = self.p;
         let mut a = self.h;
         for (i, row) in a.iter_mut().enumerate().take(p).skip(3) {
@@ -528,6 +561,34 @@ impl Information {
         }
         let l = cholesky(&a, p)?;
         let x = cholesky_solve(&l, p, &rhs);
+        Some((l, x, scale))
+    }
+
+    /// The calibrations' errors as the readings see them: the systematic
+    /// unknowns β at the solution, and the factor that gives the variance
+    /// of any combination of them. `None` where [`Self::solve`] has no
+    /// solution.
+    pub fn biases(&self) -> Option<Biases> {
+        let (l, x, _) = self.factor()?;
+        let mut beta = [0.0; BIASES];
+        beta[..self.biases].copy_from_slice(&x[3..3 + self.biases]);
+        Some(Biases {
+            beta,
+            l,
+            p: self.p,
+            count: self.biases,
+        })
+    }
+
+    /// The contact and its covariance, at the face normal `normal` (world)
+    /// of the latest reading when rolling is modelled; `None` while the
+    /// information does not fix all three coordinates (also when the
+    /// correction for noisy regressors takes away what looked like
+    /// information: that was the noise's own).
+    pub fn solve(&self, normal: &Vector3<f64>) -> Option<Solution> {
+        let p = self.p;
+        let (l, x, scale) = self.factor()?;
+        let rho = self.rolling_precision.map(|_| 3 + self.biases);
         // The contact is the centre less ρ n (the point itself without
         // rolling): J x with J = (I, −n) on (o, ρ).
         let jrow = |i: usize| -> [f64; P] {

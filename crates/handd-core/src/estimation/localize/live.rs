@@ -114,7 +114,8 @@
 //! the face in the current reading (extent, with the tolerance plus twice the
 //! radius), the force there (the fits of [`super::energy`] averaged in the
 //! link frame, any multiple of an unobservable axis added) presses into the
-//! face within its friction cone (μ = `max_friction`), and
+//! face within its friction cone (μ = `max_friction`) or outside it by less
+//! than its errors allow (below), and
 //! the weighted residual of all rows (the force consistency, or
 //! "minimum-energy", test in its least-squares form: χ²-distributed under
 //! the noise model) is at most κ² (`residual_tolerance`) times its 99.98th
@@ -132,6 +133,23 @@
 //! the face that is meant to touch; where both explain the readings, the
 //! pad is reported. A press on another face is still found: the pad then
 //! fails the friction cone (the force lies along it).
+//!
+//! The friction test allows for the force's own error. A calibration
+//! error of a fraction of a degree turns the torque a stiff joint reads,
+//! and with it the fitted force: in the simulator a press whose true force
+//! lay on the edge of the cone (the pad slipping on the knob as the hand
+//! rocked) was fitted leaning 2.6 : 1, and the pad lost to the link's end
+//! face 56 mm away. So a mean force outside the cone is first corrected
+//! for the calibration errors the readings estimate with the point
+//! ([`Information::biases`]), and rejected only where its excess
+//! `|F_t| − μ F_n` (least over the unobservable axis, [`cone_violation`])
+//! is more than [`FRICTION_SIGMAS`] standard deviations: those of the
+//! estimated errors, of the calibrations' varying share and of the white
+//! noise averaged over the readings, carried to the excess to first order
+//! ([`super::energy::force_gains`]). A pad that passes only so
+//! ([`Hypothesis::friction_within_errors`]) did not tell itself from the
+//! other faces that pass: the reported radius then reaches halfway to the
+//! farthest of them, as for two pads.
 //!
 //! Which pad: a contact on link L loads joint L and leaves every joint
 //! beyond it unloaded. Within the calibration's error and the pad's
@@ -160,8 +178,8 @@
 use nalgebra::Vector3;
 
 use super::constraints::{MAX_LINKS, ReadingFrame, rows};
-use super::energy::{PointForce, point_force};
-use super::information::{Information, Solution, Weighting};
+use super::energy::{PointForce, force_gains, point_force};
+use super::information::{BIASES, Information, Solution, Weighting};
 use super::intersect::point_violation;
 use super::prepared::FaceGeom;
 use super::{DEFAULT_EXTENT_TOLERANCE, LocalizeError, Reading};
@@ -195,6 +213,11 @@ pub const DEFAULT_MIN_READINGS: usize = 10;
 /// force needing more friction than that to stay put is not a contact on
 /// that face.
 pub const DEFAULT_MAX_FRICTION: f64 = 1.0;
+
+/// 2: a force outside the friction cone by less than twice the standard
+/// deviation of its violation (from the calibration's error and the white
+/// noise, see [`cone_violation`]) may still be inside it.
+pub const FRICTION_SIGMAS: f64 = 2.0;
 
 /// A quarter: a calibration's error is a smooth function of the deflection,
 /// and a held contact sweeps a few degrees of it, so part of it changes
@@ -304,8 +327,9 @@ pub struct Verdict {
     /// The point is this far off the face plane, m.
     pub off_plane: Option<f64>,
     /// No force explaining the deflections (their forgetting-weighted mean,
-    /// link frame) lies within the face's friction cone: the mean force's
-    /// tangential-to-normal ratio (infinite when it pulls).
+    /// link frame) lies within the face's friction cone, by more than its
+    /// errors allow (weighed only where the other tests pass): the tested
+    /// force's tangential-to-normal ratio (infinite when it pulls).
     pub friction: Option<f64>,
     /// No force can act at the point (it lies on the pivots).
     pub no_lever: bool,
@@ -362,6 +386,11 @@ pub struct Hypothesis {
     /// the contact of the latest reading, world, m, and its 1-σ radius.
     #[serde(default)]
     pub rolling: Option<(Vector3<f64>, f64)>,
+    /// The mean force needs more friction than μ, but by less than its
+    /// errors allow ([`FRICTION_SIGMAS`]): the friction test could not
+    /// tell this face from another (determined only).
+    #[serde(default)]
+    pub friction_within_errors: bool,
 }
 
 impl Hypothesis {
@@ -510,6 +539,7 @@ impl LiveLocalizer {
                             ..Verdict::default()
                         },
                         rolling: None,
+                        friction_within_errors: false,
                     },
                 }
             })
@@ -555,6 +585,7 @@ impl LiveLocalizer {
             t.report.residual = None;
             t.report.geometric_residual = 0.0;
             t.report.force = None;
+            t.report.friction_within_errors = false;
             t.report.verdict = Verdict {
                 undetermined: Some(None),
                 ..Verdict::default()
@@ -737,12 +768,18 @@ impl LiveLocalizer {
                 best = Some(h);
             }
         }
-        // Another consistent pad explains the readings too: the point is one
-        // of (at least) two, so its radius reaches halfway to the farthest
-        // other one (twice the radius covers it).
-        let rival = |p: &Vector3<f64>, face: FaceRef| {
+        // Another consistent pad explains the readings too (or any other
+        // consistent face, where the friction test passed the answer only
+        // within the force's errors): the point is one of (at least) two,
+        // so its radius reaches halfway to the farthest other one (twice the
+        // radius covers it).
+        let rival = |p: &Vector3<f64>, best: &Hypothesis| {
             self.hypotheses()
-                .filter(|h| h.face != face && h.consistent() && self.pads.contains(&h.face))
+                .filter(|h| {
+                    h.face != best.face
+                        && h.consistent()
+                        && (best.friction_within_errors || self.pads.contains(&h.face))
+                })
                 .filter_map(|h| h.point.map(|q| (q - p).norm()))
                 .fold(0.0, f64::max)
         };
@@ -754,7 +791,7 @@ impl LiveLocalizer {
                     Some(r) => r,
                     None => (h.point?, h.uncertainty?),
                 };
-                let uncertainty = radius.hypot(0.5 * rival(&point, h.face));
+                let uncertainty = radius.hypot(0.5 * rival(&point, h));
                 Some(LiveFix {
                     face: h.face,
                     point,
@@ -813,6 +850,7 @@ impl Track {
         let report = &mut self.report;
         report.force = None;
         report.rolling = None;
+        report.friction_within_errors = false;
         if opts.rolling_sd > 0.0 {
             self.rolling.add(&rows, &at, noise, theta, &weighting);
         }
@@ -845,7 +883,7 @@ impl Track {
             return;
         }
         self.weight_at = Some((sol.point, sol.radius));
-        self.report.verdict = self.tests(frame, &sol, face_sd, opts);
+        self.report.verdict = self.tests(frame, &sol, face_sd, noise, opts);
         // Rolling is reported where it explains the rows much better than
         // a fixed point does (its one more unknown is worth its χ²₁).
         // Otherwise the fixed point is reported, and its radius reaches the
@@ -862,12 +900,69 @@ impl Track {
         }
     }
 
+    /// Whether the mean force `mean` (link frame) of a point outside the
+    /// friction cone is outside it beyond its errors: the force with the
+    /// calibration errors the readings estimate ([`Information::biases`])
+    /// taken out, if it still needs more friction than μ by more than
+    /// [`FRICTION_SIGMAS`] standard deviations of that excess. Its error is
+    /// the estimated calibration errors' own, their varying share and the
+    /// white noise averaged over the readings, carried through
+    /// [`force_gains`] to first order. The force tested (link frame) when
+    /// it is outside, `None` when it may be inside.
+    fn outside_cone(
+        &self,
+        frame: &ReadingFrame,
+        point: &Vector3<f64>,
+        noise: &[JointNoise],
+        opts: &LiveOptions,
+        mean: &Vector3<f64>,
+        axis: Option<&Vector3<f64>>,
+    ) -> Option<Vector3<f64>> {
+        let link = self.geom.face.link;
+        let lf = &frame.prepared.links[link];
+        let (Some(gains), Some(biases)) = (
+            force_gains(&frame.prepared, link, point),
+            self.info.biases(),
+        ) else {
+            return Some(*mean);
+        };
+        let joints = (link + 1).min(noise.len()).min(MAX_LINKS);
+        let sd = |j: usize| Vector3::from(noise[j].systematic);
+        let mut shift = Vector3::zeros();
+        for (j, k) in gains.iter().enumerate().take(joints) {
+            let b = Vector3::from_fn(|x, _| biases.beta[3 * j + x]);
+            shift -= k * sd(j).component_mul(&b);
+        }
+        let corrected = mean + lf.link_dir(&shift);
+        let (violation, grad) =
+            cone_violation(&corrected, axis, &self.geom.normal, opts.max_friction)?;
+        if violation <= 0.0 {
+            return None;
+        }
+        // The excess's sensitivity to each joint's deflection error (per
+        // unit of β for the calibration's part).
+        let grad = lf.rot * grad;
+        let share = opts.varying_share.powi(2);
+        let mut q = [0.0; BIASES];
+        let mut var = 0.0;
+        for j in 0..joints {
+            let per_rad = gains[j].tr_mul(&grad);
+            let per_beta = per_rad.component_mul(&sd(j));
+            q[3 * j..3 * j + 3].copy_from_slice(per_beta.as_slice());
+            var += per_beta.norm_squared() * share
+                + per_rad.component_mul(&per_rad).dot(&noise[j].white_var()) / self.force_weight;
+        }
+        var += biases.variance(&q);
+        (violation > FRICTION_SIGMAS * var.max(0.0).sqrt()).then_some(corrected)
+    }
+
     /// Extent, pressing and residual tests of a determined point.
     fn tests(
         &mut self,
         frame: &ReadingFrame,
         sol: &Solution,
         face_sd: f64,
+        noise: &[JointNoise],
         opts: &LiveOptions,
     ) -> Verdict {
         let g = &self.geom;
@@ -881,6 +976,13 @@ impl Track {
         if off > tol + 3.0 * face_sd {
             v.off_plane = Some(off);
         }
+        let excess = sol.excess() / opts.residual_tolerance.powi(2);
+        if excess > 1.0 {
+            v.residual = Some(excess);
+        }
+        // The force's errors are weighed only for a point that passes the
+        // other tests (they cannot make a rejected one consistent).
+        let others_pass = v.consistent();
         match point_force(&frame.prepared, g.face.link, &sol.point) {
             Some(fit) => {
                 // The mean force in the link frame: one reading's fit is as
@@ -893,9 +995,20 @@ impl Track {
                 self.force_weight += 1.0;
                 let mean = self.force_sum / self.force_weight;
                 let axis = self.axis_sum.try_normalize(1e-12);
-                if !within_cone(&mean, axis.as_ref(), &g.normal, opts.max_friction) {
-                    let normal = -mean.dot(&g.normal);
-                    let tangential = (mean + g.normal * normal).norm();
+                let mu = opts.max_friction;
+                let outside = match cone_violation(&mean, axis.as_ref(), &g.normal, mu) {
+                    Some((violation, _)) if violation > 0.0 && others_pass => {
+                        let o =
+                            self.outside_cone(frame, &sol.point, noise, opts, &mean, axis.as_ref());
+                        self.report.friction_within_errors = o.is_none();
+                        o
+                    }
+                    Some((violation, _)) if violation > 0.0 => Some(mean),
+                    _ => None,
+                };
+                if let Some(tested) = outside {
+                    let normal = -tested.dot(&g.normal);
+                    let tangential = (tested + g.normal * normal).norm();
                     v.friction = Some(if normal > 0.0 {
                         tangential / normal
                     } else {
@@ -906,19 +1019,63 @@ impl Track {
             }
             None => v.no_lever = true,
         }
-        let excess = sol.excess() / opts.residual_tolerance.powi(2);
-        if excess > 1.0 {
-            v.residual = Some(excess);
-        }
         v
     }
+}
+
+/// The least violation `|F_t| − μ F_n` (N) of the friction cone of the
+/// face of outward normal `n` over the forces `force + λ u` (any λ when the
+/// axis `u` is unobservable, else λ = 0), and its gradient in the force at
+/// the best λ. `None` where it has no least value: the cone then contains
+/// the axis, and far enough along it the force is inside. With `a + λ b`
+/// the normal part, `t + λ w` the tangential one, `c = μ b / |w|` and `d`
+/// the distance of the line `t + λ w` from 0, the least value is at
+/// `λ = −t·w/|w|² + c d / (|w| √(1 − c²))`.
+pub(super) fn cone_violation(
+    force: &Vector3<f64>,
+    u: Option<&Vector3<f64>>,
+    n: &Vector3<f64>,
+    mu: f64,
+) -> Option<(f64, Vector3<f64>)> {
+    let parts = |f: &Vector3<f64>| {
+        let a = -f.dot(n);
+        (a, f + n * a)
+    };
+    let f = match u {
+        None => *force,
+        Some(u) => {
+            let (b, w) = parts(u);
+            let wn = w.norm();
+            if wn == 0.0 {
+                if b != 0.0 {
+                    return None;
+                }
+                *force
+            } else {
+                let c = mu * b / wn;
+                if c.abs() >= 1.0 {
+                    return None;
+                }
+                let t = parts(force).1;
+                let l0 = -t.dot(&w) / (wn * wn);
+                let d = (t + w * l0).norm();
+                force + u * (l0 + c * d / (wn * (1.0 - c * c).sqrt()))
+            }
+        }
+    };
+    let (a, t) = parts(&f);
+    let tn = t.norm();
+    let grad = n * mu + if tn > 0.0 { t / tn } else { Vector3::zeros() };
+    Some((tn - mu * a, grad))
 }
 
 /// Whether some force `force + λ u` (any λ when the axis `u` is
 /// unobservable, else λ = 0) presses into the face of outward normal `n`
 /// within the friction cone `|F_t| ≤ μ F_n`, `F_n = −F · n`. With
 /// `a + λ b` the normal part and `t + λ w` the tangential one, the cone is
-/// the quadratic `(|w|² − μ²b²) λ² + 2 (t·w − μ²ab) λ + |t|² − μ²a² ≤ 0`.
+/// the quadratic `(|w|² − μ²b²) λ² + 2 (t·w − μ²ab) λ + |t|² − μ²a² ≤ 0`
+/// (the check of [`cone_violation`]).
+#[cfg(test)]
 pub(super) fn within_cone(
     force: &Vector3<f64>,
     u: Option<&Vector3<f64>>,

@@ -6,7 +6,7 @@
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::estimation::localize::live::{
-    JointNoise, LiveLocalizer, LiveOptions, LiveStatus, within_cone,
+    JointNoise, LiveLocalizer, LiveOptions, LiveStatus, cone_violation, within_cone,
 };
 use crate::estimation::localize::synth::{contact_reading, rocking_readings, rocking_rotation};
 use crate::estimation::localize::{ANGLE_NOISE, Reading};
@@ -23,10 +23,15 @@ fn base() -> UnitQuaternion<f64> {
 /// Weights only: noise-free readings with a systematic-only model are
 /// solved exactly (no regressor-noise correction applies).
 fn weights_only(finger: &Finger) -> Vec<JointNoise> {
+    weights_of(finger, ANGLE_NOISE)
+}
+
+/// [`weights_only`] with a calibration error of `sd` (rad) on every axis.
+fn weights_of(finger: &Finger, sd: f64) -> Vec<JointNoise> {
     vec![
         JointNoise {
             white: [0.0; 3],
-            systematic: [ANGLE_NOISE; 3],
+            systematic: [sd; 3],
             blind: [0.0; 3],
         };
         finger.links.len()
@@ -119,12 +124,17 @@ fn noise_free_readings_give_the_point_on_every_face() {
         assert!(err < 1e-6, "{face:?}: {err:e} m");
         // Noise-free: zero but for the cancellation in s − 2bᵀc + cᵀAc.
         assert!(h.residual.unwrap() < 1e-4, "{face:?}: {h:?}");
-        if status.best.map(|b| b.face) != Some(face) {
+        // Another answer's twice radius covers the truth where the
+        // friction test could not tell the faces apart.
+        let covered = status
+            .best
+            .is_some_and(|b| (b.point - OBJECT).norm() <= 2.0 * b.uncertainty);
+        if status.best.map(|b| b.face) != Some(face) && !covered {
             other_best.push((face, status.best.map(|b| b.face)));
         }
     }
-    // The true face is the best answer, except where another face explains
-    // the readings as well (none of the pads).
+    // The true face is the best answer (or covered by it), except where
+    // another face explains the readings as well (none of the pads).
     assert!(
         other_best.iter().all(|(f, _)| f.face != Face::NegZ),
         "{other_best:?}"
@@ -517,6 +527,87 @@ fn the_friction_cone_by_hand() {
     let steep = Vector3::new(0.5, 0.0, 3f64.sqrt() / 2.0);
     assert!(within_cone(&pull, Some(&steep), &n, 0.9));
     assert!(!within_cone(&pull, Some(&steep), &n, 0.5));
+}
+
+/// `cone_violation`'s least excess over the unobservable axis, against a
+/// search over λ (a fine grid, then golden sections), and its verdict
+/// against `within_cone`'s (the quadratic's roots) on random forces, axes
+/// and friction coefficients.
+#[test]
+fn the_least_friction_excess_agrees_with_a_search_and_with_the_cone() {
+    let mut rng = SimRng::new(5);
+    let unit = |rng: &mut SimRng| {
+        Vector3::new(rng.normal(1.0), rng.normal(1.0), rng.normal(1.0)).normalize()
+    };
+    let (mut inside, mut outside) = (0, 0);
+    for case in 0..400 {
+        let n = unit(&mut rng);
+        let force = unit(&mut rng) * rng.range(0.1, 3.0);
+        let u = (case % 2 == 0).then(|| unit(&mut rng));
+        let mu = rng.range(0.2, 1.5);
+        let excess = |l: f64| {
+            let f = force + u.unwrap_or_else(Vector3::zeros) * l;
+            let a = -f.dot(&n);
+            (f + n * a).norm() - mu * a
+        };
+        let got = cone_violation(&force, u.as_ref(), &n, mu);
+        let verdict = within_cone(&force, u.as_ref(), &n, mu);
+        match got {
+            None => {
+                // Unbounded below: far along the axis the force is inside.
+                assert!(u.is_some() && verdict, "{case}");
+                assert!(excess(1e6) < -1e3 || excess(-1e6) < -1e3, "{case}");
+                inside += 1;
+            }
+            Some((least, grad)) => {
+                assert_eq!(least <= 0.0, verdict, "{case}: {least}");
+                if least <= 0.0 {
+                    inside += 1;
+                } else {
+                    outside += 1;
+                }
+                let searched = match u {
+                    None => excess(0.0),
+                    Some(_) => {
+                        // Convex in λ: golden sections over a wide bracket.
+                        let (mut lo, mut hi) = (-1e4, 1e4);
+                        for _ in 0..200 {
+                            let (m1, m2) = (lo + (hi - lo) * 0.382, hi - (hi - lo) * 0.382);
+                            if excess(m1) < excess(m2) {
+                                hi = m2
+                            } else {
+                                lo = m1
+                            }
+                        }
+                        excess(0.5 * (lo + hi))
+                    }
+                };
+                assert!(
+                    (least - searched).abs() < 1e-9,
+                    "{case}: {least} vs {searched}"
+                );
+                // The gradient in the force, by central differences at the
+                // best λ (where the excess is smooth: off the cone's axis).
+                if let Some(u) = u {
+                    assert!(grad.dot(&u).abs() < 1e-6, "{case}: {grad} ⟂ {u}");
+                }
+                let t_part = force - n * force.dot(&n);
+                if t_part.norm() > 1e-3 && u.is_none() {
+                    for k in 0..3 {
+                        let mut e = Vector3::zeros();
+                        e[k] = 1e-6;
+                        let at = |f: Vector3<f64>| {
+                            let a = -f.dot(&n);
+                            (f + n * a).norm() - mu * a
+                        };
+                        let numeric = (at(force + e) - at(force - e)) / 2e-6;
+                        assert!((numeric - grad[k]).abs() < 1e-6, "{case}: {k}");
+                    }
+                }
+            }
+        }
+    }
+    assert!(inside > 50 && outside > 50, "{inside} {outside}");
 }
 
 /// A second of readings at 1 kHz, 1.25 cycles of ±5° rocking, of the pad
