@@ -143,7 +143,7 @@
 //! for the calibration errors the readings estimate with the point
 //! ([`Information::biases`]), and rejected only where its excess
 //! `|F_t| − μ F_n` (least over the unobservable axis, [`cone_violation`])
-//! is more than [`FRICTION_SIGMAS`] standard deviations: those of the
+//! is more than `friction_sigmas` (2) standard deviations: those of the
 //! estimated errors, of the calibrations' varying share and of the white
 //! noise averaged over the readings, carried to the excess to first order
 //! ([`super::energy::force_gains`]). A pad that passes only so
@@ -215,9 +215,13 @@ pub const DEFAULT_MIN_READINGS: usize = 10;
 pub const DEFAULT_MAX_FRICTION: f64 = 1.0;
 
 /// 2: a force outside the friction cone by less than twice the standard
-/// deviation of its violation (from the calibration's error and the white
+/// deviation of its excess (from the calibration's error and the white
 /// noise, see [`cone_violation`]) may still be inside it.
-pub const FRICTION_SIGMAS: f64 = 2.0;
+pub const DEFAULT_FRICTION_SIGMAS: f64 = 2.0;
+
+fn default_friction_sigmas() -> f64 {
+    DEFAULT_FRICTION_SIGMAS
+}
 
 /// A quarter: a calibration's error is a smooth function of the deflection,
 /// and a held contact sweeps a few degrees of it, so part of it changes
@@ -243,6 +247,10 @@ pub struct LiveOptions {
     /// μ: the force must lie within the friction cone `|F_t| ≤ μ F_n` of
     /// the face (pressing into it).
     pub max_friction: f64,
+    /// How many standard deviations of its own error a force may lie
+    /// outside the friction cone and still pass (0: none).
+    #[serde(default = "default_friction_sigmas")]
+    pub friction_sigmas: f64,
     /// The share of the systematic deflection error taken to vary from
     /// reading to reading (weighted like white noise).
     pub varying_share: f64,
@@ -272,6 +280,7 @@ impl Default for LiveOptions {
             surface_noise: DEFAULT_SURFACE_NOISE,
             min_readings: DEFAULT_MIN_READINGS,
             max_friction: DEFAULT_MAX_FRICTION,
+            friction_sigmas: DEFAULT_FRICTION_SIGMAS,
             varying_share: DEFAULT_VARYING_SHARE,
             rolling_sd: DEFAULT_ROLLING_SD,
         }
@@ -302,6 +311,7 @@ impl LiveOptions {
         }
         for (name, v) in [
             ("max_friction", self.max_friction),
+            ("friction_sigmas", self.friction_sigmas),
             ("varying_share", self.varying_share),
             ("max_uncertainty", self.max_uncertainty),
             ("residual_tolerance", self.residual_tolerance),
@@ -372,8 +382,8 @@ pub struct Hypothesis {
     pub face: FaceRef,
     /// The least-squares point, world, m (`None` while not solvable).
     pub point: Option<Vector3<f64>>,
-    /// 1-σ radius, m; where the contact may roll unseen, it reaches the
-    /// rolling contact too (see the module doc).
+    /// 1-σ radius, m; for a consistent hypothesis where the contact may
+    /// roll unseen, it reaches the rolling contact too (see the module doc).
     pub uncertainty: Option<f64>,
     /// RMS residual of all rows in units of their noise.
     pub residual: Option<f64>,
@@ -387,7 +397,7 @@ pub struct Hypothesis {
     #[serde(default)]
     pub rolling: Option<(Vector3<f64>, f64)>,
     /// The mean force needs more friction than μ, but by less than its
-    /// errors allow ([`FRICTION_SIGMAS`]): the friction test could not
+    /// errors allow (`friction_sigmas`): the friction test could not
     /// tell this face from another (determined only).
     #[serde(default)]
     pub friction_within_errors: bool,
@@ -888,8 +898,11 @@ impl Track {
         // a fixed point does (its one more unknown is worth its χ²₁).
         // Otherwise the fixed point is reported, and its radius reaches the
         // rolling contact too: the readings do not exclude the rolling,
-        // they only do not show it beyond doubt.
+        // they only do not show it beyond doubt. Weighed for a consistent
+        // hypothesis only: no test looks at it, and only a consistent one
+        // can be the answer.
         if opts.rolling_sd > 0.0
+            && self.report.verdict.consistent()
             && let Some(r) = self.rolling.solve(&normal)
         {
             if sol.ssr - r.ssr > ROLLING_EVIDENCE {
@@ -904,7 +917,7 @@ impl Track {
     /// friction cone is outside it beyond its errors: the force with the
     /// calibration errors the readings estimate ([`Information::biases`])
     /// taken out, if it still needs more friction than μ by more than
-    /// [`FRICTION_SIGMAS`] standard deviations of that excess. Its error is
+    /// `friction_sigmas` standard deviations of that excess. Its error is
     /// the estimated calibration errors' own, their varying share and the
     /// white noise averaged over the readings, carried through
     /// [`force_gains`] to first order. The force tested (link frame) when
@@ -953,7 +966,7 @@ impl Track {
                 + per_rad.component_mul(&per_rad).dot(&noise[j].white_var()) / self.force_weight;
         }
         var += biases.variance(&q);
-        (violation > FRICTION_SIGMAS * var.max(0.0).sqrt()).then_some(corrected)
+        (violation > opts.friction_sigmas * var.max(0.0).sqrt()).then_some(corrected)
     }
 
     /// Extent, pressing and residual tests of a determined point.

@@ -610,6 +610,77 @@ fn the_least_friction_excess_agrees_with_a_search_and_with_the_cone() {
     assert!(inside > 50 && outside > 50, "{inside} {outside}");
 }
 
+/// A press of 1 N on the proximal pad with the force on the edge of the
+/// friction cone sideways (the pad slipping on the object), read through
+/// a base joint whose calibration errs by a constant 0.5° of twist and of
+/// abduction, each sign: the noise model says the calibration may err by
+/// that much. The pad is the answer, at the point, in every case; without
+/// the allowance for the force's error (`friction_sigmas` 0, the negative
+/// control) a bias that tilts the fitted force outward gets the pad
+/// rejected by its friction.
+#[test]
+fn the_friction_test_allows_for_the_calibrations_error() {
+    let f = default_finger("f");
+    let pad = FaceRef {
+        link: 0,
+        face: f.links[0].pad,
+    };
+    let (q, n) = face_point(&f, pad, 0.6, 0.5);
+    let rest = crate::estimation::kinematics::forward(
+        &f,
+        &nalgebra::Isometry3::identity(),
+        &vec![Vector3::zeros(); 2],
+    )
+    .unwrap();
+    // Sideways: across the lever, which the unobservable axis cannot undo.
+    let lever = rest.to_world(0, &q) - rest.to_world(0, &Vector3::zeros());
+    let side = n.cross(&lever).normalize();
+    let force = (-n + side).normalize();
+    let clean = rocking_readings(
+        &f,
+        0,
+        &q,
+        &OBJECT,
+        &base(),
+        rocking_axes(&n),
+        ROCK,
+        &force,
+        400,
+    )
+    .unwrap();
+    let sd = 0.5f64.to_radians();
+    let noise = weights_of(&f, sd);
+    let mut rejected_without = 0;
+    for (twist, abduction) in [(1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0)] {
+        let bias = Vector3::new(twist, abduction, 0.0) * sd;
+        let mut readings = clean.clone();
+        for r in &mut readings {
+            r.joints[0] += bias;
+        }
+        let run = |friction_sigmas: f64| {
+            let opts = LiveOptions {
+                friction_sigmas,
+                ..LiveOptions::default()
+            };
+            let mut loc = LiveLocalizer::new(&f, None, opts).unwrap();
+            let status = feed(&mut loc, &f, &readings, &noise);
+            let h = loc.hypotheses().find(|h| h.face == pad).unwrap().clone();
+            (status, h)
+        };
+        let (status, h) = run(LiveOptions::default().friction_sigmas);
+        let best = status.best.expect("an answer");
+        assert_eq!(best.face, pad, "{bias}: {h:?}");
+        let err = (best.point - OBJECT).norm();
+        assert!(
+            err < 2e-3 && err <= 2.0 * best.uncertainty,
+            "{bias}: {err} {best:?}"
+        );
+        let (_, h) = run(0.0);
+        rejected_without += usize::from(h.verdict.friction.is_some());
+    }
+    assert!(rejected_without > 0);
+}
+
 /// A second of readings at 1 kHz, 1.25 cycles of ±5° rocking, of the pad
 /// of `link` pressed on a sphere of `radius` (centre `OBJECT`): the last
 /// one at the end of a swing, the contact farthest from its mean. With
