@@ -629,7 +629,7 @@ fn the_friction_test_allows_for_the_calibrations_error() {
     let rest = crate::estimation::kinematics::forward(
         &f,
         &nalgebra::Isometry3::identity(),
-        &vec![Vector3::zeros(); 2],
+        &[Vector3::zeros(); 2],
     )
     .unwrap();
     // Sideways: across the lever, which the unobservable axis cannot undo.
