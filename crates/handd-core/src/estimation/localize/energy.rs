@@ -518,6 +518,57 @@ mod tests {
         assert!((t - 0.7).abs() < 1e-8, "{t}");
     }
 
+    /// `force_gains` is the derivative of `point_force`'s force in each
+    /// proximal joint's deflection (central differences of the fit itself,
+    /// with the reading's maps held), for contacts on either link; zero for
+    /// a joint beyond the contact.
+    #[test]
+    fn force_gains_are_the_fits_derivatives() {
+        let f = default_finger("f");
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut rnd = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for case in 0..100 {
+            let hand = Isometry3::from_parts(
+                Translation3::new(rnd(), rnd(), rnd()),
+                UnitQuaternion::from_scaled_axis(Vector3::new(rnd(), rnd(), rnd()) * 4.0),
+            );
+            let joints = vec![
+                Vector3::new(rnd(), rnd(), rnd()) * 0.2,
+                Vector3::new(rnd(), rnd(), rnd()) * 0.05,
+            ];
+            let reading = Reading::new(hand, joints);
+            let origin = Vector3::new(rnd(), rnd(), rnd());
+            let prep = Prepared::new(&f, &reading, &[], &origin).unwrap();
+            let pose = forward(&f, &reading.hand, &reading.joints).unwrap();
+            let link = case % 2;
+            let c_link = Vector3::new(rnd() * 0.1 + 0.03, rnd() * 0.03, rnd() * 0.03);
+            let c = pose.to_world(link, &c_link) - origin;
+            let gains = force_gains(&prep, link, &c).unwrap();
+            for j in 0..2 {
+                for x in 0..3 {
+                    let h = 1e-6;
+                    let at = |d: f64| {
+                        let mut p = prep.clone();
+                        p.joints[j].theta[x] += d;
+                        point_force(&p, link, &c).unwrap().force
+                    };
+                    let numeric = (at(h) - at(-h)) / (2.0 * h);
+                    let analytic = gains[j].column(x).into_owned();
+                    let scale = numeric.norm().max(1.0);
+                    assert!(
+                        (numeric - analytic).norm() < 1e-5 * scale,
+                        "{case} joint {j} axis {x}: {numeric} vs {analytic}"
+                    );
+                }
+            }
+        }
+    }
+
     /// `point_force` is `estimate_force` (force, rank, residual), for
     /// contacts on either link, at points on and off the links.
     #[test]

@@ -248,7 +248,9 @@ pub struct LiveOptions {
     /// the face (pressing into it).
     pub max_friction: f64,
     /// How many standard deviations of its own error a force may lie
-    /// outside the friction cone and still pass (0: none).
+    /// outside the friction cone and still pass (0: the fitted force is
+    /// taken as exact, neither corrected for the estimated calibration
+    /// errors nor allowed any error).
     #[serde(default = "default_friction_sigmas")]
     pub friction_sigmas: f64,
     /// The share of the systematic deflection error taken to vary from
@@ -457,6 +459,10 @@ struct Track {
     force_sum: Vector3<f64>,
     axis_sum: Vector3<f64>,
     force_weight: f64,
+    /// Σ λ^2k of the same readings: the mean's white variance is
+    /// `σ² Σλ^2k / (Σλ^k)²` (0 in a state saved before it: then 1/Σλ^k).
+    #[serde(default)]
+    force_weight2: f64,
     report: Hypothesis,
 }
 
@@ -537,6 +543,7 @@ impl LiveLocalizer {
                     force_sum: Vector3::zeros(),
                     axis_sum: Vector3::zeros(),
                     force_weight: 0.0,
+                    force_weight2: 0.0,
                     report: Hypothesis {
                         face,
                         point: None,
@@ -590,6 +597,7 @@ impl LiveLocalizer {
             t.force_sum = Vector3::zeros();
             t.axis_sum = Vector3::zeros();
             t.force_weight = 0.0;
+            t.force_weight2 = 0.0;
             t.report.point = None;
             t.report.uncertainty = None;
             t.report.residual = None;
@@ -846,6 +854,7 @@ impl Track {
         self.force_sum *= opts.forgetting;
         self.axis_sum *= opts.forgetting;
         self.force_weight *= opts.forgetting;
+        self.force_weight2 *= opts.forgetting * opts.forgetting;
         let rows = rows(frame, &self.geom);
         let weighting = Weighting {
             surface: opts.surface_noise,
@@ -956,6 +965,11 @@ impl Track {
         // unit of β for the calibration's part).
         let grad = lf.rot * grad;
         let share = opts.varying_share.powi(2);
+        let white_share = if self.force_weight2 > 0.0 {
+            self.force_weight2 / (self.force_weight * self.force_weight)
+        } else {
+            1.0 / self.force_weight
+        };
         let mut q = [0.0; BIASES];
         let mut var = 0.0;
         for j in 0..joints {
@@ -963,10 +977,11 @@ impl Track {
             let per_beta = per_rad.component_mul(&sd(j));
             q[3 * j..3 * j + 3].copy_from_slice(per_beta.as_slice());
             var += per_beta.norm_squared() * share
-                + per_rad.component_mul(&per_rad).dot(&noise[j].white_var()) / self.force_weight;
+                + per_rad.component_mul(&per_rad).dot(&noise[j].white_var()) * white_share;
         }
         var += biases.variance(&q);
-        (violation > opts.friction_sigmas * var.max(0.0).sqrt()).then_some(corrected)
+        // NaN (no standard deviation to speak of) counts as outside.
+        (!(violation <= opts.friction_sigmas * var.max(0.0).sqrt())).then_some(corrected)
     }
 
     /// Extent, pressing and residual tests of a determined point.
@@ -1006,17 +1021,21 @@ impl Track {
                     self.axis_sum += if u.dot(&self.axis_sum) < 0.0 { -u } else { u };
                 }
                 self.force_weight += 1.0;
+                self.force_weight2 += 1.0;
                 let mean = self.force_sum / self.force_weight;
                 let axis = self.axis_sum.try_normalize(1e-12);
                 let mu = opts.max_friction;
                 let outside = match cone_violation(&mean, axis.as_ref(), &g.normal, mu) {
-                    Some((violation, _)) if violation > 0.0 && others_pass => {
+                    // A NaN excess is outside.
+                    Some((violation, _))
+                        if !(violation <= 0.0) && others_pass && opts.friction_sigmas > 0.0 =>
+                    {
                         let o =
                             self.outside_cone(frame, &sol.point, noise, opts, &mean, axis.as_ref());
                         self.report.friction_within_errors = o.is_none();
                         o
                     }
-                    Some((violation, _)) if violation > 0.0 => Some(mean),
+                    Some((violation, _)) if !(violation <= 0.0) => Some(mean),
                     _ => None,
                 };
                 if let Some(tested) = outside {
@@ -1039,11 +1058,14 @@ impl Track {
 /// The least violation `|F_t| − μ F_n` (N) of the friction cone of the
 /// face of outward normal `n` over the forces `force + λ u` (any λ when the
 /// axis `u` is unobservable, else λ = 0), and its gradient in the force at
-/// the best λ. `None` where it has no least value: the cone then contains
+/// the best λ. `None` where it has no lower bound: the cone then contains
 /// the axis, and far enough along it the force is inside. With `a + λ b`
-/// the normal part, `t + λ w` the tangential one, `c = μ b / |w|` and `d`
-/// the distance of the line `t + λ w` from 0, the least value is at
-/// `λ = −t·w/|w|² + c d / (|w| √(1 − c²))`.
+/// the normal part, `t + λ w` the tangential one, `c = μ b / |w|`, `t⊥`
+/// the part of t across w (length d) and `l₀ = −t·w/|w|²`, the excess is
+/// convex in λ and its least value (for |c| < 1 at
+/// `λ = l₀ + c d / (|w| √(1 − c²))`, for |c| = 1 its limit far along the
+/// axis) is `d √(1 − c²) − μ (a + b l₀)`, with the gradient
+/// `μ n + √(1 − c²) t⊥/d + c w/|w|`.
 pub(super) fn cone_violation(
     force: &Vector3<f64>,
     u: Option<&Vector3<f64>>,
@@ -1054,32 +1076,37 @@ pub(super) fn cone_violation(
         let a = -f.dot(n);
         (a, f + n * a)
     };
-    let f = match u {
-        None => *force,
-        Some(u) => {
-            let (b, w) = parts(u);
-            let wn = w.norm();
-            if wn == 0.0 {
-                if b != 0.0 {
-                    return None;
-                }
-                *force
-            } else {
-                let c = mu * b / wn;
-                if c.abs() >= 1.0 {
-                    return None;
-                }
-                let t = parts(force).1;
-                let l0 = -t.dot(&w) / (wn * wn);
-                let d = (t + w * l0).norm();
-                force + u * (l0 + c * d / (wn * (1.0 - c * c).sqrt()))
-            }
-        }
+    let (a, t) = parts(force);
+    let Some(u) = u else {
+        let tn = t.norm();
+        let grad = n * mu + if tn > 0.0 { t / tn } else { Vector3::zeros() };
+        return Some((tn - mu * a, grad));
     };
-    let (a, t) = parts(&f);
-    let tn = t.norm();
-    let grad = n * mu + if tn > 0.0 { t / tn } else { Vector3::zeros() };
-    Some((tn - mu * a, grad))
+    let (b, w) = parts(u);
+    let wn = w.norm();
+    if wn == 0.0 {
+        // The axis along the normal: the normal part is free.
+        return if b != 0.0 {
+            None
+        } else {
+            cone_violation(force, None, n, mu)
+        };
+    }
+    let c = mu * b / wn;
+    if c.abs() > 1.0 {
+        return None;
+    }
+    let l0 = -t.dot(&w) / (wn * wn);
+    let across = t + w * l0;
+    let d = across.norm();
+    let root = (1.0 - c * c).max(0.0).sqrt();
+    let across_dir = if d > 0.0 {
+        across / d
+    } else {
+        Vector3::zeros()
+    };
+    let grad = n * mu + across_dir * root + w * (c / wn);
+    Some((d * root - mu * (a + b * l0), grad))
 }
 
 /// Whether some force `force + λ u` (any λ when the axis `u` is

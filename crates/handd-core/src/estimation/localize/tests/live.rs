@@ -124,11 +124,12 @@ fn noise_free_readings_give_the_point_on_every_face() {
         assert!(err < 1e-6, "{face:?}: {err:e} m");
         // Noise-free: zero but for the cancellation in s − 2bᵀc + cᵀAc.
         assert!(h.residual.unwrap() < 1e-4, "{face:?}: {h:?}");
-        // Another answer's twice radius covers the truth where the
-        // friction test could not tell the faces apart.
-        let covered = status
-            .best
-            .is_some_and(|b| (b.point - OBJECT).norm() <= 2.0 * b.uncertainty);
+        // Another answer, where the friction test could not tell the faces
+        // apart: its twice radius must cover the truth.
+        let covered = status.best.is_some_and(|b| {
+            let answer = loc.hypotheses().find(|o| o.face == b.face).unwrap();
+            answer.friction_within_errors && (b.point - OBJECT).norm() <= 2.0 * b.uncertainty
+        });
         if status.best.map(|b| b.face) != Some(face) && !covered {
             other_best.push((face, status.best.map(|b| b.face)));
         }
@@ -586,28 +587,46 @@ fn the_least_friction_excess_agrees_with_a_search_and_with_the_cone() {
                     (least - searched).abs() < 1e-9,
                     "{case}: {least} vs {searched}"
                 );
-                // The gradient in the force, by central differences at the
-                // best λ (where the excess is smooth: off the cone's axis).
+                // The gradient in the force: the least excess's own central
+                // differences (off the cone's axis, where it is smooth).
                 if let Some(u) = u {
                     assert!(grad.dot(&u).abs() < 1e-6, "{case}: {grad} ⟂ {u}");
                 }
                 let t_part = force - n * force.dot(&n);
-                if t_part.norm() > 1e-3 && u.is_none() {
+                if t_part.norm() > 1e-3 {
                     for k in 0..3 {
                         let mut e = Vector3::zeros();
                         e[k] = 1e-6;
-                        let at = |f: Vector3<f64>| {
-                            let a = -f.dot(&n);
-                            (f + n * a).norm() - mu * a
-                        };
+                        let at =
+                            |f: Vector3<f64>| cone_violation(&f, u.as_ref(), &n, mu).unwrap().0;
                         let numeric = (at(force + e) - at(force - e)) / 2e-6;
-                        assert!((numeric - grad[k]).abs() < 1e-6, "{case}: {k}");
+                        assert!((numeric - grad[k]).abs() < 1e-5, "{case}: {k}");
                     }
                 }
             }
         }
     }
     assert!(inside > 50 && outside > 50, "{inside} {outside}");
+    // By hand, n = z. An axis at 45° to the face with μ = 1 (c = −1): the
+    // excess falls towards −μ (a + b l₀) far along it without reaching it.
+    // A pull of 0.1 N: l₀ = 0, so the bound is 0.1 N: outside.
+    let n = Vector3::z();
+    let u = Vector3::new(1.0, 0.0, 1.0).normalize();
+    let pull = Vector3::new(0.0, 0.0, 0.1);
+    let (least, _) = cone_violation(&pull, Some(&u), &n, 1.0).unwrap();
+    assert!((least - 0.1).abs() < 1e-12, "{least}");
+    // A press of 0.1 N along −z with the same axis: the bound is −0.1 N.
+    let (least, _) = cone_violation(&-pull, Some(&u), &n, 1.0).unwrap();
+    assert!((least + 0.1).abs() < 1e-12, "{least}");
+    // μ = 1.2 (c < −1): unbounded below, inside.
+    assert!(cone_violation(&pull, Some(&u), &n, 1.2).is_none());
+    // An axis along the normal frees the normal part: inside.
+    assert!(cone_violation(&pull, Some(&n), &n, 0.5).is_none());
+    // An axis in the face plane (c = 0): the tangential part along it is
+    // free, the excess is the rest: |(0, 0.3)| − 0.5·1 = −0.2.
+    let f = Vector3::new(0.4, 0.3, -1.0);
+    let (least, _) = cone_violation(&f, Some(&Vector3::x()), &n, 0.5).unwrap();
+    assert!((least + 0.2).abs() < 1e-12, "{least}");
 }
 
 /// A press of 1 N on the proximal pad with the force on the edge of the
