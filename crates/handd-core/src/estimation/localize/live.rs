@@ -981,7 +981,8 @@ impl Track {
         }
         var += biases.variance(&q);
         // NaN (no standard deviation to speak of) counts as outside.
-        (!(violation <= opts.friction_sigmas * var.max(0.0).sqrt())).then_some(corrected)
+        (violation.is_nan() || violation > opts.friction_sigmas * var.max(0.0).sqrt())
+            .then_some(corrected)
     }
 
     /// Extent, pressing and residual tests of a determined point.
@@ -1028,14 +1029,16 @@ impl Track {
                 let outside = match cone_violation(&mean, axis.as_ref(), &g.normal, mu) {
                     // A NaN excess is outside.
                     Some((violation, _))
-                        if !(violation <= 0.0) && others_pass && opts.friction_sigmas > 0.0 =>
+                        if (violation.is_nan() || violation > 0.0)
+                            && others_pass
+                            && opts.friction_sigmas > 0.0 =>
                     {
                         let o =
                             self.outside_cone(frame, &sol.point, noise, opts, &mean, axis.as_ref());
                         self.report.friction_within_errors = o.is_none();
                         o
                     }
-                    Some((violation, _)) if !(violation <= 0.0) => Some(mean),
+                    Some((violation, _)) if violation.is_nan() || violation > 0.0 => Some(mean),
                     _ => None,
                 };
                 if let Some(tested) = outside {
