@@ -146,7 +146,9 @@
 //! is more than `friction_sigmas` (2) standard deviations: those of the
 //! estimated errors, of the calibrations' varying share and of the white
 //! noise averaged over the readings, carried to the excess to first order
-//! ([`super::energy::force_gains`]). A pad that passes only so
+//! ([`super::energy::force_gains`], at the latest reading's maps; the
+//! blind term, the point's own error and the correlation of the estimated
+//! errors with the white noise are left out). A pad that passes only so
 //! ([`Hypothesis::friction_within_errors`]) did not tell itself from the
 //! other faces that pass: the reported radius then reaches halfway to the
 //! farthest of them, as for two pads.
