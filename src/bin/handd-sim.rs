@@ -355,6 +355,16 @@ fn experiment(
                     f.case, f.pad, f.error
                 );
             }
+            for c in r.cases.iter().filter(|c| c.set_aside) {
+                println!(
+                    "case {} ({} pad) set aside: a second link {:.2} mm inside the knob, a second contact the simulator does not resolve (live point median {} mm, consistent {:.0} % of samples)",
+                    c.case,
+                    c.pad,
+                    c.penetration_m * 1e3,
+                    mm(c.live_median_error_m),
+                    100.0 * c.consistent_share
+                );
+            }
         }
     }
     Ok(())

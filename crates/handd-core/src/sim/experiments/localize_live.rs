@@ -26,6 +26,15 @@
 //! samples whose point is `live`, the error of those points against the
 //! true contact point of the same sample, and the share of errors within
 //! twice the reported 1-σ radius (`uncertainty_m`).
+//!
+//! The simulator models one contact per finger: where a second link
+//! reaches into the knob as well (a knob in front of the distal pad near
+//! its proximal end, caught by the proximal link's end as the finger
+//! deflects), that link passes into it unresisted and the truth names one
+//! contact where the finger has two. Such a case (a second link deeper
+//! than [`SECOND_CONTACT_DEPTH`] in the knob during the rocking) is not a
+//! test of a single contact: it is kept in `cases`, marked `set_aside`, and
+//! left out of the summary's figures, which count it.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::Serialize;
@@ -57,10 +66,17 @@ const PRESS: f64 = 0.003;
 const CALIBRATION_PUSH: f64 = 0.1;
 /// The knob's surface is this far in front of the pad at the start, m.
 const STANDOFF: f64 = 0.010;
+/// 0.1 mm: a link deeper than this in the knob is a second contact the
+/// simulator does not resolve. The contact it does resolve leaves its link
+/// at most its re-anchoring depth (2 µm) inside the object; the unresolved
+/// second contacts seen in the study reached 1.5–6.8 mm.
+pub const SECOND_CONTACT_DEPTH: f64 = 1e-4;
 
 /// One case's outcome.
 #[derive(Debug, Clone, Serialize)]
 pub struct LiveCase {
+    /// The case's index in the run, from 0.
+    pub case: usize,
     /// `"proximal"` or `"distal"`: the pad aimed at.
     pub pad: String,
     /// The link the simulator says was touched (at the end of the rocking).
@@ -87,6 +103,12 @@ pub struct LiveCase {
     pub paper_3_error_m: Option<f64>,
     /// How far the true contact moved on the object during the rocking, m.
     pub contact_drift_m: f64,
+    /// Deepest any link reached into the knob during the rocking, m: above
+    /// [`SECOND_CONTACT_DEPTH`] a second contact the simulator leaves
+    /// unresolved.
+    pub penetration_m: f64,
+    /// The case had a second, unresolved contact: not in the summary.
+    pub set_aside: bool,
     /// Mean force magnitude during the second half, N (truth).
     pub force_n: f64,
     /// The faces the live points were on, `"link:face"`, with their counts.
@@ -100,7 +122,9 @@ pub struct LiveCase {
 #[derive(Debug, Clone, Serialize)]
 pub struct LiveSummary {
     pub pad: String,
+    /// Cases in the figures, and cases set aside (a second contact).
     pub cases: usize,
+    pub set_aside: usize,
     /// Median over the cases of each case's median live error, m.
     pub median_of_medians_m: Option<f64>,
     /// Median and 90th percentile of every live point's error, m.
@@ -170,7 +194,7 @@ pub fn run(
             ..config.clone()
         };
         match one_case(&case_config, model, &cals, k % 2, &mut rng) {
-            Ok(c) => out.push(c),
+            Ok(c) => out.push(LiveCase { case: k, ..c }),
             // The simulator's own failure in one case (a press its
             // equilibrium solve cannot settle) leaves the other cases
             // standing; anything else is an error of the study. The cases
@@ -328,8 +352,10 @@ fn one_case(
     let mut last_truth = None;
     let mut drift: f64 = 0.0;
     let mut touched = None;
+    let mut penetration: f64 = 0.0;
     for k in 0..rock_steps {
         let (s, e) = feed.step()?;
+        penetration = penetration.max(s.sim_truth.fingers[0].penetration);
         let truth = s.sim_truth.fingers[0].contact.clone();
         if let Some(t) = &truth {
             let p = Vector3::from(t.point);
@@ -398,6 +424,7 @@ fn one_case(
     let (paper_2, paper_3) = (paper(2)?, paper(3)?);
 
     Ok(LiveCase {
+        case: 0,
         pad: if link == 0 { "proximal" } else { "distal" }.into(),
         touched,
         knob_radius_m: radius,
@@ -411,6 +438,8 @@ fn one_case(
         paper_2_error_m: paper_2,
         paper_3_error_m: paper_3,
         contact_drift_m: drift,
+        penetration_m: penetration,
+        set_aside: penetration > SECOND_CONTACT_DEPTH,
         force_n: force / samples.max(1) as f64,
         errors,
         live_faces: faces,
@@ -510,7 +539,11 @@ fn quantile(v: &[f64], p: f64) -> Option<f64> {
 }
 
 fn summarise(pad: &str, cases: &[LiveCase]) -> LiveSummary {
-    let mine: Vec<&LiveCase> = cases.iter().filter(|c| c.pad == pad).collect();
+    let set_aside = cases.iter().filter(|c| c.pad == pad && c.set_aside).count();
+    let mine: Vec<&LiveCase> = cases
+        .iter()
+        .filter(|c| c.pad == pad && !c.set_aside)
+        .collect();
     let medians: Vec<f64> = mine.iter().filter_map(|c| c.live_median_error_m).collect();
     let all: Vec<f64> = mine.iter().flat_map(|c| c.errors.iter().copied()).collect();
     let samples: usize = mine.iter().map(|c| c.samples).sum();
@@ -528,6 +561,7 @@ fn summarise(pad: &str, cases: &[LiveCase]) -> LiveSummary {
     LiveSummary {
         pad: pad.into(),
         cases: mine.len(),
+        set_aside,
         median_of_medians_m: median(&medians),
         median_m: median(&all),
         p90_m: quantile(&all, 0.9),
@@ -537,5 +571,66 @@ fn summarise(pad: &str, cases: &[LiveCase]) -> LiveSummary {
         paper_2_answered: a2,
         paper_3_median_m: p3,
         paper_3_answered: a3,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn case(pad: &str, errors: &[f64], within: f64, set_aside: bool) -> LiveCase {
+        LiveCase {
+            case: 0,
+            pad: pad.into(),
+            touched: Some(pad.into()),
+            knob_radius_m: 0.005,
+            samples: 4,
+            live_samples: errors.len(),
+            live_median_error_m: median(errors),
+            live_max_error_m: errors.iter().copied().reduce(f64::max),
+            live_within_2_sigma: Some(within),
+            live_median_uncertainty_m: Some(1e-3),
+            consistent_share: 1.0,
+            paper_2_error_m: None,
+            paper_3_error_m: None,
+            contact_drift_m: 0.0,
+            penetration_m: if set_aside { 2e-3 } else { 2e-6 },
+            set_aside,
+            force_n: 0.5,
+            live_faces: Default::default(),
+            errors: errors.to_vec(),
+        }
+    }
+
+    /// A case with a second, unresolved contact is counted but left out of
+    /// the figures: the median, the coverage and the live share are those
+    /// of the other cases alone.
+    #[test]
+    fn cases_with_a_second_contact_are_counted_but_not_in_the_figures() {
+        let cases = [
+            case("distal", &[1e-4, 2e-4, 3e-4, 4e-4], 1.0, false),
+            case("distal", &[9e-3, 9e-3], 0.0, true),
+            case("proximal", &[5e-4], 1.0, false),
+        ];
+        let s = summarise("distal", &cases);
+        assert_eq!((s.cases, s.set_aside), (1, 1));
+        // Nearest rank: the 2nd of 4.
+        assert_eq!(s.median_m, Some(2e-4));
+        assert_eq!(s.p90_m, Some(4e-4));
+        assert_eq!(s.within_2_sigma, Some(1.0));
+        assert_eq!(s.live_share, 1.0);
+        let p = summarise("proximal", &cases);
+        assert_eq!((p.cases, p.set_aside, p.median_m), (1, 0, Some(5e-4)));
+        // Without the mark the second contact's errors would count.
+        let marked_not = [
+            cases[0].clone(),
+            LiveCase {
+                set_aside: false,
+                ..cases[1].clone()
+            },
+        ];
+        let all = summarise("distal", &marked_not);
+        assert_eq!((all.cases, all.set_aside), (2, 0));
+        assert!((all.within_2_sigma.unwrap() - 4.0 / 6.0).abs() < 1e-12);
     }
 }
