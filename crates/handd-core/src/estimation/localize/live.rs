@@ -151,7 +151,14 @@
 //! errors with the white noise are left out). A pad that passes only so
 //! ([`Hypothesis::friction_within_errors`]) did not tell itself from the
 //! other faces that pass: the reported radius then reaches halfway to the
-//! farthest of them, as for two pads.
+//! farthest of them, as for two pads. The allowance rests on the
+//! calibration's measured error, one standard deviation per axis for its
+//! whole range, and a hard press where the calibration errs most can turn
+//! the force further (in the simulator the base's abduction read 5° off,
+//! four times its measured RMS, and a pad 0.5 mm from the truth needed a
+//! friction of 2.4 and lost to a side face 11.5 mm away). So where a face
+//! that is not a pad answers and a pad failed the friction test alone with
+//! a smaller residual, the radius reaches halfway to that pad's point too.
 //!
 //! Which pad: a contact on link L loads joint L and leaves every joint
 //! beyond it unloaded. Within the calibration's error and the pad's
@@ -793,12 +800,31 @@ impl LiveLocalizer {
         // within the force's errors): the point is one of (at least) two,
         // so its radius reaches halfway to the farthest other one (twice the
         // radius covers it).
+        // A face that is not a pad, where a pad fitted the readings better
+        // and failed the friction test alone, is no better told from that
+        // pad: the friction test rests on the fitted force, which a
+        // calibration's error at the deflection of a hard press can turn
+        // further than its measured error allows, the geometry does not.
+        let friction_only = |h: &Hypothesis| {
+            h.determined()
+                && h.verdict.friction.is_some()
+                && Verdict {
+                    friction: None,
+                    ..h.verdict
+                }
+                .consistent()
+        };
         let rival = |p: &Vector3<f64>, best: &Hypothesis| {
+            let off_pad = !self.pads.contains(&best.face);
             self.hypotheses()
                 .filter(|h| {
                     h.face != best.face
-                        && h.consistent()
-                        && (best.friction_within_errors || self.pads.contains(&h.face))
+                        && ((h.consistent()
+                            && (best.friction_within_errors || self.pads.contains(&h.face)))
+                            || (off_pad
+                                && self.pads.contains(&h.face)
+                                && friction_only(h)
+                                && h.residual < best.residual))
                 })
                 .filter_map(|h| h.point.map(|q| (q - p).norm()))
                 .fold(0.0, f64::max)
@@ -1196,4 +1222,71 @@ pub fn point_uncertainty(
         info.add(&rows, &Vector3::zeros(), noise, &load, &w)?;
     }
     info.solve(&Vector3::zeros()).map(|s| s.radius)
+}
+
+#[cfg(test)]
+mod choice_tests {
+    use super::*;
+    use crate::estimation::model::{Face, HandModel};
+
+    /// A localiser whose hypotheses say what the test sets: every face
+    /// undetermined but those given (face, point, residual, verdict).
+    fn with(hypotheses: &[(FaceRef, Vector3<f64>, f64, Verdict)]) -> LiveLocalizer {
+        let finger = HandModel::default_sdm().fingers[0].clone();
+        let mut l = LiveLocalizer::new(&finger, None, LiveOptions::default()).unwrap();
+        for t in &mut l.tracks {
+            t.report.verdict.undetermined = Some(None);
+            if let Some((_, p, r, v)) = hypotheses.iter().find(|h| h.0 == t.report.face) {
+                t.report.point = Some(*p);
+                t.report.uncertainty = Some(1e-3);
+                t.report.residual = Some(*r);
+                t.report.verdict = *v;
+            }
+        }
+        l
+    }
+
+    fn friction(ratio: f64) -> Verdict {
+        Verdict {
+            friction: Some(ratio),
+            ..Verdict::default()
+        }
+    }
+
+    /// A side face answers where the pad failed the friction test alone:
+    /// if the pad fitted the readings better, the radius reaches halfway to
+    /// the pad's point (1 mm and half of 10 mm in quadrature); if the pad
+    /// fitted worse, or failed a geometric test too, it is 1 mm; and a pad
+    /// that answers is not widened by a side face that failed friction.
+    #[test]
+    fn a_side_face_is_not_told_from_a_better_fitting_pad_that_failed_friction_alone() {
+        let pad = FaceRef {
+            link: 0,
+            face: HandModel::default_sdm().fingers[0].links[0].pad,
+        };
+        let side = FaceRef {
+            link: 0,
+            face: Face::PosY,
+        };
+        let (p_side, p_pad) = (Vector3::new(0.01, 0.01, 0.0), Vector3::new(0.02, 0.01, 0.0));
+        let ok = Verdict::default();
+        let radius = |h: &[(FaceRef, Vector3<f64>, f64, Verdict)]| {
+            let b = with(h).status().best.unwrap();
+            (b.face, b.uncertainty)
+        };
+        let (face, r) = radius(&[(side, p_side, 0.6, ok), (pad, p_pad, 0.5, friction(2.4))]);
+        assert_eq!(face, side);
+        assert!((r - 1e-3f64.hypot(5e-3)).abs() < 1e-12, "{r}");
+        let (_, r) = radius(&[(side, p_side, 0.6, ok), (pad, p_pad, 0.7, friction(2.4))]);
+        assert!((r - 1e-3).abs() < 1e-12, "{r}");
+        let outside = Verdict {
+            outside: Some(2e-3),
+            ..friction(2.4)
+        };
+        let (_, r) = radius(&[(side, p_side, 0.6, ok), (pad, p_pad, 0.5, outside)]);
+        assert!((r - 1e-3).abs() < 1e-12, "{r}");
+        let (face, r) = radius(&[(pad, p_pad, 0.6, ok), (side, p_side, 0.5, friction(2.4))]);
+        assert_eq!(face, pad);
+        assert!((r - 1e-3).abs() < 1e-12, "{r}");
+    }
 }
