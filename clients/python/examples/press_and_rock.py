@@ -1,0 +1,183 @@
+#!/usr/bin/env python3
+"""Presses finger 0's distal pad on the knob of scenes/knob.toml with the
+simulated arm, rocks the hand ±5° about the contact for 2 s, and compares
+the live contact point of every estimate with the simulator's truth.
+
+    pip install ./clients/python numpy
+    handd --scene scenes/knob.toml --data-dir /tmp/handd-knob &
+    python clients/python/examples/press_and_rock.py
+
+Both joints of finger 0 are calibrated first (the knob is out of the
+fingers' way until the arm moves). The arm then moves the hand 80 mm to the
+side, approaches along the pad's normal at 5 mm/s until the estimate says
+``contact``, presses 3 mm further and rocks about two axes perpendicular to
+the normal. The estimates and the ``sim_truth`` messages of the same
+samples (the same ``seq``) come over ``/v1/stream``; the figures are over
+the second half of the rocking: how many estimates had a ``live`` point,
+their median and 90th-percentile error against the true contact, and the
+share of errors within twice ``uncertainty_m``. Exits 1 when no estimate of
+the second half had a live point.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import threading
+import time
+
+import numpy as np
+
+from handd_client import Client, HanddError
+from handd_client.client import to_json
+
+# scenes/knob.toml: the hand's mount, and finger 0's distal pad there.
+MOUNT = np.array([0.10, 0.0, 0.10])
+SIDE = np.array([0.0, 0.08, 0.0])
+PAD = np.array([0.186, 0.025, 0.0827]) + SIDE
+NORMAL = np.array([-0.5, 0.0, -0.866]) / np.linalg.norm([-0.5, 0.0, -0.866])
+IDENTITY = (0.0, 0.0, 0.0, 1.0)
+
+
+def quat_mul(a, b):
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+
+
+def quat_of(v: np.ndarray):
+    """The unit quaternion (x, y, z, w) of the rotation vector ``v`` (rad)."""
+    a = float(np.linalg.norm(v))
+    if a < 1e-15:
+        return IDENTITY
+    s = math.sin(a / 2) / a
+    return (v[0] * s, v[1] * s, v[2] * s, math.cos(a / 2))
+
+
+def rotate(q, p: np.ndarray) -> np.ndarray:
+    x, y, z, w = q
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                  [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                  [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return r @ p
+
+
+def pose(p: np.ndarray, q) -> dict:
+    return {"position": [float(v) for v in p],
+            "orientation": dict(zip("xyzw", (float(v) for v in q)))}
+
+
+def move(c: Client, waypoints: list[tuple[np.ndarray, tuple, float]]) -> None:
+    c.request("POST", "/v1/sim/arm", json={
+        "waypoints": [{"pose": pose(p, q), "duration_s": d} for p, q, d in waypoints]})
+
+
+def until_contact(c: Client, timeout_s: float) -> np.ndarray | None:
+    """The arm's position when finger 0's estimate first says contact."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        e = c.request("GET", "/v1/estimates/latest")["estimates"][0]
+        if e and e["contact"] == "contact":
+            return np.array(c.request("GET", "/v1/sim/arm")["pose"]["position"])
+        time.sleep(0.005)
+    return None
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--url", default="http://127.0.0.1:7400", help="the daemon")
+    p.add_argument("--token", help="the daemon's token, if it has one")
+    p.add_argument("--duration", type=float, default=10, help="calibration length per joint, s (3 to 120)")
+    p.add_argument("--skip-calibration", action="store_true", help="use the active calibrations")
+    args = p.parse_args()
+
+    with Client(args.url, token=args.token) as c:
+        try:
+            c.enable()
+            if not args.skip_calibration:
+                for joint in (0, 1):
+                    cal = c.calibrate(0, joint, duration_s=args.duration, activate=True)
+                    errs = ", ".join(f"{a['mean_abs_error_deg']:.2f}°" for a in cal.report["per_axis"])
+                    print(f"joint {joint}: calibration {cal.calibration_id}, mean error x/y/z {errs}")
+            start = MOUNT + SIDE
+            move(c, [(start, IDENTITY, 2.0)])
+            time.sleep(2.3)
+            move(c, [(start + NORMAL * 0.020, IDENTITY, 4.0)])  # 5 mm/s
+            at = until_contact(c, 5.0)
+            if at is None:
+                print("no contact within 20 mm of the approach", file=sys.stderr)
+                return 1
+            pressed = at + NORMAL * 0.003
+            move(c, [(pressed, IDENTITY, 0.6), (pressed, IDENTITY, 0.4)])
+            time.sleep(1.1)
+            # Rock about the point aimed at (the pad centre, as pressed).
+            pivot = PAD + (pressed - start)
+            a = np.cross(NORMAL, [0.3, 0.8, -0.2])
+            a /= np.linalg.norm(a)
+            b = np.cross(NORMAL, a)
+            amp, legs = math.radians(5.0), 400
+            rock = []
+            for k in range(1, legs + 1):
+                phi = 2 * math.pi * 2 * k / legs  # two cycles in 2 s
+                q = quat_of(a * amp * math.sin(phi) + b * amp * math.sin(2 * phi))
+                rock.append((rotate(q, pressed - pivot) + pivot, quat_mul(q, IDENTITY), 2.0 / legs))
+
+            est: dict[int, dict] = {}
+            truth: dict[int, dict] = {}
+            done = threading.Event()
+            subscribed = threading.Event()
+
+            def read() -> None:
+                with c.stream(["estimate", "sim_truth"], fingers=[0], recv_timeout=5) as s:
+                    subscribed.set()
+                    for m in s:
+                        d = to_json(m)
+                        if d.get("topic") == "estimate":
+                            est[d["seq"]] = d["data"]
+                        elif d.get("topic") == "sim_truth":
+                            truth[d["seq"]] = d["data"]
+                        if done.is_set():
+                            return
+
+            reader = threading.Thread(target=read, daemon=True)
+            reader.start()
+            subscribed.wait(10)
+            first = max(est, default=-1)
+            move(c, rock)
+            time.sleep(2.1)
+            done.set()
+            reader.join(10)
+        except HanddError as e:
+            print(f"handd refused: {e}", file=sys.stderr)
+            return 1
+
+    seqs = sorted(s for s in est if s in truth and s > first)
+    half = seqs[len(seqs) // 2:]
+    errors, within, sources = [], 0, {}
+    out_of_range = sum(any(est[s]["quality"].get("out_of_range") or []) for s in half)
+    consistent = sum(est[s]["quality"].get("single_contact_consistent") is True for s in half)
+    for s in half:
+        cp, contacts = est[s].get("contact_point"), truth[s].get("contacts") or []
+        if not cp or not contacts:
+            continue
+        sources[cp["source"]] = sources.get(cp["source"], 0) + 1
+        if cp["source"] != "live":
+            continue
+        err = float(np.linalg.norm(np.array(cp["point_world"]) - np.array(contacts[0]["point"])))
+        errors.append(err)
+        within += err <= 2 * cp["uncertainty_m"]
+    print(f"second half of the rocking: {len(half)} samples, contact points by source {sources}; "
+          f"{out_of_range} with a joint out of its calibrated range, {consistent} consistent with one contact")
+    if not errors:
+        print("no live contact point", file=sys.stderr)
+        return 1
+    print(f"live point: median error {np.median(errors) * 1e3:.2f} mm, "
+          f"90th percentile {np.percentile(errors, 90) * 1e3:.2f} mm, "
+          f"{100 * within / len(errors):.1f} % within 2σ")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
