@@ -357,7 +357,7 @@ fn experiment(
             }
             for c in r.cases.iter().filter(|c| c.set_aside) {
                 println!(
-                    "case {} ({} pad) set aside: a second link {:.2} mm inside the knob, a second contact the simulator does not resolve (live point median {} mm, consistent {:.0} % of samples)",
+                    "case {} ({} pad) set aside: a link reached {:.2} mm into the knob, a second contact the simulator does not resolve (live point median {} mm, consistent {:.0} % of samples)",
                     c.case,
                     c.pad,
                     c.penetration_m * 1e3,

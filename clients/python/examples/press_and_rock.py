@@ -124,37 +124,51 @@ def main() -> int:
                 q = quat_of(a * amp * math.sin(phi) + b * amp * math.sin(2 * phi))
                 rock.append((rotate(q, pressed - pivot) + pivot, quat_mul(q, IDENTITY), 2.0 / legs))
 
+            rate = float(c.request("GET", "/v1/hand")["sample_rate_hz"])
             est: dict[int, dict] = {}
             truth: dict[int, dict] = {}
+            failed: list[BaseException] = []
             done = threading.Event()
             subscribed = threading.Event()
 
             def read() -> None:
-                with c.stream(["estimate", "sim_truth"], fingers=[0], recv_timeout=5) as s:
+                try:
+                    with c.stream(["estimate", "sim_truth"], fingers=[0], recv_timeout=5) as s:
+                        subscribed.set()
+                        for m in s:
+                            d = to_json(m)
+                            if d.get("topic") == "estimate":
+                                est[d["seq"]] = d["data"]
+                            elif d.get("topic") == "sim_truth":
+                                truth[d["seq"]] = d["data"]
+                            if done.is_set():
+                                return
+                except BaseException as e:  # reported below
+                    failed.append(e)
                     subscribed.set()
-                    for m in s:
-                        d = to_json(m)
-                        if d.get("topic") == "estimate":
-                            est[d["seq"]] = d["data"]
-                        elif d.get("topic") == "sim_truth":
-                            truth[d["seq"]] = d["data"]
-                        if done.is_set():
-                            return
 
             reader = threading.Thread(target=read, daemon=True)
             reader.start()
-            subscribed.wait(10)
-            first = max(est, default=-1)
+            if not subscribed.wait(10) or failed:
+                print(f"the stream did not open: {failed[0] if failed else 'timeout'}", file=sys.stderr)
+                return 1
+            # The rocking's samples: those after the latest estimate now.
+            first = c.request("GET", "/v1/estimates/latest")["estimates"][0]["seq"]
             move(c, rock)
-            time.sleep(2.1)
+            time.sleep(2.3)
             done.set()
             reader.join(10)
+            if failed:
+                print(f"the stream failed: {failed[0]}", file=sys.stderr)
+                return 1
+            est, truth = dict(est), dict(truth)
         except HanddError as e:
             print(f"handd refused: {e}", file=sys.stderr)
             return 1
 
-    seqs = sorted(s for s in est if s in truth and s > first)
-    half = seqs[len(seqs) // 2:]
+    # The second half of the rocking (2 s at the hand's sample rate).
+    n = round(2.0 * rate)
+    half = [s for s in range(first + n // 2 + 1, first + n + 1) if s in est and s in truth]
     errors, within, sources = [], 0, {}
     out_of_range = sum(any(est[s]["quality"].get("out_of_range") or []) for s in half)
     consistent = sum(est[s]["quality"].get("single_contact_consistent") is True for s in half)
@@ -162,12 +176,13 @@ def main() -> int:
         cp, contacts = est[s].get("contact_point"), truth[s].get("contacts") or []
         if not cp or not contacts:
             continue
-        sources[cp["source"]] = sources.get(cp["source"], 0) + 1
+        where = cp["source"] if cp["source"] != "live" else f"live on {cp['link']}:{cp.get('face')}"
+        sources[where] = sources.get(where, 0) + 1
         if cp["source"] != "live":
             continue
         err = float(np.linalg.norm(np.array(cp["point_world"]) - np.array(contacts[0]["point"])))
         errors.append(err)
-        within += err <= 2 * cp["uncertainty_m"]
+        within += cp.get("uncertainty_m") is not None and err <= 2 * cp["uncertainty_m"]
     print(f"second half of the rocking: {len(half)} samples, contact points by source {sources}; "
           f"{out_of_range} with a joint out of its calibrated range, {consistent} consistent with one contact")
     if not errors:

@@ -158,7 +158,9 @@
 //! four times its measured RMS, and a pad 0.5 mm from the truth needed a
 //! friction of 2.4 and lost to a side face 11.5 mm away). So where a face
 //! that is not a pad answers and a pad failed the friction test alone with
-//! a smaller residual, the radius reaches halfway to that pad's point too.
+//! a smaller residual, by a force that still presses into it and leans no
+//! more than [`FRICTION_ONLY_RIVAL`] × μ, the radius reaches halfway to
+//! that pad's point too.
 //!
 //! Which pad: a contact on link L loads joint L and leaves every joint
 //! beyond it unloaded. Within the calibration's error and the pad's
@@ -222,6 +224,15 @@ pub const DEFAULT_MIN_READINGS: usize = 10;
 /// force needing more friction than that to stay put is not a contact on
 /// that face.
 pub const DEFAULT_MAX_FRICTION: f64 = 1.0;
+
+/// 3: where a face that is not a pad answers, a pad that failed the
+/// friction test alone, by a force needing at most this multiple of
+/// `max_friction` (leaning at most 72° from its normal with μ = 1), and
+/// that fitted the readings better, is a rival the radius reaches (in the
+/// simulator a press at the edge of the calibrated range turned a pad's
+/// force to 2.1–2.6 : 1). A press on another face puts the force along the
+/// pad or pulling off it, far beyond.
+pub const FRICTION_ONLY_RIVAL: f64 = 3.0;
 
 /// 2: a force outside the friction cone by less than twice the standard
 /// deviation of its excess (from the calibration's error and the white
@@ -805,9 +816,13 @@ impl LiveLocalizer {
         // pad: the friction test rests on the fitted force, which a
         // calibration's error at the deflection of a hard press can turn
         // further than its measured error allows, the geometry does not.
+        // The pad's force must still press into it, and lean no further
+        // than a turn by such an error can take it: a press on another face
+        // puts the force along the pad (or pulling off it), far beyond.
         let friction_only = |h: &Hypothesis| {
-            h.determined()
-                && h.verdict.friction.is_some()
+            h.verdict
+                .friction
+                .is_some_and(|r| r.is_finite() && r <= FRICTION_ONLY_RIVAL * self.opts.max_friction)
                 && Verdict {
                     friction: None,
                     ..h.verdict
@@ -824,7 +839,8 @@ impl LiveLocalizer {
                             || (off_pad
                                 && self.pads.contains(&h.face)
                                 && friction_only(h)
-                                && h.residual < best.residual))
+                                && matches!((h.residual, best.residual),
+                                    (Some(a), Some(b)) if a < b)))
                 })
                 .filter_map(|h| h.point.map(|q| (q - p).norm()))
                 .fold(0.0, f64::max)
@@ -1288,5 +1304,14 @@ mod choice_tests {
         let (face, r) = radius(&[(pad, p_pad, 0.6, ok), (side, p_side, 0.5, friction(2.4))]);
         assert_eq!(face, pad);
         assert!((r - 1e-3).abs() < 1e-12, "{r}");
+        // A pad force along the pad or pulling off it (a press on the side
+        // face) is no rival, however well the pad fits.
+        for ratio in [3.01, 40.0, f64::INFINITY] {
+            let (face, r) = radius(&[(side, p_side, 0.6, ok), (pad, p_pad, 0.5, friction(ratio))]);
+            assert_eq!(face, side);
+            assert!((r - 1e-3).abs() < 1e-12, "{ratio}: {r}");
+        }
+        let (_, r) = radius(&[(side, p_side, 0.6, ok), (pad, p_pad, 0.5, friction(3.0))]);
+        assert!((r - 1e-3f64.hypot(5e-3)).abs() < 1e-12, "{r}");
     }
 }

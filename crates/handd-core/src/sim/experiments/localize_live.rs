@@ -31,8 +31,9 @@
 //! reaches into the knob as well (a knob in front of the distal pad near
 //! its proximal end, caught by the proximal link's end as the finger
 //! deflects), that link passes into it unresisted and the truth names one
-//! contact where the finger has two. Such a case (a second link deeper
-//! than [`SECOND_CONTACT_DEPTH`] in the knob during the rocking) is not a
+//! contact where the finger has two. Such a case (a link deeper than
+//! [`SECOND_CONTACT_DEPTH`] in the knob during the rocking, where the
+//! contact it resolves stays within 2 µm of the surface) is not a
 //! test of a single contact: it is kept in `cases`, marked `set_aside`, and
 //! left out of the summary's figures, which count it.
 
@@ -71,6 +72,12 @@ const STANDOFF: f64 = 0.010;
 /// at most its re-anchoring depth (2 µm) inside the object; the unresolved
 /// second contacts seen in the study reached 1.5–6.8 mm.
 pub const SECOND_CONTACT_DEPTH: f64 = 1e-4;
+
+/// Whether the deepest penetration of any link into the knob, m, shows a
+/// contact the simulator left unresolved.
+pub fn second_contact(penetration: f64) -> bool {
+    penetration > SECOND_CONTACT_DEPTH
+}
 
 /// One case's outcome.
 #[derive(Debug, Clone, Serialize)]
@@ -118,12 +125,13 @@ pub struct LiveCase {
     pub errors: Vec<f64>,
 }
 
-/// Per pad: the figures over all its cases.
+/// Per pad: the figures over its cases but those set aside.
 #[derive(Debug, Clone, Serialize)]
 pub struct LiveSummary {
     pub pad: String,
-    /// Cases in the figures, and cases set aside (a second contact).
+    /// Cases in the figures.
     pub cases: usize,
+    /// Cases set aside (a second contact), not in the figures.
     pub set_aside: usize,
     /// Median over the cases of each case's median live error, m.
     pub median_of_medians_m: Option<f64>,
@@ -439,7 +447,7 @@ fn one_case(
         paper_3_error_m: paper_3,
         contact_drift_m: drift,
         penetration_m: penetration,
-        set_aside: penetration > SECOND_CONTACT_DEPTH,
+        set_aside: second_contact(penetration),
         force_n: force / samples.max(1) as f64,
         errors,
         live_faces: faces,
@@ -595,11 +603,21 @@ mod tests {
             paper_3_error_m: None,
             contact_drift_m: 0.0,
             penetration_m: if set_aside { 2e-3 } else { 2e-6 },
-            set_aside,
+            set_aside: second_contact(if set_aside { 2e-3 } else { 2e-6 }),
             force_n: 0.5,
             live_faces: Default::default(),
             errors: errors.to_vec(),
         }
+    }
+
+    /// What the simulator leaves a resolved contact (its re-anchoring depth,
+    /// 2 µm) is no second contact; 1.5 mm (the shallowest seen) is.
+    #[test]
+    fn a_link_deep_in_the_knob_is_a_second_contact() {
+        assert!(!second_contact(2e-6));
+        assert!(!second_contact(0.0));
+        assert!(second_contact(1.5e-3));
+        assert!(second_contact(1.01e-4) && !second_contact(1e-4));
     }
 
     /// A case with a second, unresolved contact is counted but left out of
