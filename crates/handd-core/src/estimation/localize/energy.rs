@@ -478,10 +478,10 @@ pub(super) fn minimise(
 mod tests {
     use super::*;
     use crate::estimation::force::estimate_force;
-    use crate::estimation::kinematics::forward;
+    use crate::estimation::kinematics::{FingerPose, forward};
     use crate::estimation::localize::Reading;
     use crate::estimation::localize::prepared::Prepared;
-    use crate::estimation::model::default_finger;
+    use crate::estimation::model::{Finger, default_finger};
     use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
     #[test]
@@ -518,6 +518,39 @@ mod tests {
         assert!((t - 0.7).abs() < 1e-8, "{t}");
     }
 
+    /// A xorshift stream of uniform numbers in [−0.5, 0.5) from `seed`.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        }
+    }
+
+    /// A random reading of `f` (the base joint deflected up to `base`/2 per
+    /// axis, the distal one up to 0.025), a random origin, the reading
+    /// prepared about it and its pose.
+    fn random_reading(
+        f: &Finger,
+        rnd: &mut impl FnMut() -> f64,
+        base: f64,
+    ) -> (Reading, Vector3<f64>, Prepared, FingerPose) {
+        let hand = Isometry3::from_parts(
+            Translation3::new(rnd(), rnd(), rnd()),
+            UnitQuaternion::from_scaled_axis(Vector3::new(rnd(), rnd(), rnd()) * 4.0),
+        );
+        let joints = vec![
+            Vector3::new(rnd(), rnd(), rnd()) * base,
+            Vector3::new(rnd(), rnd(), rnd()) * 0.05,
+        ];
+        let reading = Reading::new(hand, joints);
+        let origin = Vector3::new(rnd(), rnd(), rnd());
+        let prep = Prepared::new(f, &reading, &[], &origin).unwrap();
+        let pose = forward(f, &reading.hand, &reading.joints).unwrap();
+        (reading, origin, prep, pose)
+    }
+
     /// `force_gains` is the derivative of `point_force`'s force in each
     /// proximal joint's deflection (central differences of the fit itself,
     /// with the reading's maps held), for contacts on either link; zero for
@@ -525,26 +558,9 @@ mod tests {
     #[test]
     fn force_gains_are_the_fits_derivatives() {
         let f = default_finger("f");
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = uniform(0x2545_f491_4f6c_dd1d);
         for case in 0..100 {
-            let hand = Isometry3::from_parts(
-                Translation3::new(rnd(), rnd(), rnd()),
-                UnitQuaternion::from_scaled_axis(Vector3::new(rnd(), rnd(), rnd()) * 4.0),
-            );
-            let joints = vec![
-                Vector3::new(rnd(), rnd(), rnd()) * 0.2,
-                Vector3::new(rnd(), rnd(), rnd()) * 0.05,
-            ];
-            let reading = Reading::new(hand, joints);
-            let origin = Vector3::new(rnd(), rnd(), rnd());
-            let prep = Prepared::new(&f, &reading, &[], &origin).unwrap();
-            let pose = forward(&f, &reading.hand, &reading.joints).unwrap();
+            let (_, origin, prep, pose) = random_reading(&f, &mut rnd, 0.2);
             let link = case % 2;
             let c_link = Vector3::new(rnd() * 0.1 + 0.03, rnd() * 0.03, rnd() * 0.03);
             let c = pose.to_world(link, &c_link) - origin;
@@ -574,26 +590,9 @@ mod tests {
     #[test]
     fn point_force_matches_estimate_force() {
         let f = default_finger("f");
-        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-        let mut rnd = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut rnd = uniform(0x9e37_79b9_7f4a_7c15);
         for _ in 0..200 {
-            let hand = Isometry3::from_parts(
-                Translation3::new(rnd(), rnd(), rnd()),
-                UnitQuaternion::from_scaled_axis(Vector3::new(rnd(), rnd(), rnd()) * 4.0),
-            );
-            let joints = vec![
-                Vector3::new(rnd(), rnd(), rnd()) * 0.4,
-                Vector3::new(rnd(), rnd(), rnd()) * 0.05,
-            ];
-            let reading = Reading::new(hand, joints);
-            let origin = Vector3::new(rnd(), rnd(), rnd());
-            let prep = Prepared::new(&f, &reading, &[], &origin).unwrap();
-            let pose = forward(&f, &reading.hand, &reading.joints).unwrap();
+            let (reading, origin, prep, pose) = random_reading(&f, &mut rnd, 0.4);
             let link = usize::from(rnd() > 0.0);
             let c_link = Vector3::new(rnd() * 0.1 + 0.03, rnd() * 0.03, rnd() * 0.03);
             let c = pose.to_world(link, &c_link);
