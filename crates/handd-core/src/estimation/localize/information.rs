@@ -214,19 +214,10 @@ impl Biases {
     /// coordinates zero), `|L⁻¹ q̃|²` by one forward substitution. With
     /// forgetting, A⁻¹ bounds the sandwich covariance from above.
     pub fn variance(&self, q: &[f64; BIASES]) -> f64 {
-        let mut y = [0.0; P];
-        let mut sum = 0.0;
-        for i in 0..self.p {
-            let b = if (3..3 + self.count).contains(&i) {
-                q[i - 3]
-            } else {
-                0.0
-            };
-            let v = (b - (0..i).map(|k| self.l[i][k] * y[k]).sum::<f64>()) / self.l[i][i];
-            y[i] = v;
-            sum += v * v;
-        }
-        sum
+        let mut b = [0.0; P];
+        b[3..3 + self.count].copy_from_slice(&q[..self.count]);
+        let y = forward_substitute(&self.l, self.p, &b);
+        y[..self.p].iter().map(|v| v * v).sum()
     }
 }
 
@@ -723,17 +714,24 @@ fn cholesky<const N: usize>(s: &[[f64; N]; N], m: usize) -> Option<[[f64; N]; N]
 /// The solution x of `L Lᵀ x = b` on the leading m entries (L from
 /// [`cholesky`]).
 fn cholesky_solve<const N: usize>(l: &[[f64; N]; N], m: usize, b: &[f64; N]) -> [f64; N] {
-    let mut y = [0.0; N];
-    for i in 0..m {
-        let v = b[i] - (0..i).map(|k| l[i][k] * y[k]).sum::<f64>();
-        y[i] = v / l[i][i];
-    }
+    let y = forward_substitute(l, m, b);
     let mut x = [0.0; N];
     for i in (0..m).rev() {
         let v = y[i] - (i + 1..m).map(|k| l[k][i] * x[k]).sum::<f64>();
         x[i] = v / l[i][i];
     }
     x
+}
+
+/// The solution y of `L y = b` on the leading m entries (L lower
+/// triangular).
+fn forward_substitute<const N: usize>(l: &[[f64; N]; N], m: usize, b: &[f64; N]) -> [f64; N] {
+    let mut y = [0.0; N];
+    for i in 0..m {
+        let v = b[i] - (0..i).map(|k| l[i][k] * y[k]).sum::<f64>();
+        y[i] = v / l[i][i];
+    }
+    y
 }
 
 /// The inverse of a lower-triangular m×m L (itself lower triangular).
