@@ -1072,17 +1072,22 @@ impl Track {
                 let mu = opts.max_friction;
                 let outside = match cone_violation(&mean, axis.as_ref(), &g.normal, mu) {
                     // A NaN excess is outside.
-                    Some((violation, _))
-                        if (violation.is_nan() || violation > 0.0)
-                            && others_pass
-                            && opts.friction_sigmas > 0.0 =>
-                    {
-                        let o =
-                            self.outside_cone(frame, &sol.point, noise, opts, &mean, axis.as_ref());
-                        self.report.friction_within_errors = o.is_none();
-                        o
+                    Some((violation, _)) if violation.is_nan() || violation > 0.0 => {
+                        if others_pass && opts.friction_sigmas > 0.0 {
+                            let o = self.outside_cone(
+                                frame,
+                                &sol.point,
+                                noise,
+                                opts,
+                                &mean,
+                                axis.as_ref(),
+                            );
+                            self.report.friction_within_errors = o.is_none();
+                            o
+                        } else {
+                            Some(mean)
+                        }
                     }
-                    Some((violation, _)) if violation.is_nan() || violation > 0.0 => Some(mean),
                     _ => None,
                 };
                 if let Some(tested) = outside {
