@@ -13,8 +13,10 @@ stop_handd() {
     if [ -n "${handd_pid:-}" ]; then
         kill "$handd_pid" 2>/dev/null || true
         wait "$handd_pid" 2>/dev/null || true
+        handd_pid=
     fi
     [ -n "${handd_dir:-}" ] && rm -rf "$handd_dir"
+    handd_dir=
     return 0
 }
 

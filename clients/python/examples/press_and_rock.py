@@ -1,22 +1,26 @@
 #!/usr/bin/env python3
-"""Presses finger 0's distal pad on the knob of scenes/knob.toml with the
-simulated arm, rocks the hand ±5° about the contact for 2 s, and compares
-the live contact point of every estimate with the simulator's truth.
+"""Presses a pad of finger 0 (the distal one, or with ``--pad proximal`` the
+proximal one) on the knob of scenes/knob.toml with the simulated arm, rocks
+the hand ±5° about the contact for 2 s, and compares the live contact point
+of every estimate with the simulator's truth.
 
     pip install ./clients/python numpy
     handd --scene scenes/knob.toml --data-dir /tmp/handd-knob &
-    python clients/python/examples/press_and_rock.py
+    python clients/python/examples/press_and_rock.py [--pad proximal]
 
 Both joints of finger 0 are calibrated first (the knob is out of the
-fingers' way until the arm moves). The arm then moves the hand 80 mm to the
-side, approaches along the pad's normal at 5 mm/s until the estimate says
-``contact``, presses 3 mm further and rocks about two axes perpendicular to
-the normal. The estimates and the ``sim_truth`` messages of the same
-samples (the same ``seq``) come over ``/v1/stream``; the figures are over
-the second half of the rocking: how many estimates had a ``live`` point,
-their median and 90th-percentile error against the true contact, and the
-share of errors within twice ``uncertainty_m``. Exits 1 when no estimate of
-the second half had a live point.
+fingers' way until the arm moves). The arm then moves the hand until the
+pad's centre lies 10 mm in front of the knob, approaches along the pad's
+normal at 5 mm/s until the estimate says ``contact``, presses 3 mm further
+and rocks about two axes perpendicular to the normal. The estimates and the
+``sim_truth`` messages of the same samples (the same ``seq``) come over
+``/v1/stream``; the figures are over the second half of the rocking: how
+many estimates had a ``live`` point, their median and 90th-percentile error
+against the true contact, and the share of errors within twice
+``uncertainty_m``. Exits 1 when no estimate of the second half had a live
+point; with ``--check``, also unless the live points lay on the pad pressed
+on at least 90 % of the samples, their median error is at most 3 mm and at
+least 90 % of the errors lie within 2σ.
 """
 
 from __future__ import annotations
@@ -32,11 +36,16 @@ import numpy as np
 from handd_client import Client, HanddError
 from handd_client.client import to_json
 
-# scenes/knob.toml: the hand's mount, and finger 0's distal pad there.
+# scenes/knob.toml: the hand's mount and the knob; the centres and outward
+# normals of finger 0's pads with the hand at its mount and the finger at
+# rest (the built-in model: the proximal pad faces -z, the distal link is
+# preshaped 30 degrees toward it).
 MOUNT = np.array([0.10, 0.0, 0.10])
-SIDE = np.array([0.0, 0.08, 0.0])
-PAD = np.array([0.186, 0.025, 0.0827]) + SIDE
-NORMAL = np.array([-0.5, 0.0, -0.866]) / np.linalg.norm([-0.5, 0.0, -0.866])
+KNOB, KNOB_RADIUS, STANDOFF = np.array([0.1785, 0.105, 0.06971]), 0.005, 0.010
+PADS = {
+    "distal": (np.array([0.186, 0.025, 0.0827]), np.array([-0.5, 0.0, -math.sqrt(0.75)])),
+    "proximal": (np.array([0.135, 0.025, 0.092]), np.array([0.0, 0.0, -1.0])),
+}
 IDENTITY = (0.0, 0.0, 0.0, 1.0)
 
 
@@ -90,6 +99,9 @@ def main() -> int:
     p.add_argument("--url", default="http://127.0.0.1:7400", help="the daemon")
     p.add_argument("--token", help="the daemon's token, if it has one")
     p.add_argument("--duration", type=float, default=10, help="calibration length per joint, s (3 to 120)")
+    p.add_argument("--pad", choices=sorted(PADS), default="distal", help="the pad pressed on the knob")
+    p.add_argument("--check", action="store_true",
+                   help="exit 1 unless the live point meets the figures above (for tests)")
     p.add_argument("--skip-calibration", action="store_true", help="use the active calibrations")
     args = p.parse_args()
 
@@ -101,22 +113,25 @@ def main() -> int:
                     cal = c.calibrate(0, joint, duration_s=args.duration, activate=True)
                     errs = ", ".join(f"{a['mean_abs_error_deg']:.2f}°" for a in cal.report["per_axis"])
                     print(f"joint {joint}: calibration {cal.calibration_id}, mean error x/y/z {errs}")
-            start = MOUNT + SIDE
+            centre, normal = PADS[args.pad]
+            # The hand where the pad's centre is STANDOFF in front of the knob.
+            shift = KNOB - (KNOB_RADIUS + STANDOFF) * normal - centre
+            start = MOUNT + shift
             move(c, [(start, IDENTITY, 2.0)])
             time.sleep(2.3)
-            move(c, [(start + NORMAL * 0.020, IDENTITY, 4.0)])  # 5 mm/s
+            move(c, [(start + normal * 0.020, IDENTITY, 4.0)])  # 5 mm/s
             at = until_contact(c, 5.0)
             if at is None:
                 print("no contact within 20 mm of the approach", file=sys.stderr)
                 return 1
-            pressed = at + NORMAL * 0.003
+            pressed = at + normal * 0.003
             move(c, [(pressed, IDENTITY, 0.6), (pressed, IDENTITY, 0.4)])
             time.sleep(1.1)
             # Rock about the point aimed at (the pad centre, as pressed).
-            pivot = PAD + (pressed - start)
-            a = np.cross(NORMAL, [0.3, 0.8, -0.2])
+            pivot = centre + shift + (pressed - start)
+            a = np.cross(normal, [0.3, 0.8, -0.2])
             a /= np.linalg.norm(a)
-            b = np.cross(NORMAL, a)
+            b = np.cross(normal, a)
             amp, legs = math.radians(5.0), 400
             rock = []
             for k in range(1, legs + 1):
@@ -169,7 +184,7 @@ def main() -> int:
     # The second half of the rocking (2 s at the hand's sample rate).
     n = round(2.0 * rate)
     half = [s for s in range(first + n // 2 + 1, first + n + 1) if s in est and s in truth]
-    errors, within, sources = [], 0, {}
+    errors, within, sources, on_pad = [], 0, {}, 0
     out_of_range = sum(any(est[s]["quality"].get("out_of_range") or []) for s in half)
     consistent = sum(est[s]["quality"].get("single_contact_consistent") is True for s in half)
     for s in half:
@@ -180,6 +195,7 @@ def main() -> int:
         sources[where] = sources.get(where, 0) + 1
         if cp["source"] != "live":
             continue
+        on_pad += cp["link"] == args.pad and cp.get("face") == "-z"
         err = float(np.linalg.norm(np.array(cp["point_world"]) - np.array(contacts[0]["point"])))
         errors.append(err)
         within += cp.get("uncertainty_m") is not None and err <= 2 * cp["uncertainty_m"]
@@ -191,6 +207,18 @@ def main() -> int:
     print(f"live point: median error {np.median(errors) * 1e3:.2f} mm, "
           f"90th percentile {np.percentile(errors, 90) * 1e3:.2f} mm, "
           f"{100 * within / len(errors):.1f} % within 2σ")
+    if args.check:
+        failed = []
+        if on_pad < 0.9 * len(half):
+            failed.append(f"a live point on the {args.pad} pad on {on_pad} of {len(half)} samples")
+        if np.median(errors) > 3e-3:
+            failed.append("median error over 3 mm")
+        if within < 0.9 * len(errors):
+            failed.append("under 90 % of the errors within 2σ")
+        if failed:
+            print("check failed: " + "; ".join(failed), file=sys.stderr)
+            return 1
+        print("check: ok")
     return 0
 
 

@@ -12,11 +12,23 @@
 //! frame: x along the finger, −z toward the pad), so that "toward the pad"
 //! is the same pull on every finger of the hand:
 //! - a sync pull toward the pad of half the bias, at 0.5 s (60 ms);
-//! - from 1 s on, a pull toward the pad that swings twice from zero to
-//!   `bias` and back: the flexion;
+//! - from 1 s on, a pull that swings twice from [`BIAS_BACK`] × `bias`
+//!   away from the pad to `bias` toward it and back: the flexion, and the
+//!   extension a press on a pad causes (a calibration that only flexed the
+//!   joint left a pad press at the edge of its range, where a fit is at
+//!   its worst);
 //! - random pulls (0.3–3 Hz) of [`AXIAL_SHARE`] × `bias` RMS along the
 //!   finger and along the pad normal, and `lateral` RMS across the pad: the
-//!   twist and the abduction.
+//!   twist and the abduction. The pulls across the pad follow the swing,
+//!   from none at its far side to full at full flexion: a pull across the
+//!   pad twists the base through the tip's offset below the twist axis,
+//!   which the flexion makes and the extension takes away (at about 15° of
+//!   extension the built-in finger's tip is level with the axis). Pulled
+//!   across an extended finger, the base abducts with hardly any twist,
+//!   and a fit of three axes from two sensors learns the wrong share
+//!   between them: with the swing alone the built-in finger's abduction
+//!   error tripled (mean 0.15–0.21° → 0.48–0.60° over 4 s on three seeds)
+//!   until the pulls followed the swing (0.15–0.18°).
 //!
 //! A span is max − min of one axis of the joint's deflection from 1 s to
 //! the end (the window the calibration job fits). Each round scales the
@@ -63,8 +75,11 @@ pub const AIM: f64 = 1.1;
 /// Rehearsal rounds at most.
 const ROUNDS: usize = 8;
 /// A plan that sweeps the axis setting each pull no further than this
-/// multiple of the aim is taken.
-const OVERSHOOT: f64 = 1.35;
+/// multiple of the aim is taken. Not much more: the flexion sets the tip's
+/// lever for twist, so a flexion beyond its target brings twist with less
+/// abduction and can hold the pull across the pad back at the twist
+/// ceiling before the abduction reaches its target.
+const OVERSHOOT: f64 = 1.2;
 /// No axis of the calibrated joint is swept beyond this multiple of its
 /// target.
 pub const SWEEP_MAX: f64 = 1.5;
@@ -85,8 +100,12 @@ pub const AXIAL_SHARE: f64 = 0.075;
 /// The first round's pulls, N (sized for a finger like the built-in one).
 const START_BIAS_N: f64 = 0.4;
 const START_LATERAL_N: f64 = 0.05;
-/// Bias swings (zero to full and back) over the perturbation.
+/// Bias swings over the perturbation.
 const BIAS_CYCLES: f64 = 2.0;
+/// How far each swing pulls away from the pad, as a share of the pull
+/// toward it: a press on a pad extends the joint from where the string
+/// found it, so the calibration must cover that side too.
+pub const BIAS_BACK: f64 = 0.5;
 
 /// What held the string back from its target.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -202,7 +221,8 @@ pub fn excitation(
         [axial, lateral_n, axial],
         duration,
     )
-    .with_bias_swing(Vector3::new(0.0, 0.0, -bias_n), BIAS_CYCLES)
+    .with_bias_swing(Vector3::new(0.0, 0.0, -bias_n), BIAS_CYCLES, BIAS_BACK)
+    .following([false, true, false])
     .in_frame(frame)
 }
 
