@@ -207,7 +207,7 @@ fn calibration_bodies(seconds: f64) -> Vec<serde_json::Value> {
             [0.03, 0.05, 0.03],
             seconds,
         )
-        .with_bias_swing(Vector3::new(0.0, 0.0, -0.4), 2.0);
+        .with_bias_swing(Vector3::new(0.0, 0.0, -0.4), 2.0, 0.0);
         sim.set_excitation(f, Some(e));
     }
     let index: Vec<Vec<Vec<usize>>> = model.fingers.iter().map(sensor_indices).collect();
