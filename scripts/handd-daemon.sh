@@ -3,8 +3,9 @@
 # or $handd_listen)
 # with a fresh data directory, waits for its "handd listening on" line and
 # sets $handd_url and $handd_pid. The EXIT trap stops that process (by its
-# PID) and removes the directory. HANDD_BIN names a binary to run instead
-# of building one.
+# PID) and removes the directory; stop_handd does the same at once (and
+# forgets the PID), so that a script can start another. HANDD_BIN names a
+# binary to run instead of building one.
 handd_bin() {
     echo "${HANDD_BIN:-${CARGO_TARGET_DIR:-$root/target}/debug/handd}"
 }

@@ -61,8 +61,12 @@ stop_handd
 for pad in distal proximal; do
     echo "== clients/python/examples/press_and_rock.py --pad $pad"
     start_handd --scene scenes/knob.toml
-    timeout 180 "$py" clients/python/examples/press_and_rock.py --url "$handd_url" --pad "$pad" \
-        --duration "${HANDD_PY_EXAMPLE_DURATION:-4}" --check
+    if ! timeout 180 "$py" clients/python/examples/press_and_rock.py --url "$handd_url" --pad "$pad" \
+        --duration "${HANDD_PY_EXAMPLE_DURATION:-4}" --check; then
+        echo "python_client.sh: press_and_rock.py --pad $pad failed; the daemon's log:"
+        tail -n 50 "$handd_dir/stderr"
+        exit 1
+    fi
     kill -0 "$handd_pid" 2>/dev/null || { echo "python_client.sh: handd died"; cat "$handd_dir/stderr"; exit 1; }
     stop_handd
 done

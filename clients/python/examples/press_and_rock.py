@@ -208,15 +208,15 @@ def main() -> int:
           f"90th percentile {np.percentile(errors, 90) * 1e3:.2f} mm, "
           f"{100 * within / len(errors):.1f} % within 2σ")
     if args.check:
-        failed = []
+        problems = []
         if on_pad < 0.9 * len(half):
-            failed.append(f"a live point on the {args.pad} pad on {on_pad} of {len(half)} samples")
+            problems.append(f"a live point on the {args.pad} pad on {on_pad} of {len(half)} samples")
         if np.median(errors) > 3e-3:
-            failed.append("median error over 3 mm")
+            problems.append("median error over 3 mm")
         if within < 0.9 * len(errors):
-            failed.append("under 90 % of the errors within 2σ")
-        if failed:
-            print("check failed: " + "; ".join(failed), file=sys.stderr)
+            problems.append("under 90 % of the errors within 2σ")
+        if problems:
+            print("check failed: " + "; ".join(problems), file=sys.stderr)
             return 1
         print("check: ok")
     return 0

@@ -25,8 +25,9 @@ pub struct Excitation {
     /// Start and end of the random perturbation, s.
     pub random_from: f64,
     pub random_to: f64,
-    /// Constant force added during the random perturbation (faded in and
-    /// out with it), N, in `frame`.
+    /// Force added during the random perturbation (faded in and out with
+    /// it), N, in `frame`: constant, or the peak of a swing that may go
+    /// to the other side (`bias_cycles`, `bias_back`).
     pub bias: Vector3<f64>,
     /// Swing the bias slowly between −`bias_back` × it and full (`n`
     /// raised-cosine cycles over the random window, starting from the far
@@ -92,11 +93,12 @@ impl Excitation {
     }
 
     /// The bias swung `cycles` times between −`back` × `bias` and `bias`
-    /// (`back` = 0: from zero to full and back).
+    /// (`back` = 0: from zero to full and back; a negative `back` is
+    /// taken as 0).
     pub fn with_bias_swing(mut self, bias: Vector3<f64>, cycles: f64, back: f64) -> Excitation {
         self.bias = bias;
         self.bias_cycles = Some(cycles);
-        self.bias_back = back;
+        self.bias_back = back.max(0.0);
         self
     }
 
@@ -191,6 +193,11 @@ mod tests {
         }
         assert_eq!(e.force_at(1.0), Vector3::zeros());
         assert_eq!(e.force_at(10.0), Vector3::zeros());
+        // It starts from its far side, faded in: at 1.25 s the fade is a
+        // half and the swing's phase is 2π · 2 · 0.25 / 9 = π/9.
+        let early = 0.5 * (0.75 * (1.0 - (std::f64::consts::PI / 9.0).cos()) - 0.5);
+        assert!((e.force_at(1.25) - early * bias).norm() < 1e-12);
+        assert!(early < -0.2);
         // Without a far side, the swing never leaves the bias's side.
         let one_sided = Excitation::calibration(1, Vector3::zeros(), [0.0; 3], 10.0)
             .with_bias_swing(bias, 2.0, 0.0);

@@ -18,7 +18,8 @@
 //!   joint left a pad press at the edge of its range, where a fit is at
 //!   its worst);
 //! - random pulls (0.3–3 Hz) of [`AXIAL_SHARE`] × `bias` RMS along the
-//!   finger and along the pad normal, and `lateral` RMS across the pad: the
+//!   finger and along the pad normal, and `lateral` RMS (at full flexion)
+//!   across the pad: the
 //!   twist and the abduction. The pulls across the pad follow the swing,
 //!   from none at its far side to full at full flexion: a pull across the
 //!   pad twists the base through the tip's offset below the twist axis,
@@ -127,7 +128,9 @@ pub enum StringLimit {
 pub struct StringPlan {
     /// Starting at time 0 (shift it with [`Excitation::starting_at`]).
     pub excitation: Excitation,
-    /// The pull toward the pad, N, and the random pull across it, N RMS.
+    /// The pull toward the pad, N, and the random pull across it, N RMS
+    /// at full flexion (it follows the swing: about 0.6 × that over the
+    /// whole capture).
     pub bias_n: f64,
     pub lateral_n: f64,
     /// Target and rehearsed spans of the calibrated joint, rad (x, y, z).
