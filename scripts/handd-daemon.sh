@@ -4,7 +4,8 @@
 # with a fresh data directory, waits for its "handd listening on" line and
 # sets $handd_url and $handd_pid. The EXIT trap stops that process (by its
 # PID) and removes the directory; stop_handd does the same at once (and
-# forgets the PID), so that a script can start another. HANDD_BIN names a
+# forgets the PID), so that a script can start another; handd_alive fails
+# the script, with the daemon's log, if it has exited. HANDD_BIN names a
 # binary to run instead of building one.
 handd_bin() {
     echo "${HANDD_BIN:-${CARGO_TARGET_DIR:-$root/target}/debug/handd}"
@@ -19,6 +20,13 @@ stop_handd() {
     [ -n "${handd_dir:-}" ] && rm -rf "$handd_dir"
     handd_dir=
     return 0
+}
+
+handd_alive() {
+    kill -0 "$handd_pid" 2>/dev/null && return 0
+    echo "$(basename "$0"): handd died; its log:" >&2
+    cat "$handd_dir/stderr" >&2
+    exit 1
 }
 
 start_handd() {

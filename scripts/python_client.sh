@@ -5,9 +5,9 @@
 # runs its example against a live daemon (the simulated hand, with a token):
 # calibrate finger 0, trace the default scene's cylinder, plot to a PNG in a
 # temporary directory; the printed diameter must be the cylinder's
-# (127 mm, within 3 mm) and the PNG a real image. Then, on a daemon per pad
-# of finger 0, press_and_rock.py --check: the live contact point of a
-# rocked press on a knob within 3 mm of the simulator's truth.
+# (127 mm, within 3 mm) and the PNG a real image. Then, on one daemon,
+# press_and_rock.py --check on each pad of finger 0: the live contact point
+# of a rocked press on a knob within 3 mm of the simulator's truth.
 # Usage: scripts/python_client.sh [PYTHON]
 #   HANDD_PY_EXAMPLE_DURATION  calibration length per joint, s (default 4)
 #   HANDD_PY_PNG               where to keep the PNG (default: removed at exit)
@@ -51,23 +51,26 @@ assert img.shape[0] >= 400 and img.shape[1] >= 400, img.shape
 assert img[..., :3].std() > 0.05, "the PNG is blank"
 print(f"example: {n} points, diameter {d} mm, PNG {img.shape[1]}x{img.shape[0]}")
 PY
-kill -0 "$handd_pid" 2>/dev/null || { echo "python_client.sh: handd died"; cat "$handd_dir/stderr"; exit 1; }
+handd_alive
 stop_handd
 
-# The live contact point through the daemon, on each pad: a fresh daemon on
-# scenes/knob.toml calibrates finger 0 with its own job, presses the pad on
-# the knob with the simulated arm and rocks the hand; --check holds the
-# live point to 3 mm (median) with 90 % of its errors within 2 sigma.
+# The live contact point through the daemon, on each pad: a daemon on
+# scenes/knob.toml calibrates finger 0 with its own job (in the first run),
+# presses the pad on the knob with the simulated arm and rocks the hand,
+# then brings the hand back for the next pad; --check holds the live point
+# to 3 mm (median) with 90 % of its errors within 2 sigma.
+start_handd --scene scenes/knob.toml
+calibrate=()
 for pad in distal proximal; do
-    echo "== clients/python/examples/press_and_rock.py --pad $pad"
-    start_handd --scene scenes/knob.toml
+    echo "== clients/python/examples/press_and_rock.py --pad $pad ${calibrate[*]}"
     if ! timeout 180 "$py" clients/python/examples/press_and_rock.py --url "$handd_url" --pad "$pad" \
-        --duration "${HANDD_PY_EXAMPLE_DURATION:-4}" --check; then
+        --duration "${HANDD_PY_EXAMPLE_DURATION:-4}" --check "${calibrate[@]}"; then
         echo "python_client.sh: press_and_rock.py --pad $pad failed; the daemon's log:"
         tail -n 50 "$handd_dir/stderr"
         exit 1
     fi
-    kill -0 "$handd_pid" 2>/dev/null || { echo "python_client.sh: handd died"; cat "$handd_dir/stderr"; exit 1; }
-    stop_handd
+    handd_alive
+    calibrate=(--skip-calibration)
 done
+stop_handd
 echo "python client: ok"
