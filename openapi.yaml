@@ -1955,7 +1955,10 @@ components:
       description: |
         The feature columns φ (no intercept). `paper` (default): eq. 1 with
         the typo fixed, `[V0, V0², V0³, V1, V1², V1³, V0·V1]`. `cubic`: the
-        full third-order expansion in V0, V1 (9 terms). Or an explicit list
+        full third-order expansion in V0, V1 (9 terms). These are for two
+        sensors; for a joint with another count they keep their form
+        (`paper`: each sensor's Vi, Vi², Vi³, then every Vi·Vj, i < j;
+        `cubic`: every monomial of degree 1 to 3). Or an explicit list
         of monomials in the sensor deflections `V<i> = v[i] − rest[i]` (V),
         e.g. `["V0", "V0^2", "V0*V1", "V1³"]`; factors `V<i>`, `V<i>^<p>`,
         `V<i>²`, `V<i>³` joined by `*` or `·`, sensor index ≤ 255, power ≤ 9.

@@ -29,7 +29,7 @@ fn data(n: usize) -> (Vec<f64>, Vec<[f64; 3]>) {
 }
 
 fn bench_fit(c: &mut Criterion) {
-    let features = FeatureSpec::Paper.resolve().expect("paper features");
+    let features = FeatureSpec::Paper.resolve_for(2).expect("paper features");
     let mut g = c.benchmark_group("calibration_fit");
     g.sample_size(10)
         .warm_up_time(Duration::from_secs(1))
@@ -51,7 +51,7 @@ fn bench_fit(c: &mut Criterion) {
 }
 
 fn bench_apply(c: &mut Criterion) {
-    let features = FeatureSpec::Paper.resolve().expect("paper features");
+    let features = FeatureSpec::Paper.resolve_for(2).expect("paper features");
     let (volts, truth) = data(2_000);
     let cal: Calibration = fit(&features, &REST, &volts, &truth)
         .expect("fit")

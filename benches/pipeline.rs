@@ -69,7 +69,7 @@ fn frames(n: usize) -> Vec<CanFrame> {
 
 /// A plausible calibration (linear in each voltage, small cubic terms).
 fn calibration(rest: [f64; 2]) -> Calibration {
-    let features = FeatureSpec::Paper.resolve().expect("paper features");
+    let features = FeatureSpec::Paper.resolve_for(2).expect("paper features");
     let rows = vec![
         vec![0.2, 0.01, 0.0, -0.2, 0.01, 0.0, 0.01],
         vec![0.5, -0.02, 0.01, 0.5, -0.02, 0.01, 0.0],
@@ -118,7 +118,7 @@ fn bench(c: &mut Criterion) {
     // Calibrations that keep every deflection a hundredth of the above, far
     // below the contact thresholds: no contact on any finger (checked).
     let quiet = Calibration::new(
-        FeatureSpec::Paper.resolve().expect("paper features"),
+        FeatureSpec::Paper.resolve_for(2).expect("paper features"),
         &cal[0]
             .matrix_rows()
             .iter()

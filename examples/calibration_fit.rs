@@ -47,7 +47,7 @@ fn main() -> anyhow::Result<()> {
         truth.push([row[2], row[3], row[4]]);
     }
     let rest = [0.0, 0.0];
-    let features = FeatureSpec::Paper.resolve()?;
+    let features = FeatureSpec::Paper.resolve_for(2)?;
     let mut best = f64::INFINITY;
     let mut result = None;
     for _ in 0..reps.max(1) {

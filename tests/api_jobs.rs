@@ -91,6 +91,10 @@ async fn a_malformed_calibration_job_is_refused_with_400() {
                 json!({"kind": "calibration", "finger": 0, "joint": 0, "features": "quartic"}),
             ),
             (
+                "calibration features of a third sensor",
+                json!({"kind": "calibration", "finger": 0, "joint": 0, "features": ["V0", "V2"]}),
+            ),
+            (
                 "calibration activate \"yes\"",
                 json!({"kind": "calibration", "finger": 0, "joint": 0, "activate": "yes"}),
             ),

@@ -78,9 +78,20 @@ impl Params {
                 "duration_s must be between 3 and 120 s (the sync pull comes at 0.5 s)",
             ));
         }
-        self.features
-            .resolve()
+        let sensors = sensor_indices(&model.fingers[self.finger])[self.joint].len();
+        let features = self
+            .features
+            .resolve_for(sensors)
             .map_err(|e| Refusal::invalid(format!("features: {e}")))?;
+        if sensors > 0 && features.sensors_needed() > sensors {
+            return Err(Refusal::invalid(format!(
+                "features: they read sensor V{} but joint {} of finger {} has {sensors} hall sensor{}",
+                features.sensors_needed() - 1,
+                self.joint,
+                self.finger,
+                if sensors == 1 { "" } else { "s" }
+            )));
+        }
         Ok(())
     }
 }

@@ -34,7 +34,7 @@ fn counts(finger: usize, k: usize) -> [u16; 4] {
 /// A linear map from the V0 and V1 columns (paper features) with the rest
 /// at the base counts: 2500 counts ≈ 0.19 V give ≈ 0.1 rad.
 fn calibration(finger: &crate::estimation::model::Finger, joint: usize) -> JointCalibration {
-    let features = FeatureSpec::Paper.resolve().unwrap();
+    let features = FeatureSpec::Paper.resolve_for(2).unwrap();
     let sensors = &sensor_indices(finger)[joint];
     let base = counts(1, 0);
     let rest: Vec<f64> = sensors

@@ -142,15 +142,13 @@ impl Excitation {
             });
             f += self.bias * (fade * swing);
             let follow = (swing + self.bias_back) / (1.0 + self.bias_back);
+            let gain = self
+                .random_follows_swing
+                .map(|on| if on { follow } else { 1.0 });
             for axis in &self.terms {
                 for (i, (a, fr, ph)) in axis.iter().enumerate() {
-                    let g = if self.random_follows_swing[i] {
-                        follow
-                    } else {
-                        1.0
-                    };
                     f[i] += fade
-                        * g
+                        * gain[i]
                         * a
                         * (std::f64::consts::TAU * fr * (t - self.random_from) + ph).sin();
                 }

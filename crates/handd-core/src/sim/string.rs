@@ -225,6 +225,8 @@ pub fn excitation(
         duration,
     )
     .with_bias_swing(Vector3::new(0.0, 0.0, -bias_n), BIAS_CYCLES, BIAS_BACK)
+    // The excitation's force axes: along the finger, across the pad (the
+    // lateral pull, which follows the swing), along the pad's normal.
     .following([false, true, false])
     .in_frame(frame)
 }

@@ -228,39 +228,69 @@ pub(super) fn int_pow(x: f64, p: u32) -> f64 {
 }
 
 impl FeatureSpec {
-    /// Resolves the spec into monomials.
-    pub fn resolve(&self) -> Result<FeatureSet, FeatureError> {
-        let mono = |f: &[(usize, u32)]| Monomial::new(f.to_vec());
+    /// Resolves the spec into monomials for a joint read by `sensors` hall
+    /// sensors. `"paper"` and `"cubic"` are written for the paper's two
+    /// sensors; for another count they take the same form in `V0 … V(n−1)`:
+    /// `"paper"` is each sensor's `Vi, Vi², Vi³` in sensor order, then every
+    /// product `Vi·Vj` (i < j), and `"cubic"` every monomial of degree 1 to
+    /// 3, by degree, higher powers of lower sensors first. With two sensors
+    /// both are exactly the lists above. A custom list is taken as given
+    /// (a monomial of a sensor the joint lacks is refused where the rest
+    /// voltages are checked).
+    pub fn resolve_for(&self, sensors: usize) -> Result<FeatureSet, FeatureError> {
         match self {
-            FeatureSpec::Paper => Ok(FeatureSet::new(vec![
-                mono(&[(0, 1)]),
-                mono(&[(0, 2)]),
-                mono(&[(0, 3)]),
-                mono(&[(1, 1)]),
-                mono(&[(1, 2)]),
-                mono(&[(1, 3)]),
-                // Eq. 1–2 print `V1·V2` here; the intended term is `V0·V1`.
-                mono(&[(0, 1), (1, 1)]),
-            ])),
-            FeatureSpec::Cubic => Ok(FeatureSet::new(vec![
-                mono(&[(0, 1)]),
-                mono(&[(1, 1)]),
-                mono(&[(0, 2)]),
-                mono(&[(0, 1), (1, 1)]),
-                mono(&[(1, 2)]),
-                mono(&[(0, 3)]),
-                mono(&[(0, 2), (1, 1)]),
-                mono(&[(0, 1), (1, 2)]),
-                mono(&[(1, 3)]),
-            ])),
+            FeatureSpec::Paper => {
+                let mut m: Vec<Monomial> = (0..sensors)
+                    .flat_map(|i| (1..=3).map(move |p| Monomial::new(vec![(i, p)])))
+                    .collect();
+                for i in 0..sensors {
+                    for j in i + 1..sensors {
+                        m.push(Monomial::new(vec![(i, 1), (j, 1)]));
+                    }
+                }
+                Ok(FeatureSet::new(m))
+            }
+            FeatureSpec::Cubic => {
+                let mut m = Vec::new();
+                for degree in 1..=3 {
+                    let mut powers = vec![0u32; sensors];
+                    graded(&mut powers, 0, degree, &mut m);
+                }
+                Ok(FeatureSet::new(m))
+            }
             FeatureSpec::Custom(names) => FeatureSet::from_names(names),
         }
     }
 }
 
-/// Parses one monomial name: factors `V<i>`, `V<i>^<p>`, `V<i>²`, `V<i>³`
-/// joined by `*` or `·` (spaces around factors are ignored). Repeated
-/// sensors multiply (`V0*V0` is `V0^2`).
+/// Pushes every monomial whose powers from sensor `from` on sum to `left`
+/// (those before `from` as in `powers`), higher powers of lower sensors
+/// first.
+fn graded(powers: &mut [u32], from: usize, left: u32, out: &mut Vec<Monomial>) {
+    if from + 1 >= powers.len() {
+        if let Some(last) = powers.get_mut(from) {
+            *last = left;
+        } else if left > 0 {
+            return;
+        }
+        let factors: Vec<(usize, u32)> = powers
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| **p > 0)
+            .map(|(i, p)| (i, *p))
+            .collect();
+        if !factors.is_empty() {
+            out.push(Monomial::new(factors));
+        }
+        return;
+    }
+    for p in (0..=left).rev() {
+        powers[from] = p;
+        graded(powers, from + 1, left - p, out);
+    }
+    powers[from] = 0;
+}
+
 pub fn parse_monomial(name: &str) -> Result<Monomial, String> {
     if name.trim().is_empty() {
         return Err("empty name".into());

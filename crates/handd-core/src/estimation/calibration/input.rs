@@ -162,8 +162,8 @@ pub struct CalibrationOutcome {
 /// The whole calibration computation of `POST /v1/compute/calibration`.
 pub fn calibrate(input: &CalibrationInput) -> Result<CalibrationOutcome, CalibrationError> {
     let opts = input.sync_options()?;
-    let features = input.features.resolve()?;
     let sensors = check_samples(&input.samples)?;
+    let features = input.features.resolve_for(sensors)?;
     check_truth(&input.truth)?;
     let rest = match &input.rest {
         Some(r) if r.len() != sensors => {

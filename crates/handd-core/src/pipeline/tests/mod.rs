@@ -18,7 +18,7 @@ fn volts(c: u16) -> f64 {
 /// A paper-feature calibration that maps the reading `at` (two voltages,
 /// rest `rest`) to exactly `theta`, using only the V0 column.
 fn calibration_hitting(theta: [f64; 3], at: [f64; 2], rest: [f64; 2]) -> Calibration {
-    let features = FeatureSpec::Paper.resolve().unwrap();
+    let features = FeatureSpec::Paper.resolve_for(2).unwrap();
     let dv = at[0] - rest[0];
     let rows: Vec<Vec<f64>> = theta
         .iter()

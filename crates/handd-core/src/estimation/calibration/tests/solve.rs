@@ -31,9 +31,62 @@ fn paper_fit_recovers_known_matrix_noise_free() {
 }
 
 #[test]
+fn the_default_features_fit_joints_with_one_and_three_sensors() {
+    // θ written out by hand in the features "paper" takes for that many
+    // sensors (wire.rs lists them); voltages from incommensurate sines.
+    type Theta = fn(&[f64]) -> [f64; 3];
+    let one: Theta = |v| {
+        let x = v[0];
+        [
+            0.5 * x - 0.2 * x * x + 0.1 * x * x * x,
+            -0.3 * x + 0.05 * x * x,
+            0.7 * x * x * x,
+        ]
+    };
+    let three: Theta = |v| {
+        let (a, b, c) = (v[0], v[1], v[2]);
+        [
+            0.4 * a - 0.1 * b * b + 0.2 * a * c,
+            0.3 * b + 0.05 * c * c * c - 0.15 * b * c,
+            -0.2 * c + 0.1 * a * a * a + 0.25 * a * b,
+        ]
+    };
+    let input = |sensors: usize, theta: Theta| {
+        let (mut samples, mut truth) = (Vec::new(), Vec::new());
+        for i in 0..3000 {
+            let t = i as f64 * 1e-3;
+            let v: Vec<f64> = (0..sensors)
+                .map(|k| 0.8 * (t * (7.1 + 3.3 * k as f64) + k as f64).sin())
+                .collect();
+            truth.push(TruthSample {
+                t,
+                angles: theta(&v),
+            });
+            samples.push(VoltageSample { t, v });
+        }
+        let mut input = CalibrationInput::new(samples, truth);
+        input.rest = Some(vec![0.0; sensors]);
+        input
+    };
+    for (sensors, theta, features) in [(1, one, 3), (3, three, 12)] {
+        let r = calibrate(&input(sensors, theta)).unwrap().report;
+        assert_eq!(r.features.len(), features, "{:?}", r.features);
+        assert_eq!(r.rank, features);
+        for ax in &r.per_axis {
+            assert!(ax.max_abs_error < 1e-9, "{sensors} sensors: {ax:?}");
+        }
+    }
+    // A list that reads a sensor the samples lack is refused.
+    let mut bad = input(1, one);
+    bad.features = FeatureSpec::Custom(vec!["V0".into(), "V1".into()]);
+    let err = calibrate(&bad).unwrap_err().to_string();
+    assert!(err.contains("sensor 1"), "{err}");
+}
+
+#[test]
 fn cubic_fit_recovers_known_matrix_noise_free() {
     let (volts, truth) = random_data(2000, 2, theta_cubic, 0.0);
-    let f = FeatureSpec::Cubic.resolve().unwrap();
+    let f = FeatureSpec::Cubic.resolve_for(2).unwrap();
     let fit = fit(&f, &REST, &volts, &truth).unwrap();
     let got = fit.calibration.matrix_rows();
     assert!(
@@ -72,7 +125,7 @@ fn rest_defaults_to_mean_of_rest_window() {
 #[test]
 fn fit_agrees_with_an_independent_qr_solve_on_noisy_data() {
     let (volts, truth) = random_data(3000, 3, theta_paper, 2e-3);
-    let f = FeatureSpec::Paper.resolve().unwrap();
+    let f = FeatureSpec::Paper.resolve_for(2).unwrap();
     let got = fit(&f, &REST, &volts, &truth)
         .unwrap()
         .calibration
@@ -100,7 +153,7 @@ fn fit_agrees_with_an_independent_qr_solve_on_noisy_data() {
 #[test]
 fn streaming_accumulator_agrees_with_in_memory_fit() {
     let (volts, truth) = random_data(5000, 4, theta_paper, 1e-3);
-    let f = FeatureSpec::Paper.resolve().unwrap();
+    let f = FeatureSpec::Paper.resolve_for(2).unwrap();
     let mem = fit(&f, &REST, &volts, &truth).unwrap();
     let mut whole = CalibrationAccumulator::new(f.clone(), REST.to_vec()).unwrap();
     let mut a = CalibrationAccumulator::new(f.clone(), REST.to_vec()).unwrap();
@@ -179,7 +232,7 @@ fn dead_sensor_gives_finite_reduced_rank_answer() {
         .skip(1)
         .step_by(2)
         .for_each(|v| *v = REST[1]);
-    let f = FeatureSpec::Paper.resolve().unwrap();
+    let f = FeatureSpec::Paper.resolve_for(2).unwrap();
     let mem = fit(&f, &REST, &volts, &truth).unwrap();
     let want = vec![
         vec![0.5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
@@ -216,7 +269,7 @@ fn condition_number_of_a_hand_worked_design() {
 
 #[test]
 fn bad_input_is_rejected() {
-    let f = FeatureSpec::Paper.resolve().unwrap();
+    let f = FeatureSpec::Paper.resolve_for(2).unwrap();
     let (volts, truth) = random_data(6, 7, theta_paper, 0.0);
     assert_eq!(
         fit(&f, &REST, &volts, &truth).unwrap_err(),

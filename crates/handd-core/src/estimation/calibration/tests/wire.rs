@@ -2,15 +2,39 @@ use super::*;
 
 #[test]
 fn paper_features_are_eq1_with_the_typo_fixed() {
-    let names = FeatureSpec::Paper.resolve().unwrap().names();
+    let names = FeatureSpec::Paper.resolve_for(2).unwrap().names();
     assert_eq!(names, ["V0", "V0^2", "V0^3", "V1", "V1^2", "V1^3", "V0*V1"]);
-    let cubic = FeatureSpec::Cubic.resolve().unwrap().names();
+    let cubic = FeatureSpec::Cubic.resolve_for(2).unwrap().names();
     assert_eq!(
         cubic,
         [
             "V0", "V1", "V0^2", "V0*V1", "V1^2", "V0^3", "V0^2*V1", "V0*V1^2", "V1^3"
         ]
     );
+}
+
+#[test]
+fn paper_and_cubic_features_take_the_same_form_for_one_and_three_sensors() {
+    let names = |spec: FeatureSpec, n| spec.resolve_for(n).unwrap().names();
+    assert_eq!(names(FeatureSpec::Paper, 1), ["V0", "V0^2", "V0^3"]);
+    assert_eq!(names(FeatureSpec::Cubic, 1), ["V0", "V0^2", "V0^3"]);
+    assert_eq!(
+        names(FeatureSpec::Paper, 3),
+        [
+            "V0", "V0^2", "V0^3", "V1", "V1^2", "V1^3", "V2", "V2^2", "V2^3", "V0*V1", "V0*V2",
+            "V1*V2"
+        ]
+    );
+    // Every monomial of degree 1 to 3 in three variables: 3 + 6 + 10.
+    assert_eq!(
+        names(FeatureSpec::Cubic, 3),
+        [
+            "V0", "V1", "V2", "V0^2", "V0*V1", "V0*V2", "V1^2", "V1*V2", "V2^2", "V0^3", "V0^2*V1",
+            "V0^2*V2", "V0*V1^2", "V0*V1*V2", "V0*V2^2", "V1^3", "V1^2*V2", "V1*V2^2", "V2^3"
+        ]
+    );
+    assert!(FeatureSpec::Paper.resolve_for(0).unwrap().is_empty());
+    assert!(FeatureSpec::Cubic.resolve_for(0).unwrap().is_empty());
 }
 
 #[test]
@@ -70,7 +94,7 @@ fn feature_spec_wire_forms() {
 
 #[test]
 fn apply_matches_hand_worked_value() {
-    let f = FeatureSpec::Paper.resolve().unwrap();
+    let f = FeatureSpec::Paper.resolve_for(2).unwrap();
     let cal = Calibration::new(f, &rows(&A_PAPER), REST.to_vec()).unwrap();
     // dv = [0.1, -0.2]; φ = [0.1, 0.01, 0.001, -0.2, 0.04, -0.008, -0.02].
     let th = cal.apply(&[2.6, 2.2]).unwrap();
@@ -99,7 +123,7 @@ fn apply_matches_hand_worked_value() {
 
 #[test]
 fn calibration_serde_round_trip_and_validation() {
-    let f = FeatureSpec::Paper.resolve().unwrap();
+    let f = FeatureSpec::Paper.resolve_for(2).unwrap();
     let cal = Calibration::new(f, &rows(&A_PAPER), REST.to_vec()).unwrap();
     let json = serde_json::to_value(&cal).unwrap();
     assert_eq!(json["features"][6], "V0*V1");
