@@ -1958,7 +1958,9 @@ components:
         full third-order expansion in V0, V1 (9 terms). These are for two
         sensors; for a joint with another count they keep their form
         (`paper`: each sensor's Vi, Vi², Vi³, then every Vi·Vj, i < j;
-        `cubic`: every monomial of degree 1 to 3). Or an explicit list
+        `cubic`: every monomial of degree 1 to 3; at most 256 features). A
+        calibration job whose features read a sensor the joint lacks is
+        refused with 400. Or an explicit list (at most 256)
         of monomials in the sensor deflections `V<i> = v[i] − rest[i]` (V),
         e.g. `["V0", "V0^2", "V0*V1", "V1³"]`; factors `V<i>`, `V<i>^<p>`,
         `V<i>²`, `V<i>³` joined by `*` or `·`, sensor index ≤ 255, power ≤ 9.

@@ -62,9 +62,9 @@ stop_handd
 start_handd --scene scenes/knob.toml
 calibrate=()
 for pad in distal proximal; do
-    echo "== clients/python/examples/press_and_rock.py --pad $pad ${calibrate[*]}"
+    echo "== clients/python/examples/press_and_rock.py --pad $pad ${calibrate[*]+${calibrate[*]}}"
     if ! timeout 180 "$py" clients/python/examples/press_and_rock.py --url "$handd_url" --pad "$pad" \
-        --duration "${HANDD_PY_EXAMPLE_DURATION:-4}" --check "${calibrate[@]}"; then
+        --duration "${HANDD_PY_EXAMPLE_DURATION:-4}" --check ${calibrate[@]+"${calibrate[@]}"}; then
         echo "python_client.sh: press_and_rock.py --pad $pad failed; the daemon's log:"
         tail -n 50 "$handd_dir/stderr"
         exit 1

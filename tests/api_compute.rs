@@ -122,6 +122,38 @@ async fn compute_calibration_refuses_the_recordings_an_upload_is_refused_for() {
     c.finish("compute_calibration_refuses_the_recordings_an_upload_is_refused_for");
 }
 
+/// The default features are built on the samples' sensors: none, or so
+/// many that the fit would not fit in memory, is a 400 (not a panic or an
+/// allocation the daemon dies of), and the daemon serves on.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn compute_calibration_refuses_no_sensors_and_too_many_with_400() {
+    let d = Api::start("compute-calibration-sensors").await;
+    let mut c = Checks::new();
+    let truth: Vec<Value> = (0..50)
+        .map(|k| json!({"t": k as f64 * 0.01, "angles": [0.001 * k as f64, 0.0, 0.0]}))
+        .collect();
+    for (label, v, features) in [
+        ("no sensors", json!([]), json!("paper")),
+        ("no sensors, cubic", json!([]), json!("cubic")),
+        ("3000 sensors", json!(vec![0.5; 3000]), json!("paper")),
+        ("30 sensors, cubic", json!(vec![0.5; 30]), json!("cubic")),
+    ] {
+        let samples: Vec<Value> = (0..50)
+            .map(|k| json!({"t": k as f64 * 0.01, "v": v}))
+            .collect();
+        let body = json!({"samples": samples, "truth": truth, "features": features});
+        let a = d.post_json(CALIBRATION, &body).await;
+        c.err(
+            &format!("compute calibration {label}"),
+            &a,
+            400,
+            "invalid_request",
+        );
+    }
+    c.still_fine(&d).await;
+    c.finish("compute_calibration_refuses_no_sensors_and_too_many_with_400");
+}
+
 /// One sensor constant: the V1 columns vanish. Either refused as
 /// unsolvable or answered with the rank it has (V0, V0², V0³).
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -1,7 +1,9 @@
 //! The model files checked in under `api/` parse, validate, and are the
-//! built-in default; those under `models/` parse and validate (drift check: regenerate with
+//! built-in default (drift check: regenerate with
 //! `handd model default > api/default-model.json` and
-//! `handd model default --format toml > api/default-model.toml`).
+//! `handd model default --format toml > api/default-model.toml`); those
+//! under `models/` parse and validate, with the links and sensors their
+//! headers describe.
 
 use handd::estimation::model::HandModel;
 
@@ -30,22 +32,23 @@ fn the_models_beside_the_default_parse_and_validate() {
             "paper-finger",
             include_str!("../models/paper-finger.toml"),
             vec![2; 4],
-            vec![4; 4],
+            vec![vec![2, 2]; 4],
         ),
         (
             "three-link",
             include_str!("../models/three-link.toml"),
             vec![3],
-            vec![4],
+            vec![vec![2, 1, 1]],
         ),
     ] {
         let m = HandModel::from_toml(text).unwrap_or_else(|e| panic!("{name}: {e}"));
         let got: Vec<usize> = m.fingers.iter().map(|f| f.links.len()).collect();
         assert_eq!(got, links, "{name}");
-        let got: Vec<usize> = m
+        // Sensors per joint, in joint order.
+        let got: Vec<Vec<usize>> = m
             .fingers
             .iter()
-            .map(|f| f.sensors.iter().map(|s| s.count).sum())
+            .map(|f| (0..f.links.len()).map(|j| f.sensor_count(j)).collect())
             .collect();
         assert_eq!(got, sensors, "{name}");
     }

@@ -119,3 +119,31 @@ fn sensors_at_rest_read_the_dipole_rest_voltage() {
     let truth = &sim.step().unwrap().sim_truth;
     assert!(truth.fingers.iter().all(|f| f.contact.is_none()));
 }
+
+/// The simulator gives each joint the sensors its model names and puts
+/// them on the bus in the model's order: here finger 0 lists one sensor on
+/// its distal joint before two on its base joint.
+#[test]
+fn each_joint_reads_the_sensors_its_model_gives_it_in_model_order() {
+    use handd::estimation::model::SensorGroup;
+    use handd::sim::hall::{HallElectrical, JointSensors};
+    let mut model = HandModel::default_sdm();
+    model.fingers[0].sensors = vec![
+        SensorGroup { joint: 1, count: 1 },
+        SensorGroup { joint: 0, count: 2 },
+    ];
+    let sim = SimHand::new(model, Scene::default_scene(), SimConfig::default());
+    let theta = [
+        Vector3::new(0.01, 0.2, -0.03),
+        Vector3::new(-0.02, 0.1, 0.04),
+    ];
+    let e = HallElectrical::default();
+    let distal = JointSensors::layout(1).volts(&theta[1], &e);
+    let base = JointSensors::layout(2).volts(&theta[0], &e);
+    let want: Vec<f64> = distal.into_iter().chain(base).collect();
+    assert_eq!(sim.ideal_volts(0, &theta), want);
+    // The other fingers keep two sensors per joint, joint by joint.
+    let two = |t| JointSensors::default_layout().volts(t, &e);
+    let want: Vec<f64> = two(&theta[0]).into_iter().chain(two(&theta[1])).collect();
+    assert_eq!(sim.ideal_volts(1, &theta), want);
+}

@@ -160,77 +160,87 @@ def main() -> int:
                     cal = c.calibrate(args.finger, joint, duration_s=args.duration, activate=True)
                     errs = ", ".join(f"{a['mean_abs_error_deg']:.2f}°" for a in cal.report["per_axis"])
                     print(f"joint {joint}: calibration {cal.calibration_id}, mean error x/y/z {errs}")
-            # The hand as the arm holds it now, and the pad in world there.
-            held = c.request("GET", "/v1/sim/arm")["pose"]
+            # The hand as the arm holds it now (once it has stopped), and the
+            # pad in world there.
+            deadline = time.monotonic() + 10.0
+            while (arm := c.request("GET", "/v1/sim/arm"))["moving"] and time.monotonic() < deadline:
+                time.sleep(0.05)
+            held = arm["pose"]
             home, q0 = np.array(held["position"], dtype=float), quat(held["orientation"])
             centre, normal, face = pads[pad]
             centre, normal = home + rotate(q0, centre), rotate(q0, normal)
             # The hand where the pad's centre is STANDOFF in front of the knob.
             shift = np.array(args.knob) - (args.knob_radius + STANDOFF) * normal - centre
             start = home + shift
-            move(c, [(start, q0, 2.0)])
-            time.sleep(2.3)
-            move(c, [(start + normal * 0.020, q0, 4.0)])  # 5 mm/s
-            at = until_contact(c, args.finger, 5.0)
-            if at is None:
-                print("no contact within 20 mm of the approach", file=sys.stderr)
-                return 1
-            pressed = at + normal * 0.003
-            move(c, [(pressed, q0, 0.6), (pressed, q0, 0.4)])
-            time.sleep(1.1)
-            # Rock about the point aimed at (the pad centre, as pressed).
-            pivot = centre + shift + (pressed - start)
-            a = np.cross(normal, [0.3, 0.8, -0.2])
-            a /= np.linalg.norm(a)
-            b = np.cross(normal, a)
-            amp, legs = math.radians(5.0), 400
-            rock = []
-            for k in range(1, legs + 1):
-                phi = 2 * math.pi * 2 * k / legs  # two cycles in 2 s
-                q = quat_of(a * amp * math.sin(phi) + b * amp * math.sin(2 * phi))
-                rock.append((rotate(q, pressed - pivot) + pivot, quat_mul(q, q0), 2.0 / legs))
+            try:
+                move(c, [(start, q0, 2.0)])
+                time.sleep(2.3)
+                move(c, [(start + normal * 0.020, q0, 4.0)])  # 5 mm/s
+                at = until_contact(c, args.finger, 5.0)
+                if at is None:
+                    print("no contact within 20 mm of the approach", file=sys.stderr)
+                    return 1
+                pressed = at + normal * 0.003
+                move(c, [(pressed, q0, 0.6), (pressed, q0, 0.4)])
+                time.sleep(1.1)
+                # Rock about the point aimed at (the pad centre, as pressed).
+                pivot = centre + shift + (pressed - start)
+                a = np.cross(normal, [0.3, 0.8, -0.2])
+                a /= np.linalg.norm(a)
+                b = np.cross(normal, a)
+                amp, legs = math.radians(5.0), 400
+                rock = []
+                for k in range(1, legs + 1):
+                    phi = 2 * math.pi * 2 * k / legs  # two cycles in 2 s
+                    q = quat_of(a * amp * math.sin(phi) + b * amp * math.sin(2 * phi))
+                    rock.append((rotate(q, pressed - pivot) + pivot, quat_mul(q, q0), 2.0 / legs))
 
-            rate = float(c.request("GET", "/v1/hand")["sample_rate_hz"])
-            est: dict[int, dict] = {}
-            truth: dict[int, dict] = {}
-            failed: list[BaseException] = []
-            done = threading.Event()
-            subscribed = threading.Event()
+                rate = float(c.request("GET", "/v1/hand")["sample_rate_hz"])
+                est: dict[int, dict] = {}
+                truth: dict[int, dict] = {}
+                failed: list[BaseException] = []
+                done = threading.Event()
+                subscribed = threading.Event()
 
-            def read() -> None:
-                try:
-                    with c.stream(["estimate", "sim_truth"], fingers=[args.finger], recv_timeout=5) as s:
+                def read() -> None:
+                    try:
+                        with c.stream(["estimate", "sim_truth"], fingers=[args.finger], recv_timeout=5) as s:
+                            subscribed.set()
+                            for m in s:
+                                d = to_json(m)
+                                if d.get("topic") == "estimate":
+                                    est[d["seq"]] = d["data"]
+                                elif d.get("topic") == "sim_truth":
+                                    truth[d["seq"]] = d["data"]
+                                if done.is_set():
+                                    return
+                    except BaseException as e:  # reported below
+                        failed.append(e)
                         subscribed.set()
-                        for m in s:
-                            d = to_json(m)
-                            if d.get("topic") == "estimate":
-                                est[d["seq"]] = d["data"]
-                            elif d.get("topic") == "sim_truth":
-                                truth[d["seq"]] = d["data"]
-                            if done.is_set():
-                                return
-                except BaseException as e:  # reported below
-                    failed.append(e)
-                    subscribed.set()
 
-            reader = threading.Thread(target=read, daemon=True)
-            reader.start()
-            if not subscribed.wait(10) or failed:
-                print(f"the stream did not open: {failed[0] if failed else 'timeout'}", file=sys.stderr)
-                return 1
-            # The rocking's samples: those after the latest estimate now.
-            first = c.request("GET", "/v1/estimates/latest")["estimates"][args.finger]["seq"]
-            move(c, rock)
-            time.sleep(2.3)
-            done.set()
-            reader.join(10)
-            # Back off along the normal to the approach's start, then home.
-            move(c, [(start, q0, 1.0), (home, q0, 2.0)])
-            time.sleep(3.2)
-            if failed:
-                print(f"the stream failed: {failed[0]}", file=sys.stderr)
-                return 1
-            est, truth = dict(est), dict(truth)
+                reader = threading.Thread(target=read, daemon=True)
+                reader.start()
+                if not subscribed.wait(10) or failed:
+                    print(f"the stream did not open: {failed[0] if failed else 'timeout'}", file=sys.stderr)
+                    return 1
+                # The rocking's samples: those after the latest estimate now.
+                first = c.request("GET", "/v1/estimates/latest")["estimates"][args.finger]["seq"]
+                move(c, rock)
+                time.sleep(2.3)
+                done.set()
+                reader.join(10)
+                if failed:
+                    print(f"the stream failed: {failed[0]}", file=sys.stderr)
+                    return 1
+                est, truth = dict(est), dict(truth)
+            finally:
+                # Back off along the normal to the approach's start, then
+                # home, however the run ended (a later run starts there).
+                try:
+                    move(c, [(start, q0, 1.0), (home, q0, 2.0)])
+                    time.sleep(3.2)
+                except HanddError as e:
+                    print(f"the hand was not brought back: {e}", file=sys.stderr)
         except HanddError as e:
             print(f"handd refused: {e}", file=sys.stderr)
             return 1

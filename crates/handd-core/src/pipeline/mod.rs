@@ -1018,9 +1018,13 @@ impl FingerPipe {
     }
 
     /// The noise model of every joint: measured white noise (0.3° until
-    /// measured), the calibration's error (0.3° when unknown) and, where the
-    /// calibration reads fewer sensors than the joint has axes, the blind
-    /// combination along that error.
+    /// measured), the calibration's error (0.3° when unknown) and, for a
+    /// calibrated joint, the combination along that error in which the
+    /// calibration's error may follow the motion. With fewer sensors than
+    /// axes that is the blind combination; with three sensors a cubic's
+    /// misfit still changes with the deflection (through the daemon, a
+    /// base joint with three sensors pressed and rocked had 0–3 % of the
+    /// live point's errors within 2σ without the term, 100 % with it).
     fn noise(&self) -> Vec<JointNoise> {
         self.white
             .iter()
@@ -1029,7 +1033,7 @@ impl FingerPipe {
             .map(|((w, a), c)| {
                 let systematic = a.unwrap_or([ANGLE_NOISE; 3]);
                 let blind = match c {
-                    Some(c) if c.rest().len() < 3 => JointNoise::blind_from_error(&systematic),
+                    Some(_) => JointNoise::blind_from_error(&systematic),
                     _ => [0.0; 3],
                 };
                 JointNoise {

@@ -119,6 +119,36 @@ impl JointSensors {
         }
     }
 
+    /// The default magnet with `count` sensors. One sensor sits 3 mm before
+    /// the pivot at y = 0, at the default height and with the default axis
+    /// (it sees flexion); two are [`JointSensors::default_layout`] exactly
+    /// (flexion, and one combination of twist and abduction); a third and a
+    /// fourth sit 3 mm before the pivot on the link's axis (z = 0),
+    /// sensitive along y and along z. Another sensor beside the pair, or
+    /// one between them sensitive along y, would see the pair's own
+    /// combination of twist and abduction again: the magnet's
+    /// displacement and turn come in the same ratio there. The third's
+    /// place makes the response to the three axes about ten to one in
+    /// its singular values.
+    pub fn layout(count: usize) -> JointSensors {
+        let mut l = JointSensors::default_layout();
+        if count < 2 {
+            l.sensors.truncate(count);
+            if let Some(s) = l.sensors.first_mut() {
+                s.position = [-0.003, 0.0, 0.005];
+            }
+        } else {
+            let extra = [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+            for k in 2..count {
+                l.sensors.push(HallSensor {
+                    position: [-0.003, 0.0, 0.0],
+                    axis: extra[(k - 2) % extra.len()],
+                });
+            }
+        }
+        l
+    }
+
     /// Field along each sensor's axis for deflection θ (rad), T.
     pub fn fields(&self, theta: &Vector3<f64>) -> impl Iterator<Item = f64> + '_ {
         let rot = exp_map(theta);
@@ -162,6 +192,45 @@ mod tests {
     fn v(layout: &JointSensors, th: [f64; 3]) -> Vec<f64> {
         let th = Vector3::from(th.map(f64::to_radians));
         layout.volts(&th, &HallElectrical::default())
+    }
+
+    /// The rank of the sensors' response to small deflections at rest
+    /// (central differences, singular values above 1e-3 of the largest).
+    fn observed_axes(layout: &JointSensors) -> usize {
+        let h = 1e-4;
+        let e = HallElectrical::default();
+        let cols: Vec<Vec<f64>> = (0..3)
+            .map(|a| {
+                let mut d = Vector3::zeros();
+                d[a] = h;
+                let (p, m) = (layout.volts(&d, &e), layout.volts(&-d, &e));
+                p.iter().zip(&m).map(|(p, m)| (p - m) / (2.0 * h)).collect()
+            })
+            .collect();
+        let j = nalgebra::DMatrix::from_fn(layout.sensors.len(), 3, |r, c| cols[c][r]);
+        let sv = j.singular_values();
+        let top = sv.max();
+        sv.iter().filter(|s| **s > 1e-3 * top).count()
+    }
+
+    #[test]
+    fn a_joint_gets_the_sensors_its_model_gives_it() {
+        assert_eq!(JointSensors::layout(2), JointSensors::default_layout());
+        let ys = |n| {
+            JointSensors::layout(n)
+                .sensors
+                .iter()
+                .map(|s| s.position[1])
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(ys(1), [0.0]);
+        assert_eq!(ys(3), [0.003, -0.003, 0.0]);
+        assert!(ys(0).is_empty());
+        // Each sensor sees its own combination: n sensors observe min(n, 3)
+        // axes of the deflection.
+        for (n, axes) in [(1, 1), (2, 2), (3, 3), (4, 3)] {
+            assert_eq!(observed_axes(&JointSensors::layout(n)), axes, "{n} sensors");
+        }
     }
 
     #[test]

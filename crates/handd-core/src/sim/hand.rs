@@ -149,6 +149,9 @@ pub struct SimHand {
     config: SimConfig,
     fingers: Vec<FingerState>,
     rigs: Vec<Vec<JointSensors>>,
+    /// Per finger, the (joint, sensor of that joint) of each sensor in the
+    /// order the bus carries them.
+    sensor_order: Vec<Vec<(usize, usize)>>,
     noise: SimRng,
     faults_rng: SimRng,
     tracker: Tracker,
@@ -168,14 +171,32 @@ impl SimHand {
     pub fn new(model: HandModel, scene: Scene, config: SimConfig) -> SimHand {
         let seed = config.seed;
         let fingers: Vec<FingerState> = model.fingers.iter().map(FingerState::at_rest).collect();
+        // Each joint carries the sensors the model gives it; the bus
+        // carries them in the model's order (its sensor groups in turn).
         let rigs = model
             .fingers
             .iter()
             .map(|f| {
-                f.links
-                    .iter()
-                    .map(|_| JointSensors::default_layout())
+                (0..f.links.len())
+                    .map(|j| JointSensors::layout(f.sensor_count(j)))
                     .collect()
+            })
+            .collect();
+        let sensor_order = model
+            .fingers
+            .iter()
+            .map(|f| {
+                let mut taken = vec![0usize; f.links.len()];
+                let mut order = Vec::new();
+                for g in &f.sensors {
+                    for _ in 0..g.count {
+                        if let Some(k) = taken.get_mut(g.joint) {
+                            order.push((g.joint, *k));
+                            *k += 1;
+                        }
+                    }
+                }
+                order
             })
             .collect();
         let mount = scene.mount.to_isometry();
@@ -187,6 +208,7 @@ impl SimHand {
             friction,
             fingers,
             rigs,
+            sensor_order,
             noise: SimRng::fork(seed, "hall-noise"),
             faults_rng: SimRng::fork(seed, "faults"),
             tracker: Tracker::new(config.tracker, seed),
@@ -379,12 +401,17 @@ impl SimHand {
         Ok(step)
     }
 
-    /// Noise-free sensor voltages of a finger at deflections `theta`.
+    /// Noise-free sensor voltages of a finger at deflections `theta`, in the
+    /// order the bus carries them (the model's sensor groups in turn).
     pub fn ideal_volts(&self, finger: usize, theta: &[Vector3<f64>]) -> Vec<f64> {
-        self.rigs[finger]
+        let per_joint: Vec<Vec<f64>> = self.rigs[finger]
             .iter()
             .zip(theta)
-            .flat_map(|(rig, th)| rig.volts(th, &self.config.hall))
+            .map(|(rig, th)| rig.volts(th, &self.config.hall))
+            .collect();
+        self.sensor_order[finger]
+            .iter()
+            .filter_map(|&(j, k)| per_joint.get(j).and_then(|v| v.get(k)).copied())
             .collect()
     }
 

@@ -18,6 +18,10 @@ pub const MAX_POWER: u32 = 9;
 /// Highest sensor index accepted in a custom monomial name.
 pub const MAX_SENSOR: usize = 255;
 
+/// The most features a fit takes (its normal equations are m × m): 20
+/// sensors under `"paper"`, 9 under `"cubic"`.
+pub const MAX_FEATURES: usize = 256;
+
 /// A feature name that could not be parsed.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error("bad feature #{index} `{name}`: {reason}")]
@@ -37,11 +41,13 @@ pub enum FeatureSpec {
     ///
     /// The paper prints the last term as `V1·V2`; with two sensors `V0, V1`
     /// that is a typo for the only cross term of the reduced expansion,
-    /// `V0·V1`, which is what is used here.
+    /// `V0·V1`, which is what is used here. For another number of sensors
+    /// see [`FeatureSpec::resolve_for`].
     #[default]
     Paper,
     /// The full third-order expansion in `V0, V1` without intercept
-    /// (9 terms): `V0, V1, V0², V0·V1, V1², V0³, V0²·V1, V0·V1², V1³`.
+    /// (9 terms): `V0, V1, V0², V0·V1, V1², V0³, V0²·V1, V0·V1², V1³`; for
+    /// another number of sensors see [`FeatureSpec::resolve_for`].
     Cubic,
     /// Explicit monomial names (validated when deserialised and again when
     /// resolved).
@@ -107,7 +113,8 @@ pub struct FeatureSet {
 }
 
 impl FeatureSet {
-    /// Builds a set from monomials (at least one).
+    /// Builds a set from monomials (at least one; [`FeatureSpec::resolve_for`]
+    /// and [`FeatureSet::from_names`] see to that).
     pub fn new(monomials: Vec<Monomial>) -> FeatureSet {
         let mut flat = Vec::new();
         let mut spans = Vec::with_capacity(monomials.len());
@@ -142,6 +149,13 @@ impl FeatureSet {
                 index: 0,
                 name: String::new(),
                 reason: "the feature list is empty".into(),
+            });
+        }
+        if let Some(extra) = names.get(MAX_FEATURES) {
+            return Err(FeatureError {
+                index: MAX_FEATURES,
+                name: extra.as_ref().to_string(),
+                reason: format!("more than {MAX_FEATURES} features"),
             });
         }
         let monomials = names
@@ -234,10 +248,40 @@ impl FeatureSpec {
     /// `"paper"` is each sensor's `Vi, Vi², Vi³` in sensor order, then every
     /// product `Vi·Vj` (i < j), and `"cubic"` every monomial of degree 1 to
     /// 3, by degree, higher powers of lower sensors first. With two sensors
-    /// both are exactly the lists above. A custom list is taken as given
-    /// (a monomial of a sensor the joint lacks is refused where the rest
-    /// voltages are checked).
+    /// both are exactly the lists of the variants' docs. Refused: either
+    /// name with no sensors, or with so many that it would exceed
+    /// [`MAX_FEATURES`]. A custom list is taken as given (a monomial of a
+    /// sensor the joint lacks is refused where the rest voltages are
+    /// checked).
     pub fn resolve_for(&self, sensors: usize) -> Result<FeatureSet, FeatureError> {
+        let named = |name: &str, reason: String| FeatureError {
+            index: 0,
+            name: name.into(),
+            reason,
+        };
+        // Both have at least 3n features: a count beyond the cap is refused
+        // before the products below could overflow.
+        let n = sensors.min(MAX_FEATURES + 1);
+        let count = match self {
+            FeatureSpec::Paper => Some(("paper", 3 * n + n * n.saturating_sub(1) / 2)),
+            // C(n + 3, 3) − 1 monomials of degree 1 to 3.
+            FeatureSpec::Cubic => Some(("cubic", (n + 3) * (n + 2) * (n + 1) / 6 - 1)),
+            FeatureSpec::Custom(_) => None,
+        };
+        if let Some((name, count)) = count {
+            if sensors == 0 {
+                return Err(named(
+                    name,
+                    "it is built on the sensors, and there are none".into(),
+                ));
+            }
+            if count > MAX_FEATURES {
+                return Err(named(
+                    name,
+                    format!("more than {MAX_FEATURES} features for {sensors} sensors"),
+                ));
+            }
+        }
         match self {
             FeatureSpec::Paper => {
                 let mut m: Vec<Monomial> = (0..sensors)
@@ -291,6 +335,9 @@ fn graded(powers: &mut [u32], from: usize, left: u32, out: &mut Vec<Monomial>) {
     powers[from] = 0;
 }
 
+/// Parses one monomial name: factors `V<i>`, `V<i>^<p>`, `V<i>²`, `V<i>³`
+/// joined by `*` or `·` (spaces around factors are ignored). Repeated
+/// sensors multiply (`V0*V0` is `V0^2`).
 pub fn parse_monomial(name: &str) -> Result<Monomial, String> {
     if name.trim().is_empty() {
         return Err("empty name".into());

@@ -11,7 +11,8 @@
 //!
 //! With `"paper"` features φ is eq. 1–2, `[V0, V0², V0³, V1, V1², V1³, V0·V1]`
 //! (the paper prints the last term as `V1·V2`, a typo for `V0·V1`; there is no
-//! `V2` with two sensors). A is found by least squares. The paper uses an SVD
+//! `V2` with two sensors; for one sensor or more than two the same form is
+//! taken, see [`FeatureSpec::resolve_for`]). A is found by least squares. The paper uses an SVD
 //! of the whole design matrix; here the normal equations are accumulated in a
 //! streaming [`CalibrationAccumulator`] (m×m Gram, m×3 AᵀY), columns are
 //! scaled by their RMS, and the scaled Gram is solved by Cholesky. Because
@@ -46,7 +47,8 @@ mod tests;
 pub use accumulator::{BLOCK, CalibrationAccumulator};
 pub use apply::Calibration;
 pub use features::{
-    FeatureError, FeatureSet, FeatureSpec, MAX_POWER, MAX_SENSOR, Monomial, parse_monomial,
+    FeatureError, FeatureSet, FeatureSpec, MAX_FEATURES, MAX_POWER, MAX_SENSOR, Monomial,
+    parse_monomial,
 };
 pub use fit::{CalibrationFit, MAX_CHOLESKY_CONDITION, SolveMethod, fit};
 pub use input::{

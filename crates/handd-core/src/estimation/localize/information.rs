@@ -76,6 +76,8 @@ impl JointNoise {
     /// axes, from its calibration error `systematic`: a calibration fitted
     /// through the blind combination errs along it, so each axis's share of
     /// the error is its share of the combination (zero without an error).
+    /// The pipeline uses the same for a joint with three sensors, whose
+    /// calibration's misfit also changes with the deflection.
     pub fn blind_from_error(systematic: &[f64; 3]) -> [f64; 3] {
         let s = Vector3::from(*systematic);
         let n = s.norm();

@@ -33,8 +33,27 @@ fn paper_and_cubic_features_take_the_same_form_for_one_and_three_sensors() {
             "V0^2*V2", "V0*V1^2", "V0*V1*V2", "V0*V2^2", "V1^3", "V1^2*V2", "V1*V2^2", "V2^3"
         ]
     );
-    assert!(FeatureSpec::Paper.resolve_for(0).unwrap().is_empty());
-    assert!(FeatureSpec::Cubic.resolve_for(0).unwrap().is_empty());
+}
+
+#[test]
+fn named_features_are_refused_without_sensors_and_beyond_the_feature_cap() {
+    for spec in [FeatureSpec::Paper, FeatureSpec::Cubic] {
+        assert!(spec.resolve_for(0).is_err(), "{spec:?}");
+    }
+    // 3n + n(n − 1)/2 for "paper": 250 at 20 sensors, 273 at 21; C(n + 3, 3)
+    // − 1 for "cubic": 219 at 9, 285 at 10 (MAX_FEATURES is 256).
+    assert_eq!(FeatureSpec::Paper.resolve_for(20).unwrap().len(), 250);
+    assert!(FeatureSpec::Paper.resolve_for(21).is_err());
+    assert_eq!(FeatureSpec::Cubic.resolve_for(9).unwrap().len(), 219);
+    assert!(FeatureSpec::Cubic.resolve_for(10).is_err());
+    // A request cannot make it allocate: refused before anything is built.
+    assert!(FeatureSpec::Cubic.resolve_for(usize::MAX / 8).is_err());
+    let long: Vec<String> = (0..=MAX_FEATURES).map(|i| format!("V{}", i % 4)).collect();
+    assert_eq!(
+        FeatureSet::from_names(&long).unwrap_err().index,
+        MAX_FEATURES
+    );
+    assert!(FeatureSet::from_names(&long[..MAX_FEATURES]).is_ok());
 }
 
 #[test]
