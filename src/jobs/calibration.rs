@@ -79,11 +79,17 @@ impl Params {
             ));
         }
         let sensors = sensor_indices(&model.fingers[self.finger])[self.joint].len();
+        if sensors == 0 {
+            return Err(Refusal::invalid(format!(
+                "joint {} of finger {} has no hall sensors to calibrate",
+                self.joint, self.finger
+            )));
+        }
         let features = self
             .features
             .resolve_for(sensors)
             .map_err(|e| Refusal::invalid(format!("features: {e}")))?;
-        if sensors > 0 && features.sensors_needed() > sensors {
+        if features.sensors_needed() > sensors {
             return Err(Refusal::invalid(format!(
                 "features: they read sensor V{} but joint {} of finger {} has {sensors} hall sensor{}",
                 features.sensors_needed() - 1,

@@ -238,11 +238,14 @@ impl Firmware {
         }));
         let sync = self.sync_counter;
         self.sync_counter = self.sync_counter.wrapping_add(1);
+        // A frame carries four counts: a finger with fewer sensors leaves
+        // the rest 0 (the pipeline reads only its model's slots); one
+        // without sensors sends none.
         for (finger, counts) in step.counts.iter().enumerate() {
-            if let Some(c) = counts.as_ref().filter(|c| c.len() >= 4) {
+            if let Some(c) = counts.as_ref().filter(|c| !c.is_empty()) {
                 out.push(encode(&Message::Sensors {
                     finger: finger as u8,
-                    counts: [c[0], c[1], c[2], c[3]],
+                    counts: std::array::from_fn(|k| c.get(k).copied().unwrap_or(0)),
                 }));
             }
         }
@@ -383,6 +386,51 @@ mod tests {
         let m = decode_all(&fw.tick().unwrap());
         assert_eq!(m[0], Message::Sync { counter: 1 });
         assert_eq!(m.len(), 5);
+    }
+
+    /// A finger with three sensors (two on its base joint, one on its
+    /// distal joint) still sends its frame, the fourth slot 0; the first
+    /// three are its sensors' counts at rest, in model order.
+    #[test]
+    fn a_finger_with_fewer_than_four_sensors_sends_them_in_its_frame() {
+        use crate::estimation::model::SensorGroup;
+        use crate::sim::hall::{HallElectrical, JointSensors};
+        let mut model = HandModel::default_sdm();
+        model.fingers[2].sensors = vec![
+            SensorGroup { joint: 0, count: 2 },
+            SensorGroup { joint: 1, count: 1 },
+        ];
+        let scene = Scene {
+            objects: Vec::new(),
+            ..Scene::default_scene()
+        };
+        let config = SimConfig {
+            hall: HallElectrical {
+                noise_rms: 0.0,
+                ..HallElectrical::default()
+            },
+            ..SimConfig::default()
+        };
+        let mut fw = Firmware::new(SimHand::new(model, scene, config), 1);
+        let m = decode_all(&fw.tick().unwrap());
+        let counts = m
+            .iter()
+            .find_map(|m| match m {
+                Message::Sensors { finger: 2, counts } => Some(*counts),
+                _ => None,
+            })
+            .expect("finger 2's frame");
+        let e = HallElectrical::default();
+        let rest = nalgebra::Vector3::zeros();
+        let base = JointSensors::layout(2).volts(&rest, &e);
+        let distal = JointSensors::layout(1).volts(&rest, &e);
+        let want = [
+            e.to_counts(base[0]),
+            e.to_counts(base[1]),
+            e.to_counts(distal[0]),
+            0,
+        ];
+        assert_eq!(counts, want);
     }
 
     #[test]

@@ -132,8 +132,9 @@ pub struct SimStep {
     /// Sensor-clock time, s.
     pub t: f64,
     pub index: u64,
-    /// Per finger: the ADC counts of its sensors in model order (joint by
-    /// joint), or `None` when the sample was lost (dropped, silent node).
+    /// Per finger: the ADC counts of its sensors in the order of the
+    /// model's sensor groups, or `None` when the sample was lost (dropped,
+    /// silent node).
     pub counts: Vec<Option<Vec<u16>>>,
     pub tracker: Option<TrackerReport>,
     /// Bus-level faults to apply to this step's frames.
